@@ -1,8 +1,25 @@
 """Fuzzy fault-estimation observers for discrete-time Takagi-Sugeno singular models.
 
 Plain mathematics (numpy, cvxpy): this package knows nothing of MuJoCo.
+
+Typical use::
+
+    from observer import DescriptorTSModel, augmented_model, synthesize, FuzzyObserver
+    aug = augmented_model(model)                 # eq. (7)-(16)
+    result = synthesize(aug, method="decay", beta=0.9)
+    obs = FuzzyObserver(aug, result.gains, premise)
+    traj = obs.run(u, y)                         # eq. (17)
 """
 
+from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
+from observer.decomposition import (
+    AugmentedModel,
+    ReducedModel,
+    augment,
+    augmented_model,
+    decompose,
+)
+from observer.estimator import FuzzyObserver, ObserverTrajectory, PremiseFunction
 from observer.exceptions import (
     AssumptionError,
     DimensionError,
@@ -10,13 +27,32 @@ from observer.exceptions import (
     ModelFileError,
     SynthesisError,
 )
+from observer.io import load_model, save_model_npz
 from observer.model import DescriptorTSModel
+from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
 
 __all__ = [
+    "METHODS",
     "AssumptionError",
+    "AssumptionReport",
+    "AugmentedModel",
     "DescriptorTSModel",
     "DimensionError",
+    "FuzzyObserver",
     "ModelError",
     "ModelFileError",
+    "ObserverTrajectory",
+    "PremiseFunction",
+    "ReducedModel",
+    "RuleCheck",
     "SynthesisError",
+    "SynthesisResult",
+    "augment",
+    "augmented_model",
+    "check_assumptions",
+    "decompose",
+    "lmi_blocks",
+    "load_model",
+    "save_model_npz",
+    "synthesize",
 ]

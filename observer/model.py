@@ -131,7 +131,7 @@ class DescriptorTSModel:
         A_arr = _stack("A", A, None)
         q_candidates = {A_arr.shape[0]}
         raw = {"B": B, "C": C, "Fa": Fa, "Fs": Fs, "D": D, "Da": Da}
-        for name, value in raw.items():
+        for value in raw.values():
             if value is not None and np.ndim(value) == 3:
                 q_candidates.add(np.shape(value)[0])
         if len(q_candidates) > 1:

@@ -1,0 +1,185 @@
+"""Assumption 1 of the paper, checked rule by rule, and detectability of the augmented pair.
+
+Each check returns one :class:`RuleCheck` per rule, so that a failure names the rule and
+the condition.  Rank decisions use singular values with a tolerance relative to the
+matrix norm (``rank_tol * max(1, ||M||_2)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from observer.decomposition import AugmentedModel, augmented_model
+from observer.exceptions import AssumptionError
+from observer.model import DescriptorTSModel
+
+__all__ = [
+    "AssumptionReport",
+    "RuleCheck",
+    "check_assumptions",
+    "check_augmented_detectability",
+    "check_detectability",
+    "check_impulse_observability",
+    "check_regularity",
+]
+
+RANK_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class RuleCheck:
+    """Outcome of one condition for one rule (rules are numbered from 1)."""
+
+    rule: int
+    condition: str
+    ok: bool
+    detail: str
+
+    def __str__(self) -> str:
+        mark = "ok" if self.ok else "FAILS"
+        return f"rule {self.rule}: {self.condition} {mark} ({self.detail})"
+
+
+@dataclass(frozen=True)
+class AssumptionReport:
+    """All rule checks; ``ok`` when every one holds."""
+
+    checks: tuple[RuleCheck, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when every condition holds for every rule."""
+        return all(c.ok for c in self.checks)
+
+    @property
+    def failures(self) -> tuple[RuleCheck, ...]:
+        """The checks that fail."""
+        return tuple(c for c in self.checks if not c.ok)
+
+    def raise_if_failed(self) -> None:
+        """Raise :class:`AssumptionError` naming the first failing rule and condition."""
+        if not self.ok:
+            raise AssumptionError("; ".join(str(c) for c in self.failures))
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form."""
+        return {"ok": self.ok, "checks": [asdict(c) for c in self.checks]}
+
+
+def _rank(M: np.ndarray, tol: float = RANK_TOL) -> int:
+    s = np.linalg.svd(M, compute_uv=False)
+    if s.size == 0:
+        return 0
+    return int(np.sum(s > tol * max(1.0, s[0])))
+
+
+def check_regularity(model: DescriptorTSModel, *, seed: int = 0) -> list[RuleCheck]:
+    """``det(s E - A_i)`` is not identically zero (Assumption 1, first item).
+
+    The determinant is a polynomial in ``s`` of degree at most ``n``; it is evaluated at
+    ``n + 1`` random complex points, and the pencil is regular when any value is
+    clearly non-zero (relative to the scale of ``|s| ||E|| + ||A||``).
+    """
+    rng = np.random.default_rng(seed)
+    n = model.n
+    points = rng.normal(size=n + 1) + 1j * rng.normal(size=n + 1)
+    out = []
+    for i, A in enumerate(model.A):
+        vals = []
+        for s in points:
+            pencil = s * model.E - A
+            sv = np.linalg.svd(pencil, compute_uv=False)
+            vals.append(sv[-1] / max(sv[0], 1e-300))
+        best = max(vals)
+        ok = best > 1e-10
+        out.append(
+            RuleCheck(i + 1, "regularity of (E, A_i)", ok,
+                      f"largest relative smallest singular value of sE - A_i at random s: "
+                      f"{best:.2e}")
+        )
+    return out
+
+
+def check_impulse_observability(model: DescriptorTSModel) -> list[RuleCheck]:
+    """``rank [[E, 0], [A_i, E], [C_i, 0]] = n + rank E`` (Dai 1989, Thm. 2-3.4)."""
+    n, r = model.n, model.r
+    out = []
+    for i in range(model.q):
+        M = np.block(
+            [
+                [model.E, np.zeros((n, n))],
+                [model.A[i], model.E],
+                [model.C[i], np.zeros((model.p, n))],
+            ]
+        )
+        rk = _rank(M)
+        out.append(
+            RuleCheck(i + 1, "impulse observability", rk == n + r,
+                      f"rank {rk}, needs n + rank E = {n + r}")
+        )
+    return out
+
+
+def _pbh_unstable_modes(F: np.ndarray, H: np.ndarray, threshold: float) -> tuple[bool, str]:
+    """PBH test: every eigenvalue of F with |z| >= threshold is observable through H."""
+    eig = np.linalg.eigvals(F)
+    n = F.shape[0]
+    bad = []
+    for z in eig:
+        if abs(z) >= threshold:
+            rk = _rank(np.vstack([z * np.eye(n) - F, H.astype(complex)]))
+            if rk < n:
+                bad.append(z)
+    if bad:
+        txt = ", ".join(f"{complex(z):.4g}" for z in bad)
+        return False, f"unobservable mode(s) with |z| >= {threshold:g}: {txt}"
+    rho = float(np.max(np.abs(eig))) if eig.size else 0.0
+    return True, f"every mode with |z| >= {threshold:g} observable; spectral radius {rho:.4g}"
+
+
+def check_detectability(model: DescriptorTSModel, *, threshold: float = 1.0) -> list[RuleCheck]:
+    """Detectability of each sub-model (Assumption 1).
+
+    With ``A22_i`` invertible the finite modes of ``(E, A_i)`` are the eigenvalues of
+    ``Q_i`` (eq. 10), and the sub-model is detectable when every mode with
+    ``|z| >= threshold`` passes the PBH test on ``(Q_i, T_i)``, equivalently
+    ``rank [z E - A_i; C_i] = n``.
+    """
+    reduced_q = augmented_model(model)
+    r = model.r
+    out = []
+    for i in range(model.q):
+        ok, detail = _pbh_unstable_modes(
+            reduced_q.Qt[i, :r, :r], reduced_q.Tt[i, :, :r], threshold
+        )
+        out.append(RuleCheck(i + 1, "detectability of (E, A_i, C_i)", ok, detail))
+    return out
+
+
+def check_augmented_detectability(
+    aug: AugmentedModel, *, threshold: float = 1.0
+) -> list[RuleCheck]:
+    """Detectability of ``(Qt_i, Tt_i)`` (eq. 16): needed for the fault estimates.
+
+    Each fault adds an eigenvalue 1 to ``Qt_i``; it must be visible at the outputs,
+    which asks (among others) that ``p >= n_f`` in general.
+    """
+    out = []
+    for i in range(aug.q):
+        ok, detail = _pbh_unstable_modes(aug.Qt[i], aug.Tt[i], threshold)
+        out.append(RuleCheck(i + 1, "detectability of the augmented pair (Qt_i, Tt_i)", ok,
+                             detail))
+    return out
+
+
+def check_assumptions(model: DescriptorTSModel) -> AssumptionReport:
+    """All of Assumption 1 plus augmented detectability, for every rule."""
+    checks = (
+        check_regularity(model)
+        + check_impulse_observability(model)
+        + check_detectability(model)
+        + check_augmented_detectability(augmented_model(model))
+    )
+    return AssumptionReport(tuple(checks))
