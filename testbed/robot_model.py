@@ -1,0 +1,511 @@
+"""The flexible joint robot as a discrete-time T-S descriptor model (method.md section 8).
+
+Everything here is derived from the compiled MuJoCo model: :meth:`RobotParameters.from_mujoco`
+reads the inertias, the spring, the damping, the gear, the mass, the centre-of-mass distance
+and gravity by name (joints ``motor`` and ``link``, tendon ``spring``, actuator ``motor``),
+so the observer's model and the simulated plant share one source of truth.
+
+The continuous-time model (method.md section 8, the robot of the paper's section 4) is
+
+.. math::
+
+    J_m \\ddot\\theta_m = -k(\\theta_m - \\theta_l) - B_v \\dot\\theta_m + K_\\tau (u + f_a)
+
+    J_l \\ddot\\theta_l = k(\\theta_m - \\theta_l) - B_l \\dot\\theta_l - m g h \\sin\\theta_l
+
+(``B_l = 0`` in the reference robot).  With ``z = [thm, thl, wm, wl, am, al]`` the paper's
+eq. (43) is its Euler discretisation at ``T = 0.012 s`` written as a singular model with
+``r = 4`` differential and 2 algebraic variables, and ``sin(thl)`` handled by the sector
+nonlinearity ``sin(x) = rho(x) x``, ``rho(x) = sin(x)/x`` in ``[0, 1]`` for ``|x| <= pi``
+(two rules: ``rho = 0`` and ``rho = 1``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from observer.model import DescriptorTSModel
+
+__all__ = [
+    "STATE_NAMES",
+    "STATE_UNITS",
+    "RobotParameters",
+    "continuous_dynamics",
+    "premise_from_estimate",
+    "robot_ts_model",
+    "sector_ok",
+    "sector_weights",
+]
+
+#: Descriptor state ``z`` of eq. (43): four differential, then two algebraic variables.
+STATE_NAMES = (
+    "motor_angle",
+    "link_angle",
+    "motor_velocity",
+    "link_velocity",
+    "motor_acceleration",
+    "link_acceleration",
+)
+STATE_UNITS = ("rad", "rad", "rad/s", "rad/s", "rad/s^2", "rad/s^2")
+
+#: Rule values of the sector variable ``rho = sin(thl)/thl``: rule 1 ``rho = 0``,
+#: rule 2 ``rho = 1``.
+RHO = (0.0, 1.0)
+
+_DISCRETISATIONS = ("euler", "zoh")
+
+#: Relative tolerance for the structural checks of :meth:`RobotParameters.from_mujoco`
+#: (values read back from a compiled model agree with each other to rounding, ~1e-16).
+_STRUCT_RTOL = 1e-9
+
+
+def _require_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
+    idx = mujoco.mj_name2id(model, obj, name)
+    if idx < 0:
+        raise ValueError(f"the MuJoCo model has no {kind} named {name!r}")
+    return idx
+
+
+def _axis_inertia_and_offset(
+    model: mujoco.MjModel, data: mujoco.MjData, joint_id: int
+) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """Inertia of a hinge joint's body about the joint axis, and the COM offset.
+
+    Returns ``(I_com_axis, h, d, axis)`` in world coordinates at ``qpos0``: the body's
+    inertia about the axis through its centre of mass parallel to the joint axis, the
+    distance ``h`` of the centre of mass from the axis, the offset ``d`` from the joint
+    anchor to the centre of mass and the unit axis.  Parallel-axis theorem:
+    ``J_axis = I_com_axis + m h^2``.
+    """
+    body = model.jnt_bodyid[joint_id]
+    axis = np.array(data.xaxis[joint_id], dtype=float)
+    axis /= np.linalg.norm(axis)
+    rot = np.array(data.ximat[body], dtype=float).reshape(3, 3)  # inertia frame -> world
+    inertia = np.diag(np.asarray(model.body_inertia[body], dtype=float))
+    i_com_axis = float(axis @ rot @ inertia @ rot.T @ axis)
+    d = np.array(data.xipos[body], dtype=float) - np.array(data.xanchor[joint_id], dtype=float)
+    h = float(np.linalg.norm(np.cross(axis, d)))
+    return i_com_axis, h, d, axis
+
+
+@dataclass(frozen=True)
+class RobotParameters:
+    """Physical parameters of the single-link flexible joint robot (method.md section 8).
+
+    Attributes
+    ----------
+    motor_inertia : float
+        ``J_m`` in kg m^2: the motor joint's armature plus the rotor body's inertia about
+        the axis.
+    link_inertia : float
+        ``J_l`` in kg m^2 about the joint axis: the link body's inertia about the parallel
+        axis through its centre of mass, plus ``m h^2``, plus the link joint's armature.
+    stiffness : float
+        ``k`` in N m/rad (stiffness of the fixed tendon ``spring``).
+    damping : float
+        ``B_v`` in N m s/rad (damping of the motor dof).
+    gear : float
+        ``K_tau`` in N m/V (actuator gear times its fixed gain).
+    mass : float
+        ``m`` in kg, mass of the link body.
+    com_distance : float
+        ``h`` in m, distance of the link's centre of mass from the axis.
+    gravity : float
+        ``g`` in m/s^2.
+    link_damping : float
+        ``B_l`` in N m s/rad, damping of the link dof (0 in the reference robot); it enters
+        the link equation as ``-B_l thl'``.
+    """
+
+    motor_inertia: float
+    link_inertia: float
+    stiffness: float
+    damping: float
+    gear: float
+    mass: float
+    com_distance: float
+    gravity: float
+    link_damping: float = 0.0
+
+    @property
+    def mgh(self) -> float:
+        """Gravity torque amplitude ``m g h`` in N m."""
+        return self.mass * self.gravity * self.com_distance
+
+    @classmethod
+    def from_mujoco(cls, model: mujoco.MjModel) -> RobotParameters:
+        """Read the parameters from a compiled model, by the names of its elements.
+
+        Uses the hinge joints ``motor`` and ``link``, the fixed tendon ``spring`` and the
+        actuator ``motor``.  The model is checked to be of the form assumed by the ODE of
+        method.md section 8 (both joints on one axis perpendicular to gravity, link centre
+        of mass hanging below the axis at ``qpos0``, a linear spring ``k (thm - thl)``, a
+        plain motor actuator, no joint springs or friction); the joint-space mass matrix
+        from ``mj_fullM`` is checked to be ``diag(J_m, J_l)``.
+
+        Parameters
+        ----------
+        model : mujoco.MjModel
+            A compiled model, e.g. of ``mjcf/flexible_joint_robot.xml``.
+
+        Returns
+        -------
+        RobotParameters
+
+        Raises
+        ------
+        ValueError
+            A named element is missing, or the model is not of the assumed form (the
+            message says which check failed).
+        """
+        jm = _require_id(model, mujoco.mjtObj.mjOBJ_JOINT, "motor", "joint")
+        jl = _require_id(model, mujoco.mjtObj.mjOBJ_JOINT, "link", "joint")
+        ten = _require_id(model, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
+        act = _require_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
+        hinge = mujoco.mjtJoint.mjJNT_HINGE
+        for name, j in (("motor", jm), ("link", jl)):
+            if model.jnt_type[j] != hinge:
+                raise ValueError(f"joint {name!r} must be a hinge")
+            if model.jnt_stiffness[j] != 0.0 or np.any(model.jnt_stiffnesspoly[j] != 0.0):
+                raise ValueError(f"joint {name!r} has a joint spring; the spring must be the "
+                                 "tendon 'spring'")
+            dof = model.jnt_dofadr[j]
+            if model.dof_frictionloss[dof] != 0.0 or np.any(model.dof_dampingpoly[dof] != 0.0):
+                raise ValueError(f"joint {name!r}: friction loss or nonlinear damping is not "
+                                 "part of the model")
+        dof_m = int(model.jnt_dofadr[jm])
+        dof_l = int(model.jnt_dofadr[jl])
+
+        data = mujoco.MjData(model)  # qpos = qpos0
+        mujoco.mj_kinematics(model, data)
+        i_rot, h_rot, _, axis_m = _axis_inertia_and_offset(model, data, jm)
+        i_link, h, d, axis_l = _axis_inertia_and_offset(model, data, jl)
+        rotor_body = model.jnt_bodyid[jm]
+        link_body = model.jnt_bodyid[jl]
+        m_rot = float(model.body_mass[rotor_body])
+        m = float(model.body_mass[link_body])
+
+        gvec = np.asarray(model.opt.gravity, dtype=float)
+        g = float(np.linalg.norm(gvec))
+        # Same axis, same sense: then thm - thl is the spring's deflection.
+        if axis_m @ axis_l < 1.0 - _STRUCT_RTOL or np.linalg.norm(
+            np.cross(axis_l, data.xanchor[jm] - data.xanchor[jl])
+        ) > 1e-12:
+            raise ValueError("joints 'motor' and 'link' must share one axis, in the same sense")
+        if g > 0.0:
+            if abs(axis_l @ gvec) > _STRUCT_RTOL * g:
+                raise ValueError("the joint axis must be perpendicular to gravity")
+            if h > 0.0 and np.linalg.norm(np.cross(d, gvec)) > 1e-9 * g * max(h, 1.0):
+                raise ValueError("at qpos0 the link's centre of mass must hang straight "
+                                 "below the axis (torque -m g h sin(thl))")
+            if h > 0.0 and d @ gvec < 0.0:
+                raise ValueError("at qpos0 the link's centre of mass is above the axis")
+            if m_rot > 0.0 and h_rot > 1e-12:
+                raise ValueError("the rotor's centre of mass must lie on the axis "
+                                 "(no gravity torque on the motor)")
+
+        # Spring: fixed tendon L = c_m thm + c_l thl, force -k (L - L0) on both joints.
+        adr, num = int(model.tendon_adr[ten]), int(model.tendon_num[ten])
+        coef = {}
+        for w in range(adr, adr + num):
+            if model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT:
+                raise ValueError("tendon 'spring' must be a fixed (joint) tendon")
+            coef[int(model.wrap_objid[w])] = coef.get(int(model.wrap_objid[w]), 0.0) + float(
+                model.wrap_prm[w]
+            )
+        c_m, c_l = coef.get(jm, 0.0), coef.get(jl, 0.0)
+        if set(coef) != {jm, jl} or c_m == 0.0 or c_m != -c_l:
+            raise ValueError("tendon 'spring' must couple exactly joints 'motor' and 'link' "
+                             "with opposite coefficients (length c (thm - thl))")
+        if np.any(model.tendon_lengthspring[ten] != 0.0):
+            raise ValueError("tendon 'spring' must have springlength 0 (relaxed at thm = thl)")
+        if (model.tendon_damping[ten] != 0.0 or model.tendon_frictionloss[ten] != 0.0
+                or np.any(model.tendon_stiffnesspoly[ten] != 0.0)
+                or np.any(model.tendon_dampingpoly[ten] != 0.0)
+                or model.tendon_armature[ten] != 0.0):
+            raise ValueError("tendon 'spring' must be a plain linear spring (no damping, "
+                             "friction, armature or polynomial terms)")
+        k = float(model.tendon_stiffness[ten]) * c_m * c_m
+
+        # Actuator: torque = gear * gain * ctrl on the motor joint.
+        if (model.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_JOINT
+                or model.actuator_trnid[act, 0] != jm):
+            raise ValueError("actuator 'motor' must drive joint 'motor'")
+        if (model.actuator_gaintype[act] != mujoco.mjtGain.mjGAIN_FIXED
+                or model.actuator_biastype[act] != mujoco.mjtBias.mjBIAS_NONE
+                or model.actuator_dyntype[act] != mujoco.mjtDyn.mjDYN_NONE
+                or model.actuator_damping[act] != 0.0
+                or model.actuator_armature[act] != 0.0):
+            raise ValueError("actuator 'motor' must be a plain <motor> (fixed gain, no bias, "
+                             "no dynamics, damping or armature)")
+        gear = float(model.actuator_gear[act, 0] * model.actuator_gainprm[act, 0])
+
+        j_m = float(model.dof_armature[dof_m]) + i_rot
+        j_l = i_link + m * h * h + float(model.dof_armature[dof_l])
+
+        # Cross-check against MuJoCo's own joint-space inertia.
+        mujoco.mj_forward(model, data)
+        full = _full_mass_matrix(model, data)
+        sub = full[np.ix_([dof_m, dof_l], [dof_m, dof_l])]
+        if (not math.isclose(sub[0, 0], j_m, rel_tol=_STRUCT_RTOL)
+                or not math.isclose(sub[1, 1], j_l, rel_tol=_STRUCT_RTOL)
+                or abs(sub[0, 1]) > _STRUCT_RTOL * max(j_m, j_l)):
+            raise ValueError(
+                "the joint-space mass matrix is not diag(J_m, J_l): the link and the rotor "
+                f"must be independent bodies (mj_fullM gives {sub.tolist()}, expected "
+                f"diag({j_m}, {j_l}))"
+            )
+
+        return cls(
+            motor_inertia=j_m,
+            link_inertia=j_l,
+            stiffness=k,
+            damping=float(model.dof_damping[dof_m]),
+            gear=gear,
+            mass=m,
+            com_distance=h,
+            gravity=g,
+            link_damping=float(model.dof_damping[dof_l]),
+        )
+
+    def to_dict(self) -> dict:
+        """Parameters as a plain ``dict`` of floats (JSON-serialisable)."""
+        return {key: float(value) for key, value in asdict(self).items()}
+
+
+def _full_mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Dense joint-space inertia ``M(qpos)`` (after ``mj_forward``).
+
+    MuJoCo 4 has ``mj_fullM(m, d, dst)`` (``MjData.qM`` is gone); MuJoCo 3 had
+    ``mj_fullM(m, dst, d.qM)``.
+    """
+    full = np.zeros((model.nv, model.nv))
+    if hasattr(data, "qM"):
+        mujoco.mj_fullM(model, full, data.qM)
+    else:
+        mujoco.mj_fullM(model, data, full)
+    return full
+
+
+def continuous_dynamics(
+    params: RobotParameters, state, u, fa=0.0
+) -> np.ndarray:
+    """Right-hand side of the robot's ODE (method.md section 8).
+
+    Parameters
+    ----------
+    params : RobotParameters
+    state : array_like, shape (..., 4)
+        ``[thm, thl, wm, wl]``.
+    u, fa : float or array_like
+        Input voltage and actuator fault (added before the gear).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``[wm, wl, am, al]`` with
+        ``am = (-k (thm - thl) - B_v wm + K_tau (u + fa)) / J_m`` and
+        ``al = (k (thm - thl) - B_l wl - m g h sin(thl)) / J_l``.
+    """
+    x = np.asarray(state, dtype=float)
+    thm, thl, wm, wl = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+    p = params
+    spring = p.stiffness * (thm - thl)
+    am = (-spring - p.damping * wm + p.gear * (np.asarray(u) + np.asarray(fa))) / p.motor_inertia
+    al = (spring - p.link_damping * wl - p.mgh * np.sin(thl)) / p.link_inertia
+    return np.stack(np.broadcast_arrays(wm, wl, am, al), axis=-1)
+
+
+def _continuous_matrices(params: RobotParameters, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous ``A_c`` (4x4) and ``B_c`` (4x1) on ``Z1 = [thm, thl, wm, wl]`` for one rule."""
+    p = params
+    a_c = np.array([
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [-p.stiffness / p.motor_inertia, p.stiffness / p.motor_inertia,
+         -p.damping / p.motor_inertia, 0.0],
+        [p.stiffness / p.link_inertia, -(p.stiffness + rho * p.mgh) / p.link_inertia,
+         0.0, -p.link_damping / p.link_inertia],
+    ])
+    b_c = np.array([[0.0], [0.0], [p.gear / p.motor_inertia], [0.0]])
+    return a_c, b_c
+
+
+def robot_ts_model(
+    params: RobotParameters,
+    sample_time: float = 0.012,
+    *,
+    outputs: Sequence[str] = ("motor_angle", "link_angle", "motor_velocity"),
+    sensor_fault_output: str | None = "link_angle",
+    actuator_fault: bool = True,
+    discretisation: str = "euler",
+) -> DescriptorTSModel:
+    """The robot as a two-rule discrete-time T-S singular model, eq. (43) of the paper.
+
+    ``E = diag(I_4, 0_2)``.  With ``"euler"`` (the paper's discretisation) rule ``i``
+    (``rho_1 = 0``, ``rho_2 = 1``) reads, for ``z = [thm, thl, wm, wl, am, al]``:
+
+    * rows 1-4: ``z1+ = z1 + T z3``, ``z2+ = z2 + T z4``, ``z3+ = z3 + T z5``,
+      ``z4+ = z4 + T z6``;
+    * row 5: ``0 = T(-k/J_m z1 + k/J_m z2 - B_v/J_m z3 + K_tau/J_m u) - T z5``;
+    * row 6: ``0 = T(k/J_l z1 - (k + rho_i m g h)/J_l z2 - B_l/J_l z4) - T z6``;
+
+    ``B = Fa = [0, 0, 0, 0, T K_tau/J_m, 0]'`` (the actuator fault adds to ``u``).  So the
+    algebraic rows make ``z5, z6`` the accelerations and ``A22 = -T I``.
+
+    With ``"zoh"`` rows 1-4 are the exact zero-order-hold discretisation of each rule's
+    continuous linear model on ``Z1 = [thm, thl, wm, wl]``: ``A11 = expm(A_c,i T)``,
+    ``A12 = 0``, ``B1 = Fa1 = int_0^T expm(A_c,i s) ds B_c`` (from the exponential of the
+    augmented matrix ``[[A_c, B_c], [0, 0]] T``); rows 5-6 are the same as for Euler.  Then
+    ``Q_i = A11 + A12 M_i = expm(A_c,i T)`` (eq. 9).
+
+    Parameters
+    ----------
+    params : RobotParameters
+    sample_time : float
+        ``T`` in seconds (0.012 in the paper).
+    outputs : sequence of str
+        State names (from :data:`STATE_NAMES`) measured, in order; ``C`` selects them.
+        Default: motor angle, link angle, motor velocity (method.md section 8).
+    sensor_fault_output : str or None
+        The output that carries the additive sensor fault ``fs`` (``Fs`` is its unit
+        column); ``None`` for no sensor fault.  The seed: ``Fs = (0 1 0)'``.
+    actuator_fault : bool
+        Include the actuator fault ``fa`` with ``Fa = B``.
+    discretisation : {"euler", "zoh"}
+
+    Returns
+    -------
+    observer.DescriptorTSModel
+        Two rules; ``D = Da = 0``; fault names ``("fa", "fs")`` (those present, actuator
+        first); input name ``"u"``; ``sample_time = T``.
+
+    Raises
+    ------
+    ValueError
+        Unknown output name, repeated output, ``sensor_fault_output`` not among the
+        outputs, unknown ``discretisation``, or a non-positive ``sample_time``.
+
+    References
+    ----------
+    Eq. (1), (43) of the seed paper; method.md section 8 for the reconstructed parameters.
+    """
+    T = float(sample_time)
+    if not (math.isfinite(T) and T > 0.0):
+        raise ValueError(f"sample_time must be a positive number of seconds, got {sample_time!r}")
+    if discretisation not in _DISCRETISATIONS:
+        raise ValueError(f"discretisation must be one of {_DISCRETISATIONS}, got "
+                         f"{discretisation!r}")
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    outputs = tuple(outputs)
+    if not outputs:
+        raise ValueError("outputs must name at least one state")
+    for name in outputs:
+        if name not in STATE_NAMES:
+            raise ValueError(f"outputs: unknown output name {name!r}; expected one of "
+                             f"{STATE_NAMES}")
+    if len(set(outputs)) != len(outputs):
+        raise ValueError(f"outputs: repeated output name in {outputs}")
+    if sensor_fault_output is not None and sensor_fault_output not in outputs:
+        raise ValueError(f"sensor_fault_output: {sensor_fault_output!r} is not one of the "
+                         f"outputs {outputs}")
+
+    p = params
+    n, r = 6, 4
+    E = np.diag([1.0] * r + [0.0] * (n - r))
+    A = np.zeros((len(RHO), n, n))
+    B = np.zeros((len(RHO), n, 1))
+    for i, rho in enumerate(RHO):
+        a_c, b_c = _continuous_matrices(p, rho)
+        # Algebraic rows 5-6 (both discretisations): 0 = T (accel(Z1, u)) - T Z2.
+        A[i, r:, :r] = T * a_c[2:, :]
+        A[i, r:, r:] = -T * np.eye(n - r)
+        B[i, r:, :] = T * b_c[2:, :]
+        if discretisation == "euler":
+            A[i, :r, :r] = np.eye(r)
+            A[i, 0, 2] = A[i, 1, 3] = T  # angles from velocities
+            A[i, 2, 4] = A[i, 3, 5] = T  # velocities from accelerations
+        else:
+            aug = np.zeros((r + 1, r + 1))
+            aug[:r, :r] = a_c
+            aug[:r, r:] = b_c
+            phi = scipy.linalg.expm(aug * T)
+            A[i, :r, :r] = phi[:r, :r]
+            B[i, :r, :] = phi[:r, r:]
+
+    A += 0.0  # turn the -0.0 of "-T * 0" into +0.0 (cosmetic, for printing)
+    C = np.zeros((len(outputs), n))
+    for row, name in enumerate(outputs):
+        C[row, STATE_NAMES.index(name)] = 1.0
+    Fa = B.copy() if actuator_fault else None
+    Fs = None
+    if sensor_fault_output is not None:
+        Fs = np.zeros((len(outputs), 1))
+        Fs[outputs.index(sensor_fault_output), 0] = 1.0
+    fault_names = (("fa",) if actuator_fault else ()) + (("fs",) if Fs is not None else ())
+    return DescriptorTSModel.from_matrices(
+        E, A, B, C, Fa=Fa, Fs=Fs,
+        state_names=STATE_NAMES,
+        input_names=("u",),
+        output_names=outputs,
+        fault_names=fault_names,
+        sample_time=T,
+    )
+
+
+def sector_weights(link_angle) -> np.ndarray:
+    """Membership functions of the sector nonlinearity ``sin(x) = rho(x) x``.
+
+    ``mu_2 = sin(x)/x`` (1 at ``x = 0``, computed as ``np.sinc(x/pi)``) and
+    ``mu_1 = 1 - mu_2``, so ``(mu_1 rho_1 + mu_2 rho_2) x = sin(x)`` exactly with
+    ``rho_1 = 0``, ``rho_2 = 1``.  The weights are convex (each in ``[0, 1]``) only while
+    ``|x| <= pi`` (see :func:`sector_ok`); outside they are returned unclipped.
+
+    Parameters
+    ----------
+    link_angle : float or array_like
+        Premise variable ``thl`` (rad), any shape.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``[mu_1, mu_2]`` along the last axis.
+    """
+    x = np.asarray(link_angle, dtype=float)
+    mu2 = np.sinc(x / np.pi)
+    return np.stack([1.0 - mu2, mu2], axis=-1)
+
+
+def premise_from_estimate(x1, u=None) -> np.ndarray:
+    """Rule weights from the augmented estimate ``X1 = [Z1; f]`` (eq. 17: ``mu_i(wh_k)``).
+
+    The premise is the link angle, the second entry of ``X1``; ``u`` does not enter it (it
+    is accepted to match the general premise ``wh = (X1h, u)``).
+
+    Parameters
+    ----------
+    x1 : array_like, shape (..., r + n_f)
+    u : array_like, optional
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``sector_weights(x1[..., 1])``.
+    """
+    return sector_weights(np.asarray(x1, dtype=float)[..., 1])
+
+
+def sector_ok(link_angle) -> bool:
+    """Whether the sector ``rho(thl) in [0, 1]`` holds: ``|thl| <= pi`` everywhere.
+
+    ``NaN`` counts as outside the sector.
+    """
+    x = np.asarray(link_angle, dtype=float)
+    return bool(np.all(np.abs(x) <= np.pi))

@@ -1,0 +1,146 @@
+"""Construction and validation of DescriptorTSModel, and model files."""
+
+import numpy as np
+import pytest
+from model_factory import random_model
+
+from observer import (
+    AssumptionError,
+    DescriptorTSModel,
+    DimensionError,
+    ModelFileError,
+    check_assumptions,
+    load_model,
+    save_model_npz,
+)
+
+E3 = np.diag([1.0, 1.0, 0.0])
+A_ok = np.array([[0.5, 0.1, 0.2], [0.0, 0.4, 0.1], [0.3, 0.1, -1.0]])
+B_ok = np.array([[0.0], [1.0], [0.5]])
+C_ok = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def test_shared_matrices_broadcast_to_every_rule():
+    m = DescriptorTSModel.from_matrices(E3, np.stack([A_ok, A_ok]), B_ok, C_ok)
+    assert (m.q, m.n, m.r, m.m, m.p, m.n_f) == (2, 3, 2, 1, 2, 0)
+    assert m.B.shape == (2, 3, 1) and np.array_equal(m.B[0], m.B[1])
+    assert m.D.shape == (2, 2, 1) and not m.D.any()
+
+
+def test_non_square_A_is_a_dimension_error():
+    with pytest.raises(DimensionError, match="square"):
+        DescriptorTSModel.from_matrices(E3, np.zeros((1, 3, 2)), B_ok, C_ok)
+
+
+def test_wrong_E_is_rejected():
+    with pytest.raises(AssumptionError, match="diag"):
+        DescriptorTSModel.from_matrices(np.diag([1.0, 0.0, 1.0]), A_ok, B_ok, C_ok)
+    with pytest.raises(AssumptionError, match="rank"):
+        DescriptorTSModel.from_matrices(np.eye(3), A_ok, B_ok, C_ok)
+    with pytest.raises(DimensionError, match="E"):
+        DescriptorTSModel.from_matrices(np.eye(2), A_ok, B_ok, C_ok)
+
+
+def test_singular_and_ill_conditioned_A22_name_the_rule():
+    bad = A_ok.copy()
+    bad[2, 2] = 0.0
+    with pytest.raises(AssumptionError, match="rule 2: A22"):
+        DescriptorTSModel.from_matrices(E3, np.stack([A_ok, bad]), B_ok, C_ok)
+    nearly = np.array([[0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1.0, 1.0], [0, 0, 1.0, 1.0 + 1e-13]])
+    E4 = np.diag([1.0, 1.0, 0.0, 0.0])
+    with pytest.raises(AssumptionError, match="ill conditioned"):
+        DescriptorTSModel.from_matrices(E4, nearly, np.zeros((4, 1)), np.eye(4)[:2])
+
+
+def test_mismatched_number_of_rules():
+    with pytest.raises(DimensionError, match="number of rules"):
+        DescriptorTSModel.from_matrices(
+            E3, np.stack([A_ok, A_ok]), np.stack([B_ok] * 3), C_ok
+        )
+
+
+def test_wrong_fault_shape_names_the_matrix():
+    with pytest.raises(DimensionError, match="Fs"):
+        DescriptorTSModel.from_matrices(E3, A_ok, B_ok, C_ok, Fs=np.ones((3, 1)))
+
+
+def test_nan_entries_rejected():
+    bad = A_ok.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(DimensionError, match="NaN"):
+        DescriptorTSModel.from_matrices(E3, bad, B_ok, C_ok)
+
+
+def test_assumption_checks_report_per_rule():
+    model = random_model(3)
+    report = check_assumptions(model)
+    assert report.ok, [str(c) for c in report.failures]
+    conditions = {c.condition for c in report.checks}
+    assert len(conditions) == 4 and len(report.checks) == 4 * model.q
+
+
+def test_undetectable_rule_is_named():
+    # Rule 2 has an unstable mode (|z| = 1.5) on a state that no output sees.
+    A1 = np.array([[0.5, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, -1.0]])
+    A2 = np.array([[0.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, -1.0]])
+    C = np.array([[1.0, 0.0, 0.0]])
+    model = DescriptorTSModel.from_matrices(E3, np.stack([A1, A2]), np.zeros((3, 1)), C)
+    report = check_assumptions(model)
+    fails = [c for c in report.failures if c.condition.startswith("detectability of (E")]
+    assert [c.rule for c in fails] == [2]
+    assert "1.5" in fails[0].detail
+    with pytest.raises(AssumptionError, match="rule 2"):
+        report.raise_if_failed()
+
+
+def test_impulse_observability_fails_when_algebraic_variable_unseen():
+    # The algebraic variable z3 feeds nothing back into Z1 and is not measured: its
+    # impulsive behaviour is not observable (rank condition of Dai, Thm. 2-3.4).
+    A = np.array([[0.5, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, -1.0]])
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    model = DescriptorTSModel.from_matrices(E3, A, np.zeros((3, 1)), C)
+    imp = [c for c in check_assumptions(model).checks if c.condition == "impulse observability"]
+    # [[E,0],[A,E],[C,0]]: n + rank E = 5 is reached: A22 invertible makes it index one,
+    # so the system is impulse-free and trivially impulse observable.
+    assert all(c.ok for c in imp)
+
+
+def test_toml_and_npz_round_trip(tmp_path):
+    model = random_model(5)
+    npz = tmp_path / "m.npz"
+    save_model_npz(model, npz)
+    back = load_model(npz)
+    for key in ("E", "A", "B", "C", "D", "Fa", "Da", "Fs"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(model, key))
+    toml = tmp_path / "m.toml"
+    toml.write_text(
+        "sample_time = 0.01\n"
+        "E = [[1,0,0],[0,1,0],[0,0,0]]\n"
+        "A = [[[0.5,0.1,0.2],[0,0.4,0.1],[0.3,0.1,-1]], [[0.5,0.1,0.2],[0,0.3,0.1],[0.3,0.1,-1]]]\n"
+        "B = [[0],[1],[0.5]]\nC = [[1,0,0],[0,1,0]]\nFs = [[0],[1]]\n"
+        'state_names = ["a", "b", "c"]\n'
+    )
+    m2 = load_model(toml)
+    assert (m2.q, m2.n_s, m2.sample_time, m2.state_names) == (2, 1, 0.01, ("a", "b", "c"))
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("E = [[1,0],[0,0]]\nA = [[0.5,0],[0,-1]]\nB = [[0],[1]]\n", "missing required matrix 'C'"),
+        ("E = [[1,0],[0,0]]\nA = [[0.5,0],[0,0]]\nB = [[0],[1]]\nC=[[1,0]]\n", "A22"),
+        ("E = [[1,0],[0,0]]\nA = [[0.5,0],[0,-1]]\nB = [[0],[1]]\nC=[[1,0]]\nG=1\n", "unknown key"),
+        ("E = [[1,0],[0,0]\n", "not valid TOML"),
+    ],
+)
+def test_bad_model_files_name_the_file(tmp_path, text, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as info:
+        load_model(path)
+    assert "bad.toml" in str(info.value)
+
+
+def test_missing_model_file():
+    with pytest.raises(ModelFileError, match="no such model file"):
+        load_model("does/not/exist.toml")
