@@ -1,0 +1,230 @@
+"""Command line: ``testbed run | synth | list | report`` (also ``python -m testbed``).
+
+Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
+LMI is infeasible, 2 bad input (one line on stderr, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import tomllib
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class BadInput(Exception):
+    """Raised for user errors; main() prints it as one line and exits with 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="testbed",
+        description="MuJoCo-in-the-loop validation of fuzzy fault-estimation observers "
+        "for discrete-time T-S singular models.",
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario headless; exit 0 pass, 1 fail, 2 bad input")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help="scenario file or name in scenarios/ (default: paper)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: runs/<scenario name>/)")
+    run.add_argument("--method", choices=["paper", "decay", "l2"], default=None,
+                     help="override the scenario's synthesis method")
+    run.add_argument("--beta", type=float, default=None, help="override the decay rate")
+    run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
+    run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
+
+    syn = sub.add_parser("synth", help="print the LMI synthesis result as JSON")
+    syn.add_argument("scenario", nargs="?", default=None)
+    syn.add_argument("--method", choices=["paper", "decay", "l2"], default=None)
+    syn.add_argument("--beta", type=float, default=None)
+    syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
+
+    sub.add_parser("list", help="the scenarios, one line each")
+
+    rep = sub.add_parser("report", help="write report.md with figures from run directories")
+    rep.add_argument("runs", nargs="*", type=Path,
+                     help="run directories (default: every directory in runs/)")
+    rep.add_argument("--out", type=Path, default=None, help="report directory")
+    return p
+
+
+def _load(scenario_arg, method=None, beta=None, relaxation=None):
+    from testbed.scenario import load_scenario
+
+    obs = {}
+    if method is not None:
+        obs["method"] = method
+    if beta is not None:
+        obs["beta"] = beta
+    if relaxation is not None:
+        obs["relaxation"] = relaxation
+    return load_scenario(scenario_arg, **({"observer": obs} if obs else {}))
+
+
+def _cmd_synth(args) -> int:
+    from testbed.runner import build_model, design_observer, x1_names
+
+    beta = args.beta
+    if args.method == "paper" and beta is None:
+        beta = 0.5  # the decay rate the paper states for its Theorem
+    scenario = _load(args.scenario, args.method, beta, args.relaxation)
+    _, _, model = build_model(scenario)
+    result = design_observer(scenario, model)
+    d = result.to_dict()
+    d["scenario"] = scenario.name
+    d["gain_rows"] = x1_names(model.r, model.fault_names)
+    d["gain_columns"] = list(model.output_names)
+    json.dump(d, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return EXIT_OK if result.feasible else EXIT_FAIL
+
+
+def _fmt(x, spec=".3f"):
+    return "n/a" if x is None else format(x, spec)
+
+
+def _print_summary(summary: dict, out_dir: Path, stream) -> None:
+    syn = summary["synthesis"]
+    w = stream.write
+    w(f"scenario {summary['scenario']}: {'PASS' if summary['pass'] else 'FAIL'}"
+      f" (expected {summary['expect']})\n")
+    w(f"  synthesis {syn['method']} beta={syn['beta']}: "
+      f"{'feasible' if syn['feasible'] else 'INFEASIBLE'}, achieved decay "
+      f"{_fmt(syn['achieved_decay'], '.4f')}, cond(P) {_fmt(syn['condition_number'], '.3g')}\n")
+    pt = summary["paper_theorem"]
+    w(f"  paper's Theorem (31) at beta=0.5: {'feasible' if pt['feasible'] else 'INFEASIBLE'}"
+      " (testbed synth --method paper says why)\n")
+    for f in summary["faults"]:
+        mark = "ok  " if f["pass"] else "FAIL"
+        w(f"  {mark} {f['name']} {f['event']:5s} at {f['onset_s']:6.2f} s: settle "
+          f"{_fmt(f['settle_time_s'])} s (bound {_fmt(f['settle_bound_s'])} s)\n")
+    for name, s in summary["signals"].items():
+        if s["bound"] is not None or not s["pass"]:
+            mark = "ok  " if s["pass"] else "FAIL"
+            w(f"  {mark} {name}: max error after settling "
+              f"{_fmt(s['max_abs_error_after_settling'], '.3g')} (bound {s['bound']:.3g})\n")
+    if not summary["sector_ok"]:
+        w(f"  FAIL the link angle left the sector |thl| <= pi "
+          f"(max {summary['max_abs_link_angle']:.3f} rad)\n")
+    if "failure" in summary:
+        w(f"  {summary['failure']}\n")
+    t = summary["timing"]
+    w(f"  wall {t['wall_s']:.2f} s (synthesis {t['synthesis_s']:.2f} s, "
+      f"simulation {t['simulate_s']:.2f} s) -> {out_dir}\n")
+
+
+def _cmd_run(args) -> int:
+    from testbed.runner import run_scenario
+
+    scenario = _load(args.scenario, args.method, args.beta)
+    out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+    if out_dir.exists() and not out_dir.is_dir():
+        raise BadInput(f"--out: {out_dir} exists and is not a directory")
+    # Build everything that can fail on bad input before anything is written.
+    from testbed.runner import build_model
+
+    build_model(scenario)
+    result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty())
+    # Write into a temporary sibling directory, then move into place: no half-written
+    # output if anything fails on the way.
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        result.record.save_npz(tmp / "record.npz")
+        if not args.no_rrd:
+            from testbed.recording import write_recording
+
+            rrd = tmp / f"{scenario.name}.rrd"
+            write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path())
+            result.summary["recording"] = str(out_dir / rrd.name)
+        with open(tmp / "summary.json", "w") as fh:
+            json.dump(result.summary, fh, indent=2, default=_json_default)
+            fh.write("\n")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if not args.quiet:
+        _print_summary(result.summary, out_dir, sys.stdout)
+    return EXIT_OK if result.summary["pass"] else EXIT_FAIL
+
+
+def _json_default(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def _cmd_list(args) -> int:
+    from testbed.scenario import ScenarioError, list_scenarios, load_scenario
+
+    for path in list_scenarios():
+        try:
+            s = load_scenario(path)
+            print(f"{s.name:22s} expect {s.expect:4s}  {s.description}")
+        except ScenarioError as exc:
+            print(f"{path.stem:22s} INVALID     {exc}")
+    return EXIT_OK
+
+
+def _cmd_report(args) -> int:
+    from testbed.report import write_report
+
+    runs = list(args.runs)
+    if not runs:
+        root = Path("runs")
+        runs = sorted(p for p in root.iterdir() if (p / "summary.json").is_file()) \
+            if root.is_dir() else []
+        if not runs:
+            raise BadInput("report: no run directories given and none found in runs/ "
+                           "(run `testbed run` first)")
+    for r in runs:
+        if not r.is_dir():
+            raise BadInput(f"report: {r}: no such run directory")
+    path = write_report(runs, args.out)
+    print(path)
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``testbed`` console script."""
+    from observer.exceptions import ModelError, SynthesisError
+    from testbed.scenario import ScenarioError
+
+    args = _parser().parse_args(argv)
+    commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
+    try:
+        return commands[args.command](args)
+    except (BadInput, ScenarioError, ModelError, FileNotFoundError,
+            tomllib.TOMLDecodeError) as exc:
+        print(f"testbed {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValueError as exc:  # e.g. a model the MJCF reader refuses, a bad override
+        print(f"testbed {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SynthesisError as exc:
+        print(f"testbed {args.command}: solver failure: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print(f"testbed {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,345 @@
+"""Scenario files (``scenarios/*.toml``): schema, validation and the one loader.
+
+Every scenario goes through :func:`load_scenario`; a bad field gives one line that names
+the file, the field and the problem (:class:`ScenarioError`, a ``ValueError``).
+The format is documented in the README ("Scenario format") and in ``scenarios/paper.toml``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import tomllib
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from testbed.robot_model import STATE_NAMES
+
+__all__ = [
+    "REPO_ROOT",
+    "SCENARIO_DIR",
+    "Scenario",
+    "ScenarioError",
+    "list_scenarios",
+    "load_scenario",
+    "resolve_scenario_path",
+]
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+SCENARIO_DIR = REPO_ROOT / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "paper.toml"
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+StateName = Literal[
+    "motor_angle", "link_angle", "motor_velocity", "link_velocity",
+    "motor_acceleration", "link_acceleration",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario file is missing, unreadable or invalid; the message is one line."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class InitialState(_Strict):
+    """Initial plant state (rad, rad/s)."""
+
+    motor_angle: float = 0.0
+    link_angle: float = 0.0
+    motor_velocity: float = 0.0
+    link_velocity: float = 0.0
+
+
+class PlantConfig(_Strict):
+    """The MuJoCo plant: MJCF path (relative to the scenario file), integrator, step."""
+
+    mjcf: str = "../mjcf/flexible_joint_robot.xml"
+    integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
+    timestep_s: Positive = 0.001
+    initial: InitialState = InitialState()
+
+
+class SensorConfig(_Strict):
+    """Measurement imperfections of one output channel."""
+
+    noise_std: NonNegative = 0.0
+    quantisation: NonNegative = 0.0
+
+
+class SamplingConfig(_Strict):
+    """Which outputs the observer sees, every ``sample_time_s``, and which carries fs."""
+
+    sample_time_s: Positive = 0.012
+    outputs: list[StateName] = ["motor_angle", "link_angle", "motor_velocity"]
+    sensor_fault_output: StateName | None = "link_angle"
+    drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    sensors: dict[StateName, SensorConfig] = {}
+
+    @field_validator("outputs")
+    @classmethod
+    def _unique(cls, v):
+        if not v:
+            raise ValueError("at least one output is needed")
+        if len(set(v)) != len(v):
+            raise ValueError("outputs must not repeat")
+        return v
+
+    @model_validator(mode="after")
+    def _fault_output_measured(self):
+        if self.sensor_fault_output is not None and self.sensor_fault_output not in self.outputs:
+            raise ValueError(
+                f"sensor_fault_output {self.sensor_fault_output!r} is not among outputs"
+            )
+        for name in self.sensors:
+            if name not in self.outputs:
+                raise ValueError(f"sensors.{name}: not among outputs")
+        return self
+
+
+class InputConfig(_Strict):
+    """The input u (volts).
+
+    ``kind``: ``"sines"`` (sum of ``amplitudes[i] sin(frequencies_rad_s[i] t + phases[i])``
+    plus ``offset``), ``"steps"`` (value ``values[i]`` from ``times_s[i]``), ``"chirp"``
+    (``amplitude sin(phase(t))``, frequency sweeping linearly from ``f0_hz`` to ``f1_hz``
+    over the horizon), ``"pd"`` (``kp (r - thm_measured) - kd wm_measured`` with the
+    reference ``r`` a sum of sines given by ``amplitudes``/``frequencies_rad_s``).
+    """
+
+    kind: Literal["sines", "steps", "chirp", "pd"] = "sines"
+    amplitudes: list[float] = [0.5, 0.2]
+    frequencies_rad_s: list[NonNegative] = [0.5, 1.3]
+    phases: list[float] | None = None
+    offset: float = 0.0
+    times_s: list[NonNegative] = []
+    values: list[float] = []
+    amplitude: float = 0.5
+    f0_hz: NonNegative = 0.05
+    f1_hz: NonNegative = 1.0
+    kp: float = 2.0
+    kd: float = 0.2
+    limit_v: Positive | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.kind in ("sines", "pd"):
+            if len(self.amplitudes) != len(self.frequencies_rad_s):
+                raise ValueError("amplitudes and frequencies_rad_s must have the same length")
+            if self.phases is not None and len(self.phases) != len(self.amplitudes):
+                raise ValueError("phases must have the same length as amplitudes")
+        if self.kind == "steps":
+            if not self.times_s or len(self.times_s) != len(self.values):
+                raise ValueError("steps need times_s and values of the same, non-zero length")
+            if any(b <= a for a, b in zip(self.times_s, self.times_s[1:], strict=False)):
+                raise ValueError("times_s must increase")
+        return self
+
+
+class FaultConfig(_Strict):
+    """One fault episode on ``[start_s, end_s)``.
+
+    ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (added to the
+    sampling's ``sensor_fault_output``). ``kind``: ``"step"`` (piecewise constant,
+    Assumption 2), ``"ramp"`` (drift from 0 to ``magnitude`` over the window, then gone),
+    ``"stuck"`` (sensor only: the reading freezes at its value at ``start_s``).
+    """
+
+    channel: Literal["actuator", "sensor"]
+    kind: Literal["step", "ramp", "stuck"] = "step"
+    start_s: NonNegative
+    end_s: Positive
+    magnitude: float = 0.0
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.end_s <= self.start_s:
+            raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
+        if self.kind == "stuck" and self.channel != "sensor":
+            raise ValueError("a stuck fault is a sensor fault (channel = 'sensor')")
+        if self.kind in ("step", "ramp") and self.magnitude == 0.0:
+            raise ValueError("magnitude must be non-zero for a step or ramp fault")
+        return self
+
+
+class ObserverConfig(_Strict):
+    """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
+
+    method: Literal["paper", "decay", "l2"] = "decay"
+    beta: Annotated[float, Field(gt=0, lt=1)] = 0.9
+    relaxation: Literal["none", "tanaka-wang"] = "none"
+    margin: Positive = 1e-4
+    discretisation: Literal["euler", "zoh"] = "euler"
+    premise: Literal["estimate", "measured"] = "estimate"
+    initial_estimate: list[float] | None = None
+
+
+class BoundsConfig(_Strict):
+    """Pass/fail bounds (see ``testbed.metrics`` for the definitions)."""
+
+    settle_time_s: Positive | None = 0.3
+    band_rel: Positive = 0.05
+    band_abs: NonNegative = 0.0
+    check_fault_ends: bool = True
+    transient_s: NonNegative = 1.0
+    fault_error: dict[str, Positive] = {}
+    state_error: dict[StateName, Positive] = {}
+    require_sector: bool = True
+
+    @field_validator("fault_error")
+    @classmethod
+    def _fault_names(cls, v):
+        for name in v:
+            if name not in ("fa", "fs"):
+                raise ValueError(f"unknown fault {name!r} (use 'fa' or 'fs')")
+        return v
+
+
+class Scenario(_Strict):
+    """A whole scenario file."""
+
+    name: str
+    description: str = ""
+    expect: Literal["pass", "fail"] = "pass"
+    expect_reason: str = ""
+    horizon_s: Positive = 80.0
+    seed: int = 0
+    plant: PlantConfig = PlantConfig()
+    sampling: SamplingConfig = SamplingConfig()
+    input: InputConfig = InputConfig()
+    faults: list[FaultConfig] = []
+    observer: ObserverConfig = ObserverConfig()
+    bounds: BoundsConfig = BoundsConfig()
+    path: str = ""
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        T = self.sampling.sample_time_s
+        dt = self.plant.timestep_s
+        ratio = T / dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(
+                f"sampling.sample_time_s ({T}) must be a whole multiple of plant.timestep_s ({dt})"
+            )
+        if self.horizon_s < 10 * T:
+            raise ValueError("horizon_s: shorter than ten samples")
+        for k, f in enumerate(self.faults):
+            if f.start_s >= self.horizon_s:
+                raise ValueError(f"faults[{k}].start_s ({f.start_s}) is past horizon_s")
+            if f.channel == "sensor" and self.sampling.sensor_fault_output is None:
+                raise ValueError(f"faults[{k}]: sensor fault but sampling.sensor_fault_output "
+                                 "is not set")
+        for ch in ("actuator", "sensor"):
+            windows = sorted((f.start_s, f.end_s) for f in self.faults if f.channel == ch)
+            for (a0, a1), (b0, _) in itertools.pairwise(windows):
+                if b0 < a1:
+                    raise ValueError(f"faults: two {ch} episodes overlap ({a0}-{a1} and {b0}-)")
+        if self.input.kind == "pd" and "motor_angle" not in self.sampling.outputs:
+            raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
+        ie = self.observer.initial_estimate
+        n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
+        if ie is not None and len(ie) != n1:
+            raise ValueError(f"observer.initial_estimate: needs {n1} values "
+                             "(z1..z4, fa, fs as configured)")
+        if not all(math.isfinite(a) for a in self.input.amplitudes):
+            raise ValueError("input.amplitudes must be finite")
+        return self
+
+    # ---------------------------------------------------------------- helpers
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps between two observer samples."""
+        return round(self.sampling.sample_time_s / self.plant.timestep_s)
+
+    @property
+    def n_samples(self) -> int:
+        """Observer samples over the horizon."""
+        return int(math.floor(self.horizon_s / self.sampling.sample_time_s + 1e-9))
+
+    def mjcf_path(self) -> Path:
+        """The MJCF file, resolved relative to the scenario file."""
+        base = Path(self.path).parent if self.path else SCENARIO_DIR
+        return (base / self.plant.mjcf).resolve()
+
+    @property
+    def fault_names(self) -> tuple[str, ...]:
+        """Fault channels the observer estimates, actuator first: ``("fa", "fs")``."""
+        names = ["fa"]
+        if self.sampling.sensor_fault_output is not None:
+            names.append("fs")
+        return tuple(names)
+
+
+def _format_error(path: Path, exc: ValidationError) -> str:
+    errors = exc.errors()
+    first = errors[0]
+    loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    msg = first["msg"].removeprefix("Value error, ")
+    more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+    return f"{path}: {loc}: {msg}{more}"
+
+
+def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
+    """A path as given, or a bare name looked up in ``scenarios/`` (``paper`` -> paper.toml)."""
+    if name_or_path is None:
+        return DEFAULT_SCENARIO
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    candidate = SCENARIO_DIR / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if candidate.is_file() and p.parent in (Path("."), Path("scenarios")):
+        return candidate
+    raise ScenarioError(f"{p}: no such scenario file")
+
+
+def load_scenario(name_or_path: str | Path | None = None, **overrides) -> Scenario:
+    """Load and validate a scenario.
+
+    Parameters
+    ----------
+    name_or_path : str or Path, optional
+        A file, or a name in ``scenarios/``; default ``scenarios/paper.toml``.
+    **overrides
+        Top-level sections or fields to replace, e.g. ``observer={"beta": 0.8}`` (merged
+        into the section) or ``horizon_s=10``.
+
+    Raises
+    ------
+    ScenarioError
+        One line: file, field, problem.
+    """
+    path = resolve_scenario_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    if "path" in data:
+        raise ScenarioError(f"{path}: path: reserved key, remove it")
+    data["path"] = str(path)
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_format_error(path, exc)) from None
+    if not scenario.mjcf_path().is_file():
+        raise ScenarioError(f"{path}: plant.mjcf: no such file {scenario.mjcf_path()}")
+    return scenario
+
+
+def list_scenarios() -> list[Path]:
+    """Every scenario file in ``scenarios/``, sorted by name."""
+    return sorted(SCENARIO_DIR.glob("*.toml"))
+
+
+assert set(StateName.__args__) == set(STATE_NAMES)  # one list of state names
