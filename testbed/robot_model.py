@@ -487,7 +487,10 @@ def premise_from_estimate(x1, u=None) -> np.ndarray:
     """Rule weights from the augmented estimate ``X1 = [Z1; f]`` (eq. 17: ``mu_i(wh_k)``).
 
     The premise is the link angle, the second entry of ``X1``; ``u`` does not enter it (it
-    is accepted to match the general premise ``wh = (X1h, u)``).
+    is accepted to match the general premise ``wh = (X1h, u)``).  Unlike
+    :func:`sector_weights`, the weights are projected onto the convex set (``mu_2`` clipped
+    to ``[0, 1]``): an *estimate* may leave the sector during a transient, and the observer
+    (17) needs convex weights (eq. 5).  Inside the sector the two functions agree exactly.
 
     Parameters
     ----------
@@ -497,9 +500,11 @@ def premise_from_estimate(x1, u=None) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 2)
-        ``sector_weights(x1[..., 1])``.
+        ``[1 - mu_2, mu_2]`` with ``mu_2 = clip(sin(x)/x, 0, 1)``, ``x = x1[..., 1]``.
     """
-    return sector_weights(np.asarray(x1, dtype=float)[..., 1])
+    x = np.asarray(x1, dtype=float)[..., 1]
+    mu2 = np.clip(np.sinc(x / np.pi), 0.0, 1.0)
+    return np.stack([1.0 - mu2, mu2], axis=-1)
 
 
 def sector_ok(link_angle) -> bool:

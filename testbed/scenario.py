@@ -81,6 +81,12 @@ class SamplingConfig(_Strict):
     drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
     sensors: dict[StateName, SensorConfig] = {}
 
+    @field_validator("sensor_fault_output", mode="before")
+    @classmethod
+    def _none_string(cls, v):
+        # TOML has no null: "none" means no sensor-fault channel.
+        return None if v == "none" else v
+
     @field_validator("outputs")
     @classmethod
     def _unique(cls, v):

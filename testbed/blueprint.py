@@ -1,0 +1,213 @@
+"""Entity paths and the default Rerun layout of one run.
+
+:mod:`testbed.recording` logs every signal of a :class:`~testbed.record.RunRecord` under
+the paths built here, and :func:`default_blueprint` lays them out so that
+``rerun runs/<scenario>/<scenario>.rrd`` opens ready to read: grouped time-series views
+(faults, errors, weights, residuals, angles, velocities, accelerations, input and
+outputs), the robot in 3D, the run metadata and the fault events.
+
+Both modules use the same path functions, so a renamed signal cannot leave an empty
+view behind.
+"""
+
+from __future__ import annotations
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from testbed.record import RunRecord
+
+__all__ = [
+    "EVENTS_PATH",
+    "META_PATH",
+    "ROBOT_PATH",
+    "SAMPLE_TIMELINE",
+    "SIM_TIMELINE",
+    "default_blueprint",
+    "entity_path",
+    "state_groups",
+]
+
+SIM_TIMELINE = "sim_time"
+"""Duration timeline carrying the simulation time ``t[k]`` in seconds."""
+
+SAMPLE_TIMELINE = "sample"
+"""Sequence timeline carrying the observer sample index ``k``."""
+
+META_PATH = "meta"
+"""Static markdown document with the run's metadata."""
+
+EVENTS_PATH = "events"
+"""Text log of fault onsets and ends."""
+
+ROBOT_PATH = "robot"
+"""Root of the 3D view: ``robot/<body>/<geom>``."""
+
+
+def entity_path(*parts: str) -> str:
+    """Join unescaped path parts into one Rerun entity path.
+
+    Parameters
+    ----------
+    *parts : str
+        Path components, e.g. ``("plant", "state", "motor_angle")``. Each part is escaped
+        with :func:`rerun.escape_entity_path_part`, so a signal name may hold spaces or
+        slashes without splitting the path.
+
+    Returns
+    -------
+    str
+        The entity path, e.g. ``"plant/state/motor_angle"``.
+    """
+    return "/".join(rr.escape_entity_path_part(str(p)) for p in parts)
+
+
+def _state_kind(name: str, unit: str) -> str:
+    """Classify one state as an angle, a velocity, an acceleration or something else."""
+    u = unit.replace(" ", "").lower()
+    if any(tag in u for tag in ("s^2", "s²", "s**2", "/s2")):
+        return "accelerations"
+    if u.endswith("/s"):
+        return "velocities"
+    if u in ("rad", "deg", "m"):
+        return "angles"
+    n = name.lower()
+    if "acc" in n:
+        return "accelerations"
+    if "vel" in n:
+        return "velocities"
+    if "angle" in n or "pos" in n:
+        return "angles"
+    return "other states"
+
+
+def state_groups(record: RunRecord) -> dict[str, list[int]]:
+    """Group the descriptor state columns by physical kind.
+
+    The unit decides first (``rad`` → angle, ``…/s`` → velocity, ``…/s^2`` →
+    acceleration), the name second (``angle``, ``vel``, ``acc``), so the grouping does
+    not depend on a fixed state order.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run; only ``state_names`` and ``state_units`` are read.
+
+    Returns
+    -------
+    dict of str to list of int
+        Keys among ``"angles"``, ``"velocities"``, ``"accelerations"`` and
+        ``"other states"`` (only non-empty groups), values the column indices into
+        ``z_true`` / ``z_est``, in record order.
+    """
+    groups: dict[str, list[int]] = {}
+    units = tuple(record.state_units) + ("",) * len(record.state_names)
+    for i, name in enumerate(record.state_names):
+        groups.setdefault(_state_kind(name, units[i]), []).append(i)
+    order = ("angles", "velocities", "accelerations", "other states")
+    return {k: groups[k] for k in order if k in groups}
+
+
+def _series_view(name: str, contents: list[str]) -> rrb.TimeSeriesView:
+    """One time-series view over explicit entities, time axis linked to the others."""
+    return rrb.TimeSeriesView(
+        origin="/",
+        contents=contents,
+        name=name,
+        axis_x=rrb.TimeAxis(link="LinkToGlobal"),
+        plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
+    )
+
+
+def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
+    """Build the layout stored in the ``.rrd`` of a run.
+
+    Three tabs on the left: *Faults & errors* (injected vs estimated faults, fault
+    estimation errors, rule weights from the true state vs from the estimate, output
+    residuals), *States* (angles, velocities and accelerations, true vs estimate, and
+    the state errors) and *Input & outputs*. On the right: the robot in 3D (when
+    ``has_3d``), the metadata document and the fault event log. The time panel opens
+    on the ``sim_time`` timeline; all time axes are linked.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run whose signals are laid out (names only).
+    has_3d : bool
+        Whether ``robot/`` holds geometry (an MJCF was given to the recorder).
+
+    Returns
+    -------
+    rerun.blueprint.Blueprint
+        The blueprint, ready for ``RecordingStream.send_blueprint``.
+    """
+    fault_tab = [
+        _series_view(
+            "Faults: injected vs estimate",
+            [entity_path("fault", "injected", f) for f in record.fault_names]
+            + [entity_path("observer", "fault", f) for f in record.fault_names],
+        ),
+        _series_view(
+            "Fault estimation error (estimate - true)",
+            [entity_path("error", "fault", f) for f in record.fault_names],
+        ),
+        _series_view(
+            "Rule weights: from true state vs from estimate",
+            [entity_path("weights", "true", "**"), entity_path("weights", "estimate", "**")],
+        ),
+        _series_view(
+            "Output residuals y_est - y",
+            [entity_path("residual", y) for y in record.output_names],
+        ),
+    ]
+
+    state_tab = []
+    for group, idx in state_groups(record).items():
+        names = [record.state_names[i] for i in idx]
+        state_tab.append(
+            _series_view(
+                f"{group.capitalize()}: true vs estimate",
+                [entity_path("plant", "state", s) for s in names]
+                + [entity_path("observer", "state", s) for s in names],
+            )
+        )
+    state_tab.append(
+        _series_view(
+            "State estimation error (estimate - true)",
+            [entity_path("error", "state", s) for s in record.state_names],
+        )
+    )
+
+    io_tab = [
+        _series_view("Input", [entity_path("input", u) for u in record.input_names]),
+        _series_view(
+            "Outputs: measured vs estimate",
+            [entity_path("plant", "output", y) for y in record.output_names]
+            + [entity_path("observer", "output", y) for y in record.output_names],
+        ),
+    ]
+
+    tabs = rrb.Tabs(
+        rrb.Grid(*fault_tab, grid_columns=2, name="Faults & errors"),
+        rrb.Grid(*state_tab, grid_columns=2, name="States"),
+        rrb.Vertical(*io_tab, name="Input & outputs"),
+        active_tab=0,
+    )
+
+    side: list[rrb.View] = []
+    if has_3d:
+        side.append(rrb.Spatial3DView(origin=ROBOT_PATH, name="Robot (MuJoCo)"))
+    side.append(rrb.TextDocumentView(origin=META_PATH, name="Run metadata"))
+    side.append(rrb.TextLogView(origin=EVENTS_PATH, name="Fault events"))
+    row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            tabs,
+            rrb.Vertical(*side, row_shares=row_shares),
+            column_shares=[3.0, 1.0],
+        ),
+        rrb.TimePanel(timeline=SIM_TIMELINE),
+        rrb.SelectionPanel(expanded=False),
+        collapse_panels=False,
+    )

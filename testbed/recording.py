@@ -1,0 +1,572 @@
+"""Write one run to a Rerun ``.rrd`` file, headless (no viewer is spawned).
+
+Everything comes from a :class:`~testbed.record.RunRecord`; the layout is
+:func:`testbed.blueprint.default_blueprint`. Entity paths mirror the signals::
+
+    plant/state/<state>       true descriptor state (MuJoCo)
+    observer/state/<state>    estimate
+    fault/injected/<fault>    injected fault, as the observer should see it
+    observer/fault/<fault>    fault estimate
+    error/state/<state>       estimate - true
+    error/fault/<fault>       estimate - true
+    plant/output/<output>     measured output y (gaps where a sample was dropped)
+    observer/output/<output>  output estimate y_est
+    residual/<output>         y_est - y (gaps where y is NaN)
+    weights/true/rule_<i>     rule weights from the true state
+    weights/estimate/rule_<i> rule weights from the estimate (what the observer uses)
+    input/<input>             applied input u
+    events                    fault onsets and ends (text log)
+    meta                      run metadata (markdown)
+    robot/<body>/<geom>       MuJoCo geometry, body poses per sample
+
+Two timelines: ``sim_time`` (a duration timeline, seconds of simulation) and
+``sample`` (the observer sample index ``k``). Series are sent column-wise with
+``send_columns``; a non-finite value becomes an empty row, which the Rerun time-series
+view draws as a break in the line, not as a point.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+from rerun.error_utils import catch_and_log_exceptions
+
+from testbed.blueprint import (
+    EVENTS_PATH,
+    META_PATH,
+    ROBOT_PATH,
+    SAMPLE_TIMELINE,
+    SIM_TIMELINE,
+    default_blueprint,
+    entity_path,
+)
+from testbed.record import RunRecord
+
+__all__ = ["write_recording"]
+
+# Tableau-10, as 8-bit RGB: one hue per signal within a view.
+_PALETTE: tuple[tuple[int, int, int], ...] = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
+_TRUE_WIDTH = 2.5
+_EST_WIDTH = 1.5
+
+
+def _colour(i: int) -> tuple[int, int, int]:
+    return _PALETTE[i % len(_PALETTE)]
+
+
+def _lighten(rgb: tuple[int, int, int], amount: float = 0.5) -> tuple[int, int, int]:
+    """Mix a colour with white: the estimate's tint of its true signal's hue."""
+    return tuple(int(round(c + (255 - c) * amount)) for c in rgb)  # type: ignore[return-value]
+
+
+def _label(name: str, unit: str | None, tag: str = "") -> str:
+    """Legend label ``"<name> <tag> [<unit>]"``."""
+    text = f"{name} {tag}".strip()
+    return f"{text} [{unit}]" if unit else text
+
+
+def _matrix(record: RunRecord, field: str, names: Sequence[str]) -> np.ndarray:
+    """Return ``record.<field>`` as a float ``(N, len(names))`` array, or raise."""
+    arr = np.asarray(getattr(record, field), dtype=float)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.shape != (record.n_samples, len(names)):
+        raise ValueError(
+            f"RunRecord.{field} has shape {arr.shape}, expected "
+            f"({record.n_samples}, {len(names)}) from t and its {len(names)} names"
+        )
+    return arr
+
+
+def _send_series(
+    rec: rr.RecordingStream,
+    path: str,
+    values: np.ndarray,
+    indexes: list[rr.TimeColumn],
+    *,
+    label: str,
+    colour: tuple[int, int, int],
+    width: float,
+) -> None:
+    """Log one scalar series: its style once as static, its samples as one column.
+
+    Non-finite samples are sent as empty rows: a gap in the plotted line.
+    """
+    rec.log(
+        path,
+        rr.SeriesLines(names=[label], colors=[colour], widths=[width]),
+        static=True,
+        strict=True,
+    )
+    values = np.asarray(values, dtype=float)
+    finite = np.isfinite(values)
+    columns = rr.Scalars.columns(scalars=values[finite])
+    if not finite.all():
+        columns = columns.partition(finite.astype(np.int64))
+    rec.send_columns(path, indexes=indexes, columns=columns, strict=True)
+
+
+def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.TimeColumn]) -> None:
+    """Log every time series of the record (states, faults, outputs, weights, input)."""
+    n_state = len(record.state_names)
+    z_true = _matrix(record, "z_true", record.state_names)
+    z_est = _matrix(record, "z_est", record.state_names)
+    f_true = _matrix(record, "f_true", record.fault_names)
+    f_est = _matrix(record, "f_est", record.fault_names)
+    y = _matrix(record, "y", record.output_names)
+    y_est = _matrix(record, "y_est", record.output_names)
+    u = _matrix(record, "u", record.input_names)
+    mu_true = np.asarray(record.mu_true, dtype=float)
+    mu_est = np.asarray(record.mu_est, dtype=float)
+    if mu_true.shape != mu_est.shape or mu_true.shape[0] != record.n_samples:
+        raise ValueError(
+            f"RunRecord.mu_true {mu_true.shape} and mu_est {mu_est.shape} must both be "
+            f"({record.n_samples}, q)"
+        )
+    state_units = tuple(record.state_units) + (None,) * n_state
+    fault_units = tuple(record.fault_units) + (None,) * len(record.fault_names)
+
+    for i, name in enumerate(record.state_names):
+        unit, hue = state_units[i], _colour(i)
+        _send_series(
+            rec,
+            entity_path("plant", "state", name),
+            z_true[:, i],
+            indexes,
+            label=_label(name, unit, "true"),
+            colour=hue,
+            width=_TRUE_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("observer", "state", name),
+            z_est[:, i],
+            indexes,
+            label=_label(name, unit, "est"),
+            colour=_lighten(hue),
+            width=_EST_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("error", "state", name),
+            z_est[:, i] - z_true[:, i],
+            indexes,
+            label=_label(f"e_{name}", unit),
+            colour=hue,
+            width=_EST_WIDTH,
+        )
+
+    for i, name in enumerate(record.fault_names):
+        unit, hue = fault_units[i], _colour(i)
+        _send_series(
+            rec,
+            entity_path("fault", "injected", name),
+            f_true[:, i],
+            indexes,
+            label=_label(name, unit, "injected"),
+            colour=hue,
+            width=_TRUE_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("observer", "fault", name),
+            f_est[:, i],
+            indexes,
+            label=_label(name, unit, "est"),
+            colour=_lighten(hue),
+            width=_EST_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("error", "fault", name),
+            f_est[:, i] - f_true[:, i],
+            indexes,
+            label=_label(f"e_{name}", unit),
+            colour=hue,
+            width=_EST_WIDTH,
+        )
+
+    for i, name in enumerate(record.output_names):
+        hue = _colour(i)
+        _send_series(
+            rec,
+            entity_path("plant", "output", name),
+            y[:, i],
+            indexes,
+            label=_label(name, None, "measured"),
+            colour=hue,
+            width=_TRUE_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("observer", "output", name),
+            y_est[:, i],
+            indexes,
+            label=_label(name, None, "est"),
+            colour=_lighten(hue),
+            width=_EST_WIDTH,
+        )
+        # NaN in y (a dropped sample) propagates to the residual: logged as a gap.
+        _send_series(
+            rec,
+            entity_path("residual", name),
+            y_est[:, i] - y[:, i],
+            indexes,
+            label=f"r_{name} = {name}_est - {name}",
+            colour=hue,
+            width=_EST_WIDTH,
+        )
+
+    for i in range(mu_true.shape[1]):
+        rule, hue = f"rule_{i + 1}", _colour(i)
+        _send_series(
+            rec,
+            entity_path("weights", "true", rule),
+            mu_true[:, i],
+            indexes,
+            label=f"mu_{i + 1}(true state)",
+            colour=hue,
+            width=_TRUE_WIDTH,
+        )
+        _send_series(
+            rec,
+            entity_path("weights", "estimate", rule),
+            mu_est[:, i],
+            indexes,
+            label=f"mu_{i + 1}(estimate)",
+            colour=_lighten(hue),
+            width=_EST_WIDTH,
+        )
+
+    for i, name in enumerate(record.input_names):
+        _send_series(
+            rec,
+            entity_path("input", name),
+            u[:, i],
+            indexes,
+            label=_label(name, "V"),
+            colour=_colour(i),
+            width=_TRUE_WIDTH,
+        )
+
+
+def _nanoseconds(seconds: np.ndarray) -> np.ndarray:
+    """Seconds to ``timedelta64[ns]``, rounded to the nearest nanosecond.
+
+    ``rr.TimeColumn(duration=<float array>)`` truncates ``seconds * 1e9``, so
+    ``343 * 0.012`` would land one nanosecond early; rounding here keeps ``sim_time``
+    equal to ``record.t`` to the nanosecond.
+    """
+    return (
+        np.round(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    )
+
+
+def _log_events(rec: rr.RecordingStream, record: RunRecord) -> None:
+    """One text-log row at each fault onset (WARN) and end (INFO), on both timelines."""
+    rows: list[tuple[float, str, str]] = []
+    for w in record.windows:
+        rows.append(
+            (
+                float(w.onset_s),
+                f"{w.name}: {w.kind} fault onset, magnitude {w.magnitude:g}, "
+                f"window [{w.onset_s:g}, {w.end_s:g}] s",
+                "WARN",
+            )
+        )
+        rows.append((float(w.end_s), f"{w.name}: {w.kind} fault end", "INFO"))
+    if not rows:
+        return
+    rows.sort(key=lambda r: r[0])
+    times = np.array([r[0] for r in rows])
+    samples = np.searchsorted(np.asarray(record.t, dtype=float), times - 1e-12)
+    rec.send_columns(
+        EVENTS_PATH,
+        indexes=[
+            rr.TimeColumn(SIM_TIMELINE, duration=_nanoseconds(times)),
+            rr.TimeColumn(SAMPLE_TIMELINE, sequence=samples.astype(np.int64)),
+        ],
+        columns=rr.TextLog.columns(text=[r[1] for r in rows], level=[r[2] for r in rows]),
+        strict=True,
+    )
+
+
+def _fmt_meta(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, (dict, list, tuple)):
+        return "`" + json.dumps(value) + "`"
+    return str(value)
+
+
+def _meta_markdown(record: RunRecord) -> str:
+    """Markdown summary of ``record.meta``, the labels and the fault windows."""
+    meta = dict(record.meta)
+    title = meta.get("scenario") or meta.get("scenario_name") or "run"
+    lines = [f"# {title}", ""]
+    big = {k: v for k, v in meta.items() if isinstance(v, (dict, list)) and len(json.dumps(v)) > 80}
+    lines += ["| key | value |", "| --- | --- |"]
+    for key, value in meta.items():
+        if key not in big:
+            lines.append(f"| {key} | {_fmt_meta(value).replace('|', '/')} |")
+    lines += [
+        f"| samples | {record.n_samples} |",
+        f"| states | {', '.join(record.state_names)} |",
+        f"| faults | {', '.join(record.fault_names)} |",
+        f"| outputs | {', '.join(record.output_names)} |",
+        "",
+    ]
+    if record.windows:
+        lines += [
+            "## Fault windows",
+            "",
+            "| fault | kind | onset [s] | end [s] | magnitude |",
+            "| --- | --- | --- | --- | --- |",
+        ]
+        lines += [
+            f"| {w.name} | {w.kind} | {w.onset_s:g} | {w.end_s:g} | {w.magnitude:g} |"
+            for w in record.windows
+        ]
+        lines.append("")
+    for key, value in big.items():
+        lines += [f"## {key}", "", "```json", json.dumps(value, indent=1), "```", ""]
+    return "\n".join(lines)
+
+
+def _log_meta(rec: rr.RecordingStream, record: RunRecord) -> None:
+    """Metadata as a static markdown document and as recording properties."""
+    rec.log(
+        META_PATH,
+        rr.TextDocument(_meta_markdown(record), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+        strict=True,
+    )
+    meta = dict(record.meta)
+    name_parts = [
+        str(meta[k]) for k in ("scenario", "method", "synthesis_method") if meta.get(k) is not None
+    ]
+    if name_parts:
+        rec.send_recording_name(" / ".join(name_parts))
+    props: dict[str, object] = {}
+    for key, value in meta.items():
+        if value is None:
+            continue
+        if isinstance(value, (bool, int, float, str)):
+            props[str(key)] = value
+        else:
+            props[str(key)] = json.dumps(value)
+    props["n_samples"] = record.n_samples
+    props["fault_windows"] = json.dumps([w.__dict__ for w in record.windows])
+    rec.send_property("run", rr.AnyValues(**props))
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternions (w, x, y, z) to Rerun's (x, y, z, w)."""
+    return np.asarray(quat_wxyz, dtype=float)[..., [1, 2, 3, 0]]
+
+
+def _geom_shape(model, g: int, colour: list[int]) -> object | None:
+    """The Rerun archetype drawing MuJoCo geom ``g`` in its own frame, or None if unsupported."""
+    import mujoco
+
+    gtype = int(model.geom_type[g])
+    size = np.asarray(model.geom_size[g], dtype=float)
+    solid = rr.components.FillMode.Solid
+    kinds = mujoco.mjtGeom
+    if gtype == kinds.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(radii=[size[0]], colors=[colour], fill_mode=solid)
+    if gtype == kinds.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size[:3]], colors=[colour], fill_mode=solid)
+    if gtype == kinds.mjGEOM_CAPSULE:
+        # MuJoCo: centred on the geom frame, half-length size[1]; Rerun: from 0 to +length.
+        return rr.Capsules3D(
+            lengths=[2.0 * size[1]],
+            radii=[size[0]],
+            translations=[[0.0, 0.0, -size[1]]],
+            colors=[colour],
+            fill_mode=solid,
+        )
+    if gtype == kinds.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(
+            lengths=[2.0 * size[1]], radii=[size[0]], colors=[colour], fill_mode=solid
+        )
+    if gtype == kinds.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size[:3]], colors=[colour], fill_mode=solid)
+    if gtype == kinds.mjGEOM_PLANE and size[0] > 0 and size[1] > 0:
+        return rr.Boxes3D(half_sizes=[[size[0], size[1], 0.0]], colors=[colour], fill_mode=solid)
+    if gtype == kinds.mjGEOM_MESH:
+        mesh = int(model.geom_dataid[g])
+        v0, nv = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+        f0, nf = int(model.mesh_faceadr[mesh]), int(model.mesh_facenum[mesh])
+        return rr.Mesh3D(
+            vertex_positions=model.mesh_vert[v0 : v0 + nv],
+            triangle_indices=model.mesh_face[f0 : f0 + nf],
+            albedo_factor=colour,
+        )
+    return None
+
+
+def _geom_colour(model, g: int) -> list[int]:
+    rgba = np.asarray(model.geom_rgba[g], dtype=float)
+    mat = int(model.geom_matid[g])
+    if mat >= 0:
+        rgba = np.asarray(model.mat_rgba[mat], dtype=float)
+    return [int(round(255 * float(np.clip(c, 0.0, 1.0)))) for c in rgba]
+
+
+def _log_robot(
+    rec: rr.RecordingStream,
+    record: RunRecord,
+    mjcf_path: Path,
+    indexes: list[rr.TimeColumn],
+) -> None:
+    """Static geometry of every body's geoms and the per-sample body poses.
+
+    Poses come from ``mujoco.mj_kinematics`` at each ``record.qpos[k]``; nothing about
+    the model (joint names, number of bodies) is assumed.
+    """
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+    data = mujoco.MjData(model)
+    qpos = np.asarray(record.qpos, dtype=float)
+    if qpos.ndim != 2 or qpos.shape != (record.n_samples, model.nq):
+        raise ValueError(
+            f"RunRecord.qpos has shape {qpos.shape}, but {mjcf_path} has nq = {model.nq} "
+            f"and the record {record.n_samples} samples"
+        )
+
+    def name(obj: int, idx: int, fallback: str) -> str:
+        return mujoco.mj_id2name(model, obj, idx) or fallback
+
+    body_names = [
+        "world" if b == 0 else name(mujoco.mjtObj.mjOBJ_BODY, b, f"body_{b}")
+        for b in range(model.nbody)
+    ]
+    rec.log(ROBOT_PATH, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
+
+    bodies_with_geoms: set[int] = set()
+    for g in range(model.ngeom):
+        shape = _geom_shape(model, g, _geom_colour(model, g))
+        if shape is None:
+            continue
+        b = int(model.geom_bodyid[g])
+        bodies_with_geoms.add(b)
+        gname = name(mujoco.mjtObj.mjOBJ_GEOM, g, f"geom_{g}")
+        path = entity_path(ROBOT_PATH, body_names[b], gname)
+        rec.log(
+            path,
+            rr.Transform3D(translation=model.geom_pos[g], quaternion=_xyzw(model.geom_quat[g])),
+            shape,
+            static=True,
+            strict=True,
+        )
+
+    moving = sorted(b for b in bodies_with_geoms if b != 0)
+    if not moving:
+        return
+    xpos = np.empty((record.n_samples, model.nbody, 3))
+    xquat = np.empty((record.n_samples, model.nbody, 4))
+    for k in range(record.n_samples):
+        data.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(model, data)
+        xpos[k] = data.xpos
+        xquat[k] = data.xquat
+    for b in moving:
+        rec.send_columns(
+            entity_path(ROBOT_PATH, body_names[b]),
+            indexes=indexes,
+            columns=rr.Transform3D.columns(translation=xpos[:, b], quaternion=_xyzw(xquat[:, b])),
+            strict=True,
+        )
+
+
+def write_recording(
+    record: RunRecord,
+    path: str | Path,
+    *,
+    mjcf_path: str | Path | None = None,
+    application_id: str = "ts_observer_testbed",
+) -> Path:
+    """Write a run to a Rerun ``.rrd`` file with its default blueprint.
+
+    A dedicated :class:`rerun.RecordingStream` (fresh recording id, never made the
+    global or thread default) streams to a temporary file that replaces ``path`` only
+    once everything was written, so a failure leaves no half-written recording. No
+    viewer is spawned; open the result with ``rerun <path>``.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run to log.
+    path : str or Path
+        Output ``.rrd`` file; parent directories are created.
+    mjcf_path : str or Path, optional
+        MJCF model of the plant. When given, its geoms are logged under
+        ``robot/<body>/<geom>`` and the body poses at every sample, computed from
+        ``record.qpos`` with ``mujoco.mj_kinematics``; the blueprint then shows a 3D view.
+    application_id : str, optional
+        Rerun application id, which also keys the viewer's stored blueprint.
+
+    Returns
+    -------
+    Path
+        The written file.
+
+    Raises
+    ------
+    ValueError
+        If the record's arrays disagree with its labels or with the MJCF's ``nq``, or if
+        the record is empty.
+    """
+    path = Path(path)
+    if record.n_samples == 0:
+        raise ValueError("RunRecord has no samples: nothing to record")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    t = np.asarray(record.t, dtype=float)
+    indexes = [
+        rr.TimeColumn(SIM_TIMELINE, duration=_nanoseconds(t)),
+        rr.TimeColumn(SAMPLE_TIMELINE, sequence=np.arange(record.n_samples, dtype=np.int64)),
+    ]
+
+    rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+    try:
+        # Strict: a malformed call raises here instead of becoming a warning in the file.
+        with catch_and_log_exceptions(strict=True):
+            rec.save(tmp)
+            rec.send_blueprint(
+                default_blueprint(record, has_3d=mjcf_path is not None),
+                make_active=True,
+                make_default=True,
+            )
+            _log_meta(rec, record)
+            _log_signals(rec, record, indexes)
+            _log_events(rec, record)
+            if mjcf_path is not None:
+                _log_robot(rec, record, Path(mjcf_path), indexes)
+            rec.flush()
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+    rec.disconnect()
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,241 @@
+"""Synthetic runs for the recording and report tests (no MuJoCo simulation, no solver).
+
+:func:`make_record` builds a :class:`~testbed.record.RunRecord` shaped like the robot's
+(6 descriptor states, actuator and sensor faults, 3 outputs with dropped samples, 2
+rules); :func:`make_summary` a ``summary.json`` dict following the runner's schema;
+:data:`TWO_HINGE_MJCF` a tiny model whose ``nq`` matches the record's ``qpos``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from testbed.record import FaultWindow, RunRecord
+
+__all__ = [
+    "TWO_HINGE_MJCF",
+    "make_record",
+    "make_summary",
+    "slim",
+    "write_mjcf",
+    "write_run_dir",
+]
+
+TWO_HINGE_MJCF = """
+<mujoco model="two_hinge">
+  <worldbody>
+    <body name="motor" pos="0 0 0.1">
+      <joint name="motor_hinge" type="hinge" axis="0 0 1"/>
+      <geom name="rotor" type="cylinder" size="0.03 0.02" rgba="0.2 0.4 0.8 1" mass="0.3"/>
+      <body name="link" pos="0 0 0.05">
+        <joint name="link_hinge" type="hinge" axis="0 0 1"/>
+        <geom name="arm" type="capsule" fromto="0 0 0 0.155 0 0" size="0.01"
+              rgba="0.8 0.3 0.2 1" mass="0.21"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+T = 0.012
+
+
+def write_mjcf(directory: Path) -> Path:
+    """Write :data:`TWO_HINGE_MJCF` to ``directory/two_hinge.xml`` and return the path."""
+    path = Path(directory) / "two_hinge.xml"
+    path.write_text(TWO_HINGE_MJCF)
+    return path
+
+
+def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -> RunRecord:
+    """A plausible synthetic run: smooth states, step faults, estimates that converge.
+
+    Parameters
+    ----------
+    n_samples : int
+        Number of samples (``T = 0.012`` s apart).
+    seed : int
+        Seed of the measurement noise and of the dropped-sample positions.
+    method : str
+        Written into ``meta["method"]``.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_samples) * T
+    horizon = t[-1]
+    u = (0.5 * np.sin(5.0 * t) + 0.2 * np.sin(13.0 * t))[:, None]
+    thm = 0.3 * np.sin(2.0 * t)
+    thl = 0.25 * np.sin(2.0 * t - 0.3)
+    z_true = np.column_stack(
+        [
+            thm,
+            thl,
+            0.6 * np.cos(2.0 * t),
+            0.5 * np.cos(2.0 * t - 0.3),
+            -1.2 * np.sin(2.0 * t),
+            -1.0 * np.sin(2.0 * t - 0.3),
+        ]
+    )
+    decay = np.exp(-t / 0.08)[:, None]
+    z_est = z_true + 0.05 * decay * np.ones((1, 6)) + 1e-3 * rng.standard_normal(z_true.shape)
+
+    windows = [
+        FaultWindow("fa", "step", 0.25 * horizon, 0.6 * horizon, 0.3),
+        FaultWindow("fs", "step", 0.45 * horizon, 0.8 * horizon, 0.1),
+    ]
+    f_true = np.zeros((n_samples, 2))
+    f_est = np.zeros((n_samples, 2))
+    for j, w in enumerate(windows):
+        active = (t >= w.onset_s) & (t < w.end_s)
+        f_true[active, j] = w.magnitude
+        # First-order catch-up of the estimate after each edge (time constant 0.07 s).
+        est = np.zeros(n_samples)
+        for k in range(1, n_samples):
+            est[k] = est[k - 1] + (T / 0.07) * (f_true[k, j] - est[k - 1])
+        f_est[:, j] = est + 2e-3 * rng.standard_normal(n_samples)
+
+    y = z_true[:, :3] + 1e-3 * rng.standard_normal((n_samples, 3))
+    y[:, 1] += f_true[:, 1]
+    y_est = z_est[:, :3].copy()
+    y_est[:, 1] += f_est[:, 1]
+    drops = rng.choice(n_samples, size=max(3, n_samples // 50), replace=False)
+    y[drops, rng.integers(0, 3, size=drops.size)] = np.nan
+
+    def weights(theta: np.ndarray) -> np.ndarray:
+        mu2 = np.sinc(theta / np.pi)  # sin(x)/x, 1 at x = 0
+        return np.column_stack([1.0 - mu2, mu2])
+
+    return RunRecord(
+        t=t,
+        u=u,
+        z_true=z_true,
+        z_est=z_est,
+        f_true=f_true,
+        f_est=f_est,
+        y=y,
+        y_est=y_est,
+        mu_true=weights(thl),
+        mu_est=weights(z_est[:, 1]),
+        qpos=np.column_stack([thm, thl - thm]),
+        state_names=(
+            "motor_angle",
+            "link_angle",
+            "motor_velocity",
+            "link_velocity",
+            "motor_acceleration",
+            "link_acceleration",
+        ),
+        state_units=("rad", "rad", "rad/s", "rad/s", "rad/s^2", "rad/s^2"),
+        fault_names=("fa", "fs"),
+        fault_units=("V", "rad"),
+        output_names=("motor_angle", "link_angle", "motor_velocity"),
+        input_names=("u",),
+        windows=windows,
+        meta={
+            "scenario": "synthetic",
+            "scenario_file": "scenarios/synthetic.toml",
+            "method": method,
+            "beta": 0.9,
+            "gains": {"W_1": [[0.1, 0.2], [0.3, 0.4]], "W_2": [[0.5, 0.6], [0.7, 0.8]]},
+            "pass": True,
+            "seed": seed,
+        },
+    )
+
+
+def slim(record: RunRecord) -> RunRecord:
+    """The same run cut to one state and one fault: few figures, for fast report tests."""
+    return dataclasses.replace(
+        record,
+        z_true=record.z_true[:, :1],
+        z_est=record.z_est[:, :1],
+        f_true=record.f_true[:, :1],
+        f_est=record.f_est[:, :1],
+        state_names=record.state_names[:1],
+        state_units=record.state_units[:1],
+        fault_names=record.fault_names[:1],
+        fault_units=record.fault_units[:1],
+        windows=[w for w in record.windows if w.name == record.fault_names[0]],
+    )
+
+
+def make_summary(record: RunRecord, *, method: str = "decay", beta: float = 0.9) -> dict:
+    """A ``summary.json`` dict for ``record`` in the runner's schema (values invented)."""
+    faults = []
+    for w in record.windows:
+        faults.append(
+            {
+                "name": w.name,
+                "onset_s": w.onset_s,
+                "magnitude": w.magnitude,
+                "settle_time_s": 0.21,
+                "settle_bound_s": 0.6,
+                "pass": True,
+            }
+        )
+        faults.append(
+            {
+                "name": w.name,
+                "onset_s": w.end_s,
+                "magnitude": -w.magnitude,
+                "settle_time_s": 0.24,
+                "settle_bound_s": 0.6,
+                "pass": True,
+            }
+        )
+    signals = {
+        name: {
+            "rmse": 1e-3 * (i + 1),
+            "max_abs_error_after_settling": 3e-3 * (i + 1),
+            "bound": 0.05,
+            "pass": True,
+        }
+        for i, name in enumerate(record.state_names + record.fault_names)
+    }
+    return {
+        "scenario": record.meta.get("scenario", "synthetic"),
+        "scenario_file": record.meta.get("scenario_file", "scenarios/synthetic.toml"),
+        "pass": True,
+        "synthesis": {
+            "method": method,
+            "beta": beta,
+            "feasible": True,
+            "status": "optimal",
+            "reason": None,
+            "achieved_decay": beta - 0.01,
+            "max_block_eigenvalue": -1.2e-6,
+            "condition_number": 4.1e4,
+            "solve_time_s": 0.8,
+            "solver": "CLARABEL",
+            "gains": {"W_1": [[0.1], [0.2]], "W_2": [[0.3], [0.4]]},
+        },
+        "paper_theorem": {
+            "method": "paper31",
+            "beta": 0.5,
+            "feasible": False,
+            "status": "infeasible",
+            "reason": "diagonal block of u_k is positive semidefinite",
+            "achieved_decay": None,
+            "max_block_eigenvalue": 0.26,
+            "condition_number": None,
+            "solve_time_s": 0.3,
+            "solver": "CLARABEL",
+            "gains": None,
+        },
+        "faults": faults,
+        "signals": signals,
+        "sector_ok": True,
+        "timing": {"wall_s": 3.2, "simulate_s": 1.1, "synthesis_s": 0.8},
+    }
+
+
+def write_run_dir(directory: Path, record: RunRecord, summary: dict) -> Path:
+    """Write ``record.npz`` and ``summary.json`` into ``directory`` (created)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    record.save_npz(directory / "record.npz")
+    (directory / "summary.json").write_text(json.dumps(summary, indent=2))
+    return directory

@@ -1,0 +1,147 @@
+"""testbed.report writes report.md, its PNG figures and the claims table from run directories."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from conftest_helpers import make_record, make_summary, slim, write_run_dir
+
+from testbed.report import write_report
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+N_SAMPLES = 300
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict:
+    root = tmp_path_factory.mktemp("runs")
+    decay = make_record(N_SAMPLES, seed=1, method="decay")
+    # The second run cut to one state and one fault: fewer figures to draw.
+    l2 = slim(make_record(N_SAMPLES, seed=2, method="l2"))
+    l2_summary = make_summary(l2, method="l2", beta=0.8)
+    # Values a real run may lack: a fault that never settled, a missing condition number.
+    l2_summary["faults"][1]["settle_time_s"] = None
+    l2_summary["faults"][1]["pass"] = False
+    l2_summary["synthesis"]["condition_number"] = None
+    l2_summary["pass"] = False
+    dirs = [
+        write_run_dir(root / "paper_decay", decay, make_summary(decay, method="decay")),
+        write_run_dir(root / "paper_l2", l2, l2_summary),
+    ]
+    report = write_report(dirs)
+    return {"dirs": dirs, "report": report, "records": [decay, l2]}
+
+
+def _figure_links(text: str) -> list[str]:
+    return re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
+
+
+def test_report_in_first_run_dir(runs):
+    assert runs["report"] == runs["dirs"][0] / "report.md"
+    assert runs["report"].is_file()
+
+
+def test_every_figure_is_linked_and_a_png(runs):
+    out = runs["report"].parent
+    text = runs["report"].read_text()
+    on_disk = sorted(p.name for p in out.glob("*.png"))
+    linked = _figure_links(text)
+    assert sorted(set(linked)) == on_disk
+    # Run 1: 2 faults + 6 states + 4 fault changes; run 2 (slim): 1 + 1 + 2; main.png.
+    assert len(on_disk) == (2 + 6 + 4) + (1 + 1 + 2) + 1
+    assert "main.png" in on_disk
+    for name in on_disk:
+        data = (out / name).read_bytes()
+        assert data[:8] == PNG_SIGNATURE, name
+        assert len(data) > 5_000, f"{name} looks empty"
+
+
+def test_paper_figure_analogues_present(runs):
+    text = runs["report"].read_text()
+    for k in range(1, 9):
+        assert f"Fig. {k} analogue" in text
+    assert "actuator fault fa" in text and "sensor fault fs" in text
+
+
+def _claims(text: str) -> list[list[str]]:
+    section = text.split("## Claims of the paper", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        if line.startswith("| ") and not line.startswith("| #"):
+            rows.append([c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]])
+    return rows
+
+
+def test_claims_table(runs):
+    rows = _claims(runs["report"].read_text())
+    by_claim = {}
+    for row in rows:
+        by_claim.setdefault(row[0], []).append(row)
+    # (1) once: both runs report the same infeasible Theorem (31).
+    (theorem,) = by_claim["1"]
+    assert "feasible: no" in theorem[3] and "positive semidefinite" in theorem[3]
+    assert "not reproduced" in theorem[4]
+    # (2) one row per run / method.
+    assert len(by_claim["2"]) == 2
+    assert "decay" in by_claim["2"][0][2] and "0.24 s" in by_claim["2"][0][3]
+    assert by_claim["2"][0][4] == "consistent"
+    assert "never settled" in by_claim["2"][1][3]
+    # (3) one row per run, with the record's weight mismatch.
+    assert len(by_claim["3"]) == 2
+    for row, record in zip(by_claim["3"], runs["records"], strict=True):
+        mismatch = np.max(np.abs(record.mu_true - record.mu_est))
+        assert f"= {mismatch:.3g}" in row[3]
+    assert by_claim["3"][0][4] == "holds in this run"
+    assert "not reproduced" in by_claim["3"][1][4]
+
+
+def test_tables_and_missing_values(runs):
+    text = runs["report"].read_text()
+    assert "### Fault onsets and settling" in text and "### Signal metrics" in text
+    assert "| fa | " in text and "`motor_angle`" in text
+    l2 = text.split("## Run `paper_l2`", 1)[1]
+    assert "| condition number of P | n/a |" in l2
+    assert "| n/a |" in l2.split("### Fault onsets and settling", 1)[1]
+
+
+def test_out_dir_created_and_labels_unique(tmp_path):
+    record = slim(make_record(60))
+    summary = make_summary(record)
+    summary["faults"] = summary["faults"][:1]
+    a = write_run_dir(tmp_path / "a" / "run", record, summary)
+    b = write_run_dir(tmp_path / "b" / "run", record, summary)
+    out = tmp_path / "out"
+    report = write_report([a, b], out_dir=out)
+    assert report == out / "report.md"
+    text = report.read_text()
+    assert "## Run `run`" in text and "## Run `run_2`" in text
+    links = _figure_links(text)
+    assert "main.png" in links and "run_fig1_fa.png" in links and "run_2_fig1_fa.png" in links
+    assert all((out / name).is_file() for name in links)
+
+
+@pytest.mark.parametrize("missing", ["summary.json", "record.npz"])
+def test_missing_file_is_a_value_error_naming_dir(tmp_path, missing):
+    record = make_record(40)
+    run = write_run_dir(tmp_path / "broken_run", record, make_summary(record))
+    (run / missing).unlink()
+    with pytest.raises(ValueError, match=re.escape(str(run)) + ".*" + re.escape(missing)):
+        write_report([run])
+
+
+def test_no_run_dirs_is_a_value_error():
+    with pytest.raises(ValueError, match="at least one"):
+        write_report([])
+
+
+def test_report_survives_sparse_summary(tmp_path):
+    run = write_run_dir(tmp_path / "sparse", slim(make_record(40)), {"scenario": "bare"})
+    text = write_report([run]).read_text()
+    assert "No fault onsets in this run." in text
+    assert "No signal metrics in summary.json." in text
+    claims = _claims(text)
+    assert [row[0] for row in claims] == ["1", "2", "3"]
+    assert all(row[4] == "n/a" for row in claims)
+    assert (run / "main.png").is_file()
