@@ -20,6 +20,7 @@ __all__ = [
     "RuleCheck",
     "check_assumptions",
     "check_augmented_detectability",
+    "check_blending_exact",
     "check_detectability",
     "check_impulse_observability",
     "check_regularity",
@@ -174,12 +175,41 @@ def check_augmented_detectability(
     return out
 
 
+def check_blending_exact(model: DescriptorTSModel, *, rtol: float = 1e-12) -> list[RuleCheck]:
+    """Whether the reduced fuzzy model (13) is exact for the descriptor model (1).
+
+    Eq. (13) blends the per-rule eliminations, ``Z2 = sum_i mu_i M_i Z1`` with
+    ``M_i = -A22_i^-1 A21_i``, whereas the algebraic rows of (1) blend first:
+    ``Z2 = -(sum mu A22)^-1 (sum mu A21) Z1``.  The two agree for all weights when
+    ``A12``, ``A22`` and ``C2`` are the same in every rule (as for the robot:
+    ``A22 = -T I``, ``C2 = 0``); otherwise (13) is only an approximation of (1) between
+    the vertices.  One check per rule, comparing it with rule 1.
+    """
+    r = model.r
+    out = []
+    for i in range(model.q):
+        parts = {
+            "A12": (model.A[i, :r, r:], model.A[0, :r, r:]),
+            "A22": (model.A[i, r:, r:], model.A[0, r:, r:]),
+            "C2": (model.C[i, :, r:], model.C[0, :, r:]),
+        }
+        differ = [name for name, (a, b) in parts.items()
+                  if not np.allclose(a, b, rtol=rtol, atol=rtol * max(1.0, np.abs(b).max()))]
+        ok = not differ
+        detail = ("A12, A22, C2 common to all rules: eq. (13) is exact" if ok else
+                  f"{', '.join(differ)} differ from rule 1: eq. (13) blends the per-rule "
+                  "eliminations and only approximates eq. (1) between the vertices")
+        out.append(RuleCheck(i + 1, "exact blending of the reduced model (13)", ok, detail))
+    return out
+
+
 def check_assumptions(model: DescriptorTSModel) -> AssumptionReport:
-    """All of Assumption 1 plus augmented detectability, for every rule."""
+    """All of Assumption 1, augmented detectability and exact blending, for every rule."""
     checks = (
         check_regularity(model)
         + check_impulse_observability(model)
         + check_detectability(model)
         + check_augmented_detectability(augmented_model(model))
+        + check_blending_exact(model)
     )
     return AssumptionReport(tuple(checks))

@@ -87,7 +87,8 @@ class FuzzyObserver:
         mu = np.asarray(mu, dtype=float)
         if mu.shape != (self.aug.q,):
             raise DimensionError(f"weights: expected shape ({self.aug.q},), got {mu.shape}")
-        if abs(mu.sum() - 1.0) > _WEIGHT_TOL or mu.min() < -_WEIGHT_TOL:
+        if (not np.all(np.isfinite(mu)) or abs(mu.sum() - 1.0) > _WEIGHT_TOL
+                or mu.min() < -_WEIGHT_TOL):
             raise ValueError(f"weights: must be convex (eq. 5), got {mu}")
         return mu
 

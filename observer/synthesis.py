@@ -30,6 +30,7 @@ cone per block).  The same function evaluated at the solution is the verificatio
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -414,10 +415,19 @@ def _detectability_findings(aug: AugmentedModel, beta: float) -> list[str]:
 
 
 # ------------------------------------------------------------------------------- solve
-def _solve(problem, solver: str):
+def _solve(problem, solver: str) -> bool:
+    """Solve with ``solver``; False when it raised SolverError."""
+    kwargs = {"canon_backend": "SCIPY"}
+    with warnings.catch_warnings():
+        # cvxpy warns "Solution may be inaccurate"; the status is reported and every
+        # returned point is verified here, so the warning adds nothing.
+        warnings.simplefilter("ignore", UserWarning)
+        return _solve_inner(problem, solver, kwargs)
+
+
+def _solve_inner(problem, solver: str, kwargs: dict) -> bool:
     import cvxpy as cp
 
-    kwargs = {"canon_backend": "SCIPY"}
     try:
         if solver == "CLARABEL":
             problem.solve(solver=cp.CLARABEL, **kwargs)

@@ -197,7 +197,9 @@ def _cmd_report(args) -> int:
     for r in runs:
         if not r.is_dir():
             raise BadInput(f"report: {r}: no such run directory")
-    path = write_report(runs, args.out)
+    out = args.out if args.out is not None else (Path("runs") / "report")
+    out.mkdir(parents=True, exist_ok=True)
+    path = write_report(runs, out)
     print(path)
     return EXIT_OK
 

@@ -420,6 +420,20 @@ def _main_figure(runs: list[_Run], path: Path) -> None:
             )
             bottom.plot(rec.t, rec.f_est[:, jj] - rec.f_true[:, jj], color=colour, lw=1.0)
         ylabel = f"{name} [{unit}]" if unit else name
+        clipped = ""
+        if first.fault_names:
+            # Transient peaks right after an onset can be 20x the step; clip the axes to
+            # the fault's scale so the settled behaviour is readable, and say so.
+            scale = float(np.nanmax(np.abs(first.f_true[:, j]))) or 1.0
+            estimates = [run.record.f_est[:, run.record.fault_names.index(name)]
+                         for run in runs if name in run.record.fault_names]
+            peak = max(float(np.nanmax(np.abs(e))) for e in estimates) if estimates else 0.0
+            if np.isfinite(peak) and peak > 2.0 * scale:
+                top.set_ylim(-1.0 * scale, 2.0 * scale)
+                bottom.set_ylim(-0.5 * scale, 0.5 * scale)
+                clipped = f"axes clipped: transient peaks reach {peak:.3g} {unit}"
+                top.text(0.01, 0.97, clipped, transform=top.transAxes, fontsize=8,
+                         va="top", color="0.3")
         top.set(title=f"{kind.capitalize()} fault {name}: injected vs estimated", ylabel=ylabel)
         bottom.set(
             title=f"{kind.capitalize()} fault estimation error (estimate - injected)",

@@ -74,9 +74,24 @@ def test_nan_entries_rejected():
 def test_assumption_checks_report_per_rule():
     model = random_model(3)
     report = check_assumptions(model)
-    assert report.ok, [str(c) for c in report.failures]
     conditions = {c.condition for c in report.checks}
-    assert len(conditions) == 4 and len(report.checks) == 4 * model.q
+    assert len(conditions) == 5 and len(report.checks) == 5 * model.q
+    # random_model draws A12, A22, C2 per rule: only the blending check may fail, and
+    # only for rules other than the reference rule 1.
+    assert {c.condition for c in report.failures} == {"exact blending of the reduced model (13)"}
+    assert [c.rule for c in report.failures] == [2]
+
+
+def test_blending_exact_when_algebraic_part_is_shared():
+    base = random_model(3)
+    A = base.A.copy()
+    A[1, :, 3:] = A[0, :, 3:]  # share A12 and A22
+    A[1, 3:, :3] = A[0, 3:, :3] + 0.1  # A21 may differ
+    C = base.C.copy()
+    C[1, :, 3:] = C[0, :, 3:]
+    model = DescriptorTSModel.from_matrices(base.E, A, base.B, C, Fa=base.Fa, Fs=base.Fs)
+    report = check_assumptions(model)
+    assert report.ok, [str(c) for c in report.failures]
 
 
 def test_undetectable_rule_is_named():
