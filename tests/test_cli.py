@@ -1,0 +1,91 @@
+"""The command line: exit codes, outputs, and bad input (one line, exit 2, nothing written)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from testbed.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+MJCF = REPO / "mjcf" / "flexible_joint_robot.xml"
+
+
+def short_scenario(tmp_path: Path, extra: str = "", name: str = "short") -> Path:
+    """A 6 s scenario with one actuator step (fast enough for the test suite)."""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        f'name = "{name}"\nhorizon_s = 6.0\n[plant]\nmjcf = "{MJCF}"\n'
+        '[[faults]]\nchannel = "actuator"\nstart_s = 2.0\nend_s = 4.0\nmagnitude = 0.3\n'
+        + extra
+    )
+    return path
+
+
+def test_run_writes_summary_record_and_recording(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["run", str(short_scenario(tmp_path)), "--out", str(out), "--quiet"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("scenario", "pass", "synthesis", "faults", "signals", "sector_ok", "timing"):
+        assert key in summary
+    assert set(summary["timing"]) >= {"wall_s", "simulate_s", "synthesis_s"}
+    onset = [f for f in summary["faults"] if f["event"] == "onset"]
+    assert [(f["name"], f["onset_s"], f["magnitude"]) for f in onset] == [("fa", 2.0, 0.3)]
+    assert onset[0]["settle_time_s"] <= 0.3
+    assert summary["paper_theorem"]["feasible"] is False
+    assert (out / "short.rrd").stat().st_size > 0 and (out / "record.npz").is_file()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")], "temp dir left"
+
+
+def test_run_exit_1_when_a_bound_fails(tmp_path):
+    path = short_scenario(tmp_path, "[bounds]\nsettle_time_s = 0.01\n")
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-rrd"]) == 1
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["pass"] is False
+    assert any(not f["pass"] for f in summary["faults"])
+
+
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys):
+    path = short_scenario(tmp_path, "[observer]\nbeta = 2.0\n")
+    out = tmp_path / "never"
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "observer.beta" in err and str(path) in err
+    assert not out.exists()
+    assert main(["run", str(tmp_path / "missing.toml")]) == 2
+
+
+def test_synth_json_and_the_papers_theorem(tmp_path, capsys):
+    path = short_scenario(tmp_path)
+    assert main(["synth", str(path)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["method"] == "decay" and res["feasible"] is True and res["reason"] is None
+    assert res["gain_rows"] == ["motor_angle", "link_angle", "motor_velocity",
+                                "link_velocity", "fa", "fs"]
+    assert res["gain_columns"] == ["motor_angle", "link_angle", "motor_velocity"]
+    assert len(res["gains"]) == 2 and len(res["gains"][0]) == 6 and len(res["gains"][0][0]) == 3
+    assert res["achieved_decay"] < 0.9
+    assert main(["synth", str(path), "--method", "paper"]) == 1
+    res = json.loads(capsys.readouterr().out)
+    assert res["feasible"] is False and res["beta"] == 0.5
+    assert "input u_k" in res["reason"] and "eigenvalue 1" in res["reason"]
+
+
+def test_list_names_every_scenario(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    names = {line.split()[0] for line in out}
+    assert {p.stem for p in (REPO / "scenarios").glob("*.toml")} == names
+
+
+def test_report_without_runs_is_bad_input(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["report"]) == 2
+    assert "no run directories" in capsys.readouterr().err
+
+
+def test_console_script_module_entry(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "testbed", "list"], capture_output=True,
+                          text=True, cwd=tmp_path, check=False)
+    assert proc.returncode == 0 and "paper" in proc.stdout

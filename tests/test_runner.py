@@ -1,0 +1,90 @@
+"""The closed loop: sampling, fault injection, determinism, and the paper's claim on MuJoCo."""
+
+import numpy as np
+import pytest
+
+from testbed.robot_model import sector_weights
+from testbed.runner import run_scenario
+from testbed.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return run_scenario(load_scenario("paper"))
+
+
+def _strip_wall_clock(summary: dict) -> dict:
+    out = {k: v for k, v in summary.items() if k != "timing"}
+    for key in ("synthesis", "paper_theorem"):
+        out[key] = {k: v for k, v in summary[key].items() if not k.endswith("_time_s")}
+    return out
+
+
+def test_paper_claim_holds_on_the_mujoco_plant(paper_run):
+    """Every fault estimate settles within 5 % of its step in <= 0.3 s (paper, section 4)."""
+    s = paper_run.summary
+    assert s["pass"] and s["sector_ok"]
+    assert len(s["faults"]) == 8
+    for f in s["faults"]:
+        assert f["settle_time_s"] is not None and f["settle_time_s"] <= 0.3, f
+
+
+def test_outputs_are_the_plant_state_plus_faults(paper_run):
+    rec = paper_run.record
+    idx = [rec.state_names.index(o) for o in rec.output_names]
+    expected = rec.z_true[:, idx].copy()
+    expected[:, rec.output_names.index("link_angle")] += rec.f_true[:, 1]
+    np.testing.assert_array_equal(rec.y, expected)  # no noise in this scenario: exact
+    # the actuator fault is 0.3 V exactly inside its windows
+    t = rec.t
+    inside = ((t >= 15) & (t < 30)) | ((t >= 45) & (t < 60))
+    np.testing.assert_array_equal(rec.f_true[:, 0], np.where(inside, 0.3, 0.0))
+
+
+def test_true_weights_come_from_the_true_link_angle(paper_run):
+    rec = paper_run.record
+    np.testing.assert_array_equal(rec.mu_true, sector_weights(rec.z_true[:, 1]))
+    assert np.allclose(rec.mu_est.sum(axis=1), 1.0)
+
+
+def test_true_accelerations_follow_the_euler_states(paper_run):
+    """z_{k+1}[:4] - z_k[:4] ~ T z_k[2:] (consistency of the sampled descriptor state)."""
+    rec = paper_run.record
+    T = rec.t[1] - rec.t[0]
+    dz = np.diff(rec.z_true[:, :4], axis=0) / T
+    # velocities and accelerations vary within a sample; the Euler error is O(T)
+    assert np.max(np.abs(dz[:, :2] - rec.z_true[:-1, 2:4])) < 0.05
+
+
+def test_same_scenario_same_summary_bit_for_bit():
+    s = load_scenario("noisy_sensors", horizon_s=70.0)
+    a = run_scenario(s)
+    b = run_scenario(s)
+    assert _strip_wall_clock(a.summary) == _strip_wall_clock(b.summary)
+    np.testing.assert_array_equal(a.record.y, b.record.y)
+    c = run_scenario(load_scenario("noisy_sensors", horizon_s=70.0, seed=8))
+    assert not np.array_equal(a.record.y, c.record.y)
+
+
+def test_dropped_samples_are_nan_and_the_observer_predicts_through_them():
+    s = load_scenario("sensor_only", horizon_s=30.0, sampling={"drop_probability": 0.2})
+    rec = run_scenario(s).record
+    dropped = np.isnan(rec.y).all(axis=1)
+    assert 0.1 < dropped.mean() < 0.3
+    assert np.all(np.isfinite(rec.z_est)) and np.all(np.isfinite(rec.f_est))
+
+
+def test_stuck_sensor_freezes_the_reading():
+    rec = run_scenario(load_scenario("stuck_sensor")).record
+    c = rec.output_names.index("link_angle")
+    stuck = (rec.t >= 15.0) & (rec.t < 25.0)
+    frozen = rec.y[stuck, c]
+    assert np.all(frozen == frozen[0])
+    # the effective additive fault is the frozen reading minus the true angle
+    np.testing.assert_allclose(rec.f_true[stuck, 1], frozen - rec.z_true[stuck, 1], atol=0)
+
+
+def test_leaving_the_sector_is_reported():
+    res = run_scenario(load_scenario("sector_exit", horizon_s=25.0))
+    assert res.summary["sector_ok"] is False and res.summary["pass"] is False
+    assert "left the sector" in res.summary["failure"]
