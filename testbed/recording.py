@@ -205,12 +205,15 @@ def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.Ti
 
     for i, name in enumerate(record.output_names):
         hue = _colour(i)
+        # outputs are measured states: they carry the state's unit
+        out_unit = (record.state_units[record.state_names.index(name)]
+                    if name in record.state_names else None)
         _send_series(
             rec,
             entity_path("plant", "output", name),
             y[:, i],
             indexes,
-            label=_label(name, None, "measured"),
+            label=_label(name, out_unit, "measured"),
             colour=hue,
             width=_TRUE_WIDTH,
         )
@@ -219,7 +222,7 @@ def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.Ti
             entity_path("observer", "output", name),
             y_est[:, i],
             indexes,
-            label=_label(name, None, "est"),
+            label=_label(name, out_unit, "est"),
             colour=_lighten(hue),
             width=_EST_WIDTH,
         )

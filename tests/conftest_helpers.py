@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from testbed.record import FaultWindow, RunRecord
+from testbed.robot_model import STATE_NAMES, STATE_UNITS
 
 __all__ = [
     "TWO_HINGE_MJCF",
@@ -120,15 +121,8 @@ def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -
         mu_true=weights(thl),
         mu_est=weights(z_est[:, 1]),
         qpos=np.column_stack([thm, thl - thm]),
-        state_names=(
-            "motor_angle",
-            "link_angle",
-            "motor_velocity",
-            "link_velocity",
-            "motor_acceleration",
-            "link_acceleration",
-        ),
-        state_units=("rad", "rad", "rad/s", "rad/s", "rad/s^2", "rad/s^2"),
+        state_names=STATE_NAMES,
+        state_units=STATE_UNITS,
         fault_names=("fa", "fs"),
         fault_units=("V", "rad"),
         output_names=("motor_angle", "link_angle", "motor_velocity"),
