@@ -9,13 +9,14 @@ solver status and whether the certificate was verified.
 
 Targets (per synthesis, build + compile + solve, on a 2-core machine): q = 2 under
 0.5 s, q = 8 under 10 s.  For ``l2`` the solve time includes the bisection on kappa
-(up to 14 further solves, each compiled again).
+(up to 10 further solves of the same compiled problem).
 
-``random_model`` draws every rule independently, so the rules of these models are far
-apart: with ``relaxation="none"`` (every pair (j, h), the default of ``synthesize``) the
-decay and l2 LMIs are usually infeasible at these sizes, and the timings are those of
-proving infeasibility.  ``--relaxation tanaka-wang`` times the relaxed problems, which
-are feasible for some of them.
+Two families of models: ``--family near`` (default) takes one random model and lets its
+rules differ only in ``A21``, as the robot's rules differ only in the gravity entry, so
+decay and l2 are feasible and the timings are those of finding a certificate;
+``--family independent`` draws every rule on its own (``random_model``): the rules are
+far apart, decay and l2 are then mostly infeasible and the timings are those of proving
+infeasibility.  ``--relaxation tanaka-wang`` times the relaxed problems.
 
 Run: ``python benchmarks/bench_synthesis.py [--beta 0.95] [--relaxation none]
 [--rules 2 4 8] [--methods paper decay l2] [--repeats 1] [--seed 0]``.
@@ -32,9 +33,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+import numpy as np
 from model_factory import random_model
 
-from observer import augmented_model, synthesize
+from observer import DescriptorTSModel, augmented_model, synthesize
 
 RULES = (2, 4, 8)
 METHODS = ("paper", "decay", "l2")
@@ -42,9 +44,27 @@ TARGETS_S = {2: 0.5, 8: 10.0}
 ROBOT_SIZE = {"r": 4, "n_alg": 2, "m": 1, "p": 3, "n_a": 1, "n_s": 1}
 
 
-def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation: str) -> dict:
+def near_model(seed: int, q: int, spread: float = 0.05):
+    """Robot-like rules: one random model whose rules differ only in ``A21``.
+
+    As in the robot (whose two rules differ in the gravity entry of an algebraic row),
+    ``A12``, ``A22``, ``C2`` are shared, so the rules are close and the decay LMI is
+    feasible: the timings are then those of finding and verifying a certificate.
+    """
+    base = random_model(seed, q=1, **ROBOT_SIZE)
+    rng = np.random.default_rng(seed + 1000)
+    r = base.r
+    A = np.repeat(base.A, q, axis=0)
+    A[:, r:, :r] += spread * rng.normal(size=(q, base.n - r, r))
+    return DescriptorTSModel.from_matrices(base.E, A, base.B[0], base.C[0], Fa=base.Fa[0],
+                                           Fs=base.Fs[0])
+
+
+def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation: str,
+          family: str = "near") -> dict:
     """Best of ``repeats`` (by total time) for one model size and method."""
-    aug = augmented_model(random_model(seed, q=q, **ROBOT_SIZE))
+    model = near_model(seed, q) if family == "near" else random_model(seed, q=q, **ROBOT_SIZE)
+    aug = augmented_model(model)
     best = None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -80,6 +100,9 @@ def main() -> None:
     parser.add_argument("--relaxation", choices=("none", "tanaka-wang"), default="none")
     parser.add_argument("--rules", type=int, nargs="+", default=list(RULES))
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--family", choices=("near", "independent"), default="near",
+                        help="near: robot-like rules differing in A21 (default); "
+                        "independent: every rule drawn on its own (mostly infeasible)")
     args = parser.parse_args()
 
     # Warm-up: the first synthesis imports cvxpy and the solvers (about 1 s); not timed.
@@ -87,7 +110,8 @@ def main() -> None:
         warnings.simplefilter("ignore")
         synthesize(augmented_model(random_model(0, q=1, r=1, n_alg=1, p=1, n_a=0)), "decay")
 
-    print(f"synthesis timing: beta = {args.beta:g}, relaxation = {args.relaxation}, "
+    print(f"synthesis timing: models {args.family}, beta = {args.beta:g}, "
+          f"relaxation = {args.relaxation}, "
           f"seed = {args.seed}, repeats = {args.repeats}, cpus = {os.cpu_count()}")
     header = (f"{'q':>2} {'method':<6} {'build s':>8} {'compile s':>9} {'solve s':>8} "
               f"{'total s':>8} {'wall s':>7} {'blocks':>6} {'size':>4} {'vars':>5} "
@@ -97,7 +121,8 @@ def main() -> None:
     rows = []
     for q in args.rules:
         for method in args.methods:
-            row = bench(q, method, args.beta, args.seed, args.repeats, args.relaxation)
+            row = bench(q, method, args.beta, args.seed, args.repeats, args.relaxation,
+                        args.family)
             target = TARGETS_S.get(q)
             if target is None:
                 verdict = "-"

@@ -432,8 +432,10 @@ def _solve_inner(problem, solver: str, kwargs: dict) -> bool:
         if solver == "CLARABEL":
             problem.solve(solver=cp.CLARABEL, **kwargs)
         elif solver == "SCS":
-            problem.solve(solver=cp.SCS, use_indirect=True, max_iters=5000, eps=1e-6,
-                          **kwargs)
+            # A fallback after Clarabel raised, typically near infeasibility: bounded in
+            # iterations and time, and its point is verified like any other.
+            problem.solve(solver=cp.SCS, use_indirect=True, max_iters=2000, eps=1e-6,
+                          time_limit_secs=20, **kwargs)
         else:
             problem.solve(solver=solver, **kwargs)
     except cp.error.SolverError:
@@ -567,7 +569,8 @@ def synthesize(
         if best is not None:
             hi = float(_unpack(variables, best)["kappa2"][0, 0])
             lo = 0.0
-            while bisections < 14 and (lo == 0.0 or hi / lo > 1.05**2) and hi > 1e-12:
+            # kappa to within 10 % of the LMI's optimum: about six further solves.
+            while bisections < 10 and (lo == 0.0 or hi / lo > 1.1**2) and hi > 1e-12:
                 c = np.sqrt(hi * lo) if lo > 0 else hi / 100.0
                 kappa_bound.value = c
                 used_here = run(fallback=False)  # a raise near the boundary: infeasible
@@ -661,7 +664,7 @@ def synthesize(
         if not result.feasible:
             if det:
                 problems = det + problems
-            else:
+            elif values is None:  # no point at all: say where the obstruction lies
                 problems.append(
                     f"every pair (Qt_j, Tt_j) is detectable with rate beta = {beta:g} on its "
                     "own, so the obstruction is the common Lyapunov matrix P shared by all "
