@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
     try:
         return commands[args.command](args)
-    except (BadInput, ScenarioError, ModelError, FileNotFoundError,
+    except (BadInput, ScenarioError, ModelError, OSError,
             tomllib.TOMLDecodeError) as exc:
         print(f"testbed {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

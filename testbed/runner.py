@@ -252,7 +252,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     )
     summary = {
         "scenario": scenario.name,
-        "scenario_file": scenario.path,
+        "scenario_file": _display_path(scenario.path),
         "description": scenario.description,
         "expect": scenario.expect,
         "pass": bool(passed),
@@ -267,7 +267,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         if observer is not None else None,
         "mujoco_warnings": warnings,
         "plant": {
-            "mjcf": str(scenario.mjcf_path()),
+            "mjcf": _display_path(scenario.mjcf_path()),
             "integrator": scenario.plant.integrator,
             "timestep_s": scenario.plant.timestep_s,
             "parameters": params.to_dict(),
@@ -290,8 +290,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         )
     record.meta = {
         "scenario": scenario.name,
-        "scenario_file": scenario.path,
-        "mjcf": str(scenario.mjcf_path()),
+        "scenario_file": _display_path(scenario.path),
+        "mjcf": _display_path(scenario.mjcf_path()),
         "method": synth_result.method,
         "beta": synth_result.beta,
         "gains": None if synth_result.gains is None else synth_result.gains.tolist(),
@@ -299,6 +299,19 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         "seed": scenario.seed,
     }
     return RunResult(record=record, summary=summary, synthesis=synth_result)
+
+
+def _display_path(path) -> str:
+    """A path relative to the repository when inside it (portable summaries)."""
+    from pathlib import Path
+
+    from testbed.scenario import REPO_ROOT
+
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(p)
 
 
 def x1_names(r: int, fault_names) -> list[str]:
