@@ -108,13 +108,23 @@ def state_groups(record: RunRecord) -> dict[str, list[int]]:
     return {k: groups[k] for k in order if k in groups}
 
 
-def _series_view(name: str, contents: list[str]) -> rrb.TimeSeriesView:
-    """One time-series view over explicit entities, time axis linked to the others."""
+def _series_view(name: str, contents: list[str], end: float | None) -> rrb.TimeSeriesView:
+    """One time-series view over explicit entities, time axis linked to the others.
+
+    The x axis opens on the whole run ``[0, end]`` s (not a window that follows the time
+    cursor).
+    """
+    view_range = None
+    if end is not None:
+        view_range = rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=end),
+        )
     return rrb.TimeSeriesView(
         origin="/",
         contents=contents,
         name=name,
-        axis_x=rrb.TimeAxis(link="LinkToGlobal"),
+        axis_x=rrb.TimeAxis(link="LinkToGlobal", view_range=view_range),
         plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
     )
 
@@ -141,23 +151,28 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
     rerun.blueprint.Blueprint
         The blueprint, ready for ``RecordingStream.send_blueprint``.
     """
+    end = float(record.t[-1]) if record.n_samples else None
     fault_tab = [
         _series_view(
             "Faults: injected vs estimate",
             [entity_path("fault", "injected", f) for f in record.fault_names]
             + [entity_path("observer", "fault", f) for f in record.fault_names],
+            end,
         ),
         _series_view(
             "Fault estimation error (estimate - true)",
             [entity_path("error", "fault", f) for f in record.fault_names],
+            end,
         ),
         _series_view(
             "Rule weights: from true state vs from estimate",
-            [entity_path("weights", "true", "**"), entity_path("weights", "estimate", "**")],
+            [entity_path("weights", "true") + "/**", entity_path("weights", "estimate") + "/**"],
+            end,
         ),
         _series_view(
             "Output residuals y_est - y",
             [entity_path("residual", y) for y in record.output_names],
+            end,
         ),
     ]
 
@@ -169,21 +184,24 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
                 f"{group.capitalize()}: true vs estimate",
                 [entity_path("plant", "state", s) for s in names]
                 + [entity_path("observer", "state", s) for s in names],
+                end,
             )
         )
     state_tab.append(
         _series_view(
             "State estimation error (estimate - true)",
             [entity_path("error", "state", s) for s in record.state_names],
+            end,
         )
     )
 
     io_tab = [
-        _series_view("Input", [entity_path("input", u) for u in record.input_names]),
+        _series_view("Input", [entity_path("input", u) for u in record.input_names], end),
         _series_view(
             "Outputs: measured vs estimate",
             [entity_path("plant", "output", y) for y in record.output_names]
             + [entity_path("observer", "output", y) for y in record.output_names],
+            end,
         ),
     ]
 
@@ -196,7 +214,18 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
 
     side: list[rrb.View] = []
     if has_3d:
-        side.append(rrb.Spatial3DView(origin=ROBOT_PATH, name="Robot (MuJoCo)"))
+        # Look along the hinge axis (world y, from +y: the housing and mount sit at -y and
+        # would hide the link) at the joint, 0.6 m above the floor, so the
+        # rotor and the swinging link are seen side on.
+        side.append(
+            rrb.Spatial3DView(
+                origin=ROBOT_PATH,
+                name="Robot (MuJoCo)",
+                eye_controls=rrb.EyeControls3D(
+                    position=[0.3, 1.0, 0.7], look_target=[0.0, 0.0, 0.45], eye_up=[0, 0, 1]
+                ),
+            )
+        )
     side.append(rrb.TextDocumentView(origin=META_PATH, name="Run metadata"))
     side.append(rrb.TextLogView(origin=EVENTS_PATH, name="Fault events"))
     row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]

@@ -213,3 +213,33 @@ def test_rrd_verify_cli(rrd):
         [binary, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_every_time_series_view_shows_logged_entities(tmp_path):
+    """Each content expression of the default blueprint matches a logged series.
+
+    (A regression: an escaped ``**`` once made the rule-weights view match nothing.)
+    """
+    import fnmatch
+
+    import rerun.blueprint as rrb
+
+    from testbed.blueprint import default_blueprint
+
+    record = make_record()
+    path = write_recording(record, tmp_path / "bp.rrd")
+    logged = {str(c.entity_path).lstrip("/") for c in RrdReader(path).stream().collect().stream()}
+
+    def views(node):
+        if isinstance(node, rrb.TimeSeriesView):
+            yield node
+        for child in getattr(node, "contents", None) or []:
+            if not isinstance(child, str):
+                yield from views(child)
+
+    found = list(views(default_blueprint(record, has_3d=False).root_container))
+    assert len(found) >= 8
+    for view in found:
+        for expr in view.contents:
+            pattern = expr.replace("/**", "/*")
+            assert any(fnmatch.fnmatch(p, pattern) for p in logged), (view.name, expr)
