@@ -143,65 +143,25 @@ def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.Ti
     state_units = tuple(record.state_units) + (None,) * n_state
     fault_units = tuple(record.fault_units) + (None,) * len(record.fault_names)
 
-    for i, name in enumerate(record.state_names):
-        unit, hue = state_units[i], _colour(i)
-        _send_series(
-            rec,
-            entity_path("plant", "state", name),
-            z_true[:, i],
-            indexes,
-            label=_label(name, unit, "true"),
-            colour=hue,
-            width=_TRUE_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("observer", "state", name),
-            z_est[:, i],
-            indexes,
-            label=_label(name, unit, "est"),
-            colour=_lighten(hue),
-            width=_EST_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("error", "state", name),
-            z_est[:, i] - z_true[:, i],
-            indexes,
-            label=_label(f"e_{name}", unit),
-            colour=hue,
-            width=_EST_WIDTH,
-        )
-
-    for i, name in enumerate(record.fault_names):
-        unit, hue = fault_units[i], _colour(i)
-        _send_series(
-            rec,
-            entity_path("fault", "injected", name),
-            f_true[:, i],
-            indexes,
-            label=_label(name, unit, "injected"),
-            colour=hue,
-            width=_TRUE_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("observer", "fault", name),
-            f_est[:, i],
-            indexes,
-            label=_label(name, unit, "est"),
-            colour=_lighten(hue),
-            width=_EST_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("error", "fault", name),
-            f_est[:, i] - f_true[:, i],
-            indexes,
-            label=_label(f"e_{name}", unit),
-            colour=hue,
-            width=_EST_WIDTH,
-        )
+    # (true path, tag), estimate path, error path: one triple per state and per fault
+    groups = [
+        (record.state_names, state_units, z_true, z_est, ("plant", "state"), "true", "state"),
+        (record.fault_names, fault_units, f_true, f_est, ("fault", "injected"), "injected",
+         "fault"),
+    ]
+    for names, units, true, est, true_path, tag, kind in groups:
+        for i, name in enumerate(names):
+            unit, hue = units[i], _colour(i)
+            for path, values, label, colour, width in (
+                (entity_path(*true_path, name), true[:, i], _label(name, unit, tag), hue,
+                 _TRUE_WIDTH),
+                (entity_path("observer", kind, name), est[:, i], _label(name, unit, "est"),
+                 _lighten(hue), _EST_WIDTH),
+                (entity_path("error", kind, name), est[:, i] - true[:, i],
+                 _label(f"e_{name}", unit), hue, _EST_WIDTH),
+            ):
+                _send_series(rec, path, values, indexes, label=label, colour=colour,
+                             width=width)
 
     for i, name in enumerate(record.output_names):
         hue = _colour(i)
