@@ -11,6 +11,13 @@ Three methods (``method=``):
     A common ``P > 0`` and ``L_j`` with
     ``[[-b^2 P, (P Qt_j - L_j Tt_h)'], [P Qt_j - L_j Tt_h, -P]] < 0`` for all ``(j, h)``
     (method.md section 7); exact decay rate ``b`` of the error when the premise is known.
+``"lipschitz"``
+    The premise mismatch ``Delta`` (the second term of eq. 27) treated as Lipschitz in the
+    error on a stated bounded region, ``|Delta| <= ell |gamma1|``; with the S-procedure
+    ``[[-b^2 P + tau ell^2 I, 0, (P psi)'], [0, -tau I, P], [P psi, P, -P]] < 0`` for all
+    ``(j, h)`` certifies decay rate ``b`` of the error *with* the unmeasured premise, as long
+    as the trajectory stays in the region where ``ell`` holds.  Needs ``Tt_i``, ``U_i``
+    common to all rules (then ``Delta`` does not depend on the gains).
 ``"l2"``
     The decay LMI plus the premise-mismatch term ``w = [X1; u]`` as a disturbance, with
     minimal attenuation ``kappa``: ``V+ - b^2 V <= kappa^2 |w|^2`` for all ``(i, j, h)``.
@@ -42,8 +49,8 @@ from observer.exceptions import SynthesisError
 
 __all__ = ["METHODS", "SynthesisResult", "lmi_blocks", "synthesize"]
 
-METHODS = ("paper", "decay", "l2")
-Method = Literal["paper", "decay", "l2"]
+METHODS = ("paper", "decay", "l2", "lipschitz")
+Method = Literal["paper", "decay", "l2", "lipschitz"]
 Relaxation = Literal["none", "tanaka-wang"]
 
 # cvxpy statuses under which a point is returned (cvxpy.settings.SOLUTION_PRESENT) and
@@ -104,6 +111,8 @@ def _variables(method: str, aug: AugmentedModel) -> list[_Var]:
     variables = [_Var("P", (n1, n1), True), _Var("L", (q, n1, p), False)]
     if method == "l2":
         variables.append(_Var("kappa2", (1, 1), True))
+    if method == "lipschitz":
+        variables.append(_Var("tau", (1, 1), True))
     return variables
 
 
@@ -150,6 +159,17 @@ def _full_blocks(method: str, aug: AugmentedModel, beta: float, v: dict, idx) ->
         top = np.concatenate([b2 * negP, np.swapaxes(A1, 1, 2)], axis=2)
         bottom = np.concatenate([A1, negP], axis=2)
         return np.concatenate([top, bottom], axis=1)
+    if method == "lipschitz":
+        tau = v["tau"][0, 0]
+        ell2 = float(v["ell"]) ** 2
+        eye = np.broadcast_to(np.eye(n1), (K, n1, n1))
+        zero = np.zeros((K, n1, n1))
+        posP = -negP
+        row1 = np.concatenate([b2 * negP + tau * ell2 * eye, zero, np.swapaxes(A1, 1, 2)],
+                              axis=2)
+        row2 = np.concatenate([zero, -tau * eye, posP], axis=2)
+        row3 = np.concatenate([A1, posP, negP], axis=2)
+        return np.concatenate([row1, row2, row3], axis=1)
     if method == "l2":
         k2 = v["kappa2"][0, 0]
         PG = np.concatenate(
@@ -179,6 +199,7 @@ def lmi_blocks(
     beta: float,
     values: dict[str, np.ndarray],
     relaxation: str = "none",
+    lipschitz_constant: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Assemble every LMI block of ``method`` at given decision matrices.
 
@@ -191,7 +212,7 @@ def lmi_blocks(
         Decay rate, ``0 < beta < 1`` (eq. 36).
     values : dict
         ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
-        ``l2``: ``P``, ``L``, ``kappa2`` (1, 1).
+        ``l2``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``, ``tau`` (1, 1).
     relaxation : {"none", "tanaka-wang"}
         ``"none"``: one block per (i, j, h) (paper) or (j, h) (decay); ``"tanaka-wang"``:
         ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
@@ -209,6 +230,8 @@ def lmi_blocks(
     """
     triple = method in ("paper", "l2")
     idx = _index_grid(aug.q, relaxation, triple)
+    if method == "lipschitz":
+        values = {**values, "ell": lipschitz_constant}
     blocks = _full_blocks(method, aug, beta, values, idx)
     if relaxation == "tanaka-wang":
         ii, jj, hh = idx
@@ -221,17 +244,18 @@ def lmi_blocks(
     return blocks, np.stack(idx, axis=1)
 
 
-def _affine_map(method, aug, beta, variables, relaxation):
+def _affine_map(method, aug, beta, variables, relaxation, ell=None):
     """``vec(blocks(x)) = F x + g`` by evaluating the blocks at basis vectors."""
     nx = sum(v.size for v in variables)
     zero = np.zeros(nx)
-    g_blocks, index = lmi_blocks(method, aug, beta, _unpack(variables, zero), relaxation)
+    g_blocks, index = lmi_blocks(method, aug, beta, _unpack(variables, zero), relaxation, ell)
     g = g_blocks.ravel()
     rows, cols, vals = [], [], []
     for k in range(nx):
         e = zero.copy()
         e[k] = 1.0
-        col = lmi_blocks(method, aug, beta, _unpack(variables, e), relaxation)[0].ravel() - g
+        col = lmi_blocks(method, aug, beta, _unpack(variables, e), relaxation, ell)[0].ravel()
+        col = col - g
         nz = np.flatnonzero(col)
         rows.append(nz)
         cols.append(np.full(nz.size, k))
@@ -297,6 +321,7 @@ class SynthesisResult:
     condition_number: float | None = None
     kappa: float | None = None
     ultimate_bound_gain: float | None = None
+    lipschitz_constant: float | None = None
     n_blocks: int = 0
     block_size: int = 0
     n_variables: int = 0
@@ -338,6 +363,7 @@ class SynthesisResult:
             "condition_number": conv(self.condition_number),
             "kappa": conv(self.kappa),
             "ultimate_bound_gain": conv(self.ultimate_bound_gain),
+            "lipschitz_constant": conv(self.lipschitz_constant),
             "n_blocks": self.n_blocks,
             "block_size": self.block_size,
             "n_variables": self.n_variables,
@@ -451,6 +477,7 @@ def synthesize(
     margin: float = 1e-4,
     relaxation: Relaxation = "none",
     solver: str = "CLARABEL",
+    lipschitz_constant: float | None = None,
 ) -> SynthesisResult:
     """Compute observer gains ``W_j`` from an LMI and verify the certificate.
 
@@ -458,10 +485,13 @@ def synthesize(
     ----------
     aug : AugmentedModel
         The augmented model of eq. (16) (see :func:`observer.decomposition.augmented_model`).
-    method : {"paper", "decay", "l2"}
+    method : {"paper", "decay", "l2", "lipschitz"}
         See the module docstring.
     beta : float
         Decay rate ``0 < beta < 1`` (eq. 36).
+    lipschitz_constant : float, optional
+        ``ell`` with ``|Delta| <= ell |gamma1|`` on the region of interest; required for
+        ``"lipschitz"`` (the caller derives it from its premise and region).
     margin : float
         Each block is asked to satisfy ``block <= -margin I`` with the Lyapunov matrices
         normalised (``P >= I``); the returned point is accepted when the largest block
@@ -498,10 +528,22 @@ def synthesize(
         raise ValueError(f"margin: must be positive, got {margin!r}")
     if relaxation not in ("none", "tanaka-wang"):
         raise ValueError(f"relaxation: must be 'none' or 'tanaka-wang', got {relaxation!r}")
+    if method == "lipschitz":
+        if lipschitz_constant is None or not lipschitz_constant > 0:
+            raise ValueError(
+                f"lipschitz_constant: method 'lipschitz' needs a positive constant, got "
+                f"{lipschitz_constant!r}"
+            )
+        if not (np.allclose(aug.Tt, aug.Tt[0]) and np.allclose(aug.U, aug.U[0])):
+            raise ValueError(
+                "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
+                "premise mismatch does not depend on the gains); use 'l2' for this model"
+            )
 
     t0 = time.perf_counter()
     variables = _variables(method, aug)
-    F, g, shape, index = _affine_map(method, aug, beta, variables, relaxation)
+    F, g, shape, index = _affine_map(method, aug, beta, variables, relaxation,
+                                     lipschitz_constant)
     K, s, _ = shape
     nx = sum(v.size for v in variables)
     x = cp.Variable(nx)
@@ -525,6 +567,8 @@ def synthesize(
     for name in lyap_names:
         Pm = affine_of(name)
         constraints.append(Pm >> np.eye(Pm.shape[0]))
+    if method == "lipschitz":
+        constraints.append(affine_of("tau")[0, 0] >= 0)
     kappa_bound = cp.Parameter(nonneg=True, value=1e8)
     if method == "l2":
         # Minimising kappa^2 directly drives the solver to an ill-conditioned boundary
@@ -554,7 +598,7 @@ def synthesize(
         if problem.status not in _SOLUTION_STATUSES or x.value is None:
             return None
         vals = _unpack(variables, np.asarray(x.value, dtype=float))
-        blocks, _ = lmi_blocks(method, aug, beta, vals, relaxation)
+        blocks, _ = lmi_blocks(method, aug, beta, vals, relaxation, lipschitz_constant)
         if np.linalg.eigvalsh(blocks)[:, -1].max() > -0.5 * margin:
             return None
         return np.asarray(x.value, dtype=float).copy()
@@ -600,6 +644,7 @@ def synthesize(
         n_blocks=int(K),
         block_size=int(s),
         n_variables=int(nx),
+        lipschitz_constant=None if lipschitz_constant is None else float(lipschitz_constant),
         build_time_s=build,
         compile_time_s=compile_time,
         solve_time_s=solve_time,
@@ -612,7 +657,7 @@ def synthesize(
         values = _unpack(variables, np.asarray(x.value, dtype=float))
     problems: list[str] = []
     if values is not None:
-        blocks, _ = lmi_blocks(method, aug, beta, values, relaxation)
+        blocks, _ = lmi_blocks(method, aug, beta, values, relaxation, lipschitz_constant)
         eig_max = np.linalg.eigvalsh(blocks)[:, -1]
         worst = int(np.argmax(eig_max))
         result.max_block_eigenvalue = float(eig_max[worst])

@@ -39,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="scenario file or name in scenarios/ (default: paper)")
     run.add_argument("--out", type=Path, default=None,
                      help="output directory (default: runs/<scenario name>/)")
-    run.add_argument("--method", choices=["paper", "decay", "l2"], default=None,
+    run.add_argument("--method", choices=["paper", "decay", "l2", "lipschitz"], default=None,
                      help="override the scenario's synthesis method")
     run.add_argument("--beta", type=float, default=None, help="override the decay rate")
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
@@ -47,7 +47,7 @@ def _parser() -> argparse.ArgumentParser:
 
     syn = sub.add_parser("synth", help="print the LMI synthesis result as JSON")
     syn.add_argument("scenario", nargs="?", default=None)
-    syn.add_argument("--method", choices=["paper", "decay", "l2"], default=None)
+    syn.add_argument("--method", choices=["paper", "decay", "l2", "lipschitz"], default=None)
     syn.add_argument("--beta", type=float, default=None)
     syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
 

@@ -514,3 +514,59 @@ def sector_ok(link_angle) -> bool:
     """
     x = np.asarray(link_angle, dtype=float)
     return bool(np.all(np.abs(x) <= np.pi))
+
+
+def _sinc_lipschitz() -> float:
+    """``max_x |d/dx (sin x / x)|``, the global Lipschitz constant of ``mu_2`` (~0.4362).
+
+    The derivative ``(x cos x - sin x) / x^2`` is largest in magnitude at ``x ~ 2.08`` and
+    decays like ``1/x`` beyond, so a fine grid on ``[0, 20]`` finds the maximum.
+    Clipping ``mu_2`` to ``[0, 1]`` (:func:`premise_from_estimate`) does not increase it.
+    """
+    x = np.linspace(1e-6, 20.0, 400_001)
+    return float(np.max(np.abs((x * np.cos(x) - np.sin(x)) / x**2)))
+
+
+SINC_LIPSCHITZ = _sinc_lipschitz()
+
+
+def premise_mismatch_lipschitz(aug, link_angle_bound: float) -> float:
+    """Lipschitz constant ``ell`` of the robot's premise mismatch on ``|thl| <= bound``.
+
+    With weights from the estimate, the error dynamics (27) carry the mismatch
+    ``Delta = (mu_2(thl_hat) - mu_2(thl)) (Qt_2 - Qt_1) X1`` (the robot's ``Rt``, ``Tt``
+    and ``U`` are the same in both rules).  For the Euler model ``Qt_2 - Qt_1`` has one
+    non-zero column, the link angle's, so ``|Delta| <= L_mu |gamma_thl| |d| |thl|`` with
+    ``d`` that column and ``L_mu`` = :data:`SINC_LIPSCHITZ`: on ``|thl| <= bound``,
+    ``|Delta| <= ell |gamma1|`` with ``ell = L_mu |d| bound``.
+
+    Parameters
+    ----------
+    aug : observer.AugmentedModel
+        The robot's augmented model (two rules).
+    link_angle_bound : float
+        The region: the true link angle stays within ``+-link_angle_bound`` (rad).
+
+    Raises
+    ------
+    ValueError
+        The model is not of that form (e.g. the ZOH discretisation, where ``Qt_2 - Qt_1``
+        has more than one non-zero column).
+    """
+    if aug.q != 2:
+        raise ValueError(f"premise_mismatch_lipschitz: needs the two-rule robot, got q = {aug.q}")
+    dQ = aug.Qt[1] - aug.Qt[0]
+    col = STATE_NAMES.index("link_angle")
+    others = np.delete(dQ, col, axis=1)
+    if np.abs(others).max() > 1e-12 or not (
+        np.allclose(aug.Rt[1], aug.Rt[0]) and np.allclose(aug.Tt[1], aug.Tt[0])
+        and np.allclose(aug.U[1], aug.U[0])
+    ):
+        raise ValueError(
+            "observer.method: 'lipschitz' is derived for the Euler robot model, where the "
+            "rules differ only in the gravity term on the link angle; use discretisation = "
+            "'euler' or method 'l2'"
+        )
+    if not link_angle_bound > 0:
+        raise ValueError(f"link_angle_bound: must be positive, got {link_angle_bound!r}")
+    return SINC_LIPSCHITZ * float(np.linalg.norm(dQ[:, col])) * float(link_angle_bound)

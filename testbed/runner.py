@@ -31,6 +31,7 @@ from testbed.robot_model import (
     STATE_UNITS,
     RobotParameters,
     premise_from_estimate,
+    premise_mismatch_lipschitz,
     robot_ts_model,
     sector_ok,
     sector_weights,
@@ -77,12 +78,18 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
                     beta: float | None = None) -> SynthesisResult:
     """Synthesise the gains for the scenario's observer settings (or overrides)."""
     obs = scenario.observer
+    aug = augmented_model(model)
+    method = method or obs.method
+    ell = None
+    if method == "lipschitz":
+        ell = premise_mismatch_lipschitz(aug, obs.link_angle_bound_rad)
     return synthesize(
-        augmented_model(model),
-        method=method or obs.method,
+        aug,
+        method=method,
         beta=obs.beta if beta is None else beta,
         margin=obs.margin,
         relaxation=obs.relaxation,
+        lipschitz_constant=ell,
     )
 
 
@@ -244,10 +251,13 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     metrics = evaluate(record, scenario.bounds)
     in_sector = sector_ok(z_true[:, 1])
     warnings = plant.check_warnings()
+    in_region = (synth_result.method != "lipschitz"
+                 or float(np.max(np.abs(z_true[:, 1]))) <= scenario.observer.link_angle_bound_rad)
     passed = (
         synth_result.feasible
         and metrics["pass"]
         and (in_sector or not scenario.bounds.require_sector)
+        and in_region
         and not warnings
     )
     summary = {
@@ -263,6 +273,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         "signals": metrics["signals"],
         "sector_ok": bool(in_sector),
         "max_abs_link_angle": float(np.max(np.abs(z_true[:, 1]))),
+        # For method 'lipschitz': did the plant stay in the certificate's region?
+        "certified_region_ok": bool(in_region) if synth_result.method == "lipschitz" else None,
         "max_premise_mismatch": float(np.nanmax(np.abs(record.mu_true - mu_est)))
         if observer is not None else None,
         "mujoco_warnings": warnings,
@@ -283,6 +295,12 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     }
     if not synth_result.feasible:
         summary["failure"] = f"no observer: synthesis infeasible: {synth_result.reason}"
+    elif not in_region:
+        summary["failure"] = (
+            f"the link angle left the lipschitz certificate's region |thl| <= "
+            f"{scenario.observer.link_angle_bound_rad} rad (max "
+            f"{summary['max_abs_link_angle']:.3f} rad)"
+        )
     elif not in_sector:
         summary["failure"] = (
             f"the link angle left the sector |thl| <= pi (max "

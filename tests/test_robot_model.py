@@ -302,3 +302,40 @@ def test_premise_and_sector_check():
     assert sector_ok(np.array([0.0, np.pi, -np.pi]))
     assert not sector_ok(np.array([0.0, 3.2]))
     assert not sector_ok(np.nan)
+
+
+def test_premise_mismatch_lipschitz_bounds_the_mismatch():
+    """|Delta| <= ell |gamma1| for random states in the region and random estimates.
+
+    Delta = sum_i (mu_i(est) - mu_i(true)) Qt_i X1 is the mismatch of eq. (27) for the
+    robot (Rt, Tt, U are common to both rules); the bound must hold, and be reasonably
+    tight (within a factor 3 of the worst sample seen), or it certifies too little.
+    """
+    from observer import augmented_model
+    from testbed.robot_model import (
+        SINC_LIPSCHITZ,
+        premise_from_estimate,
+        premise_mismatch_lipschitz,
+    )
+
+    mj = mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+    aug = augmented_model(robot_ts_model(RobotParameters.from_mujoco(mj)))
+    bound = 1.0
+    ell = premise_mismatch_lipschitz(aug, bound)
+    assert 0.4361 < SINC_LIPSCHITZ < 0.4363  # max |d/dx sin(x)/x|, at x ~ 2.08
+    rng = np.random.default_rng(0)
+    ratios = []
+    for _ in range(2000):
+        x1 = rng.normal(size=aug.n1)
+        x1[1] = rng.uniform(-bound, bound)
+        gamma = rng.normal(size=aug.n1) * rng.choice([1e-3, 0.1, 1.0, 3.0])
+        mu_true = premise_from_estimate(x1)
+        mu_est = premise_from_estimate(x1 + gamma)
+        delta = np.tensordot(mu_est - mu_true, aug.Qt, 1) @ x1
+        ratios.append(np.linalg.norm(delta) / np.linalg.norm(gamma))
+    assert max(ratios) <= ell * (1 + 1e-9)
+    assert max(ratios) > ell / 3
+    with pytest.raises(ValueError, match="euler"):
+        zoh = augmented_model(robot_ts_model(RobotParameters.from_mujoco(mj),
+                                             discretisation="zoh"))
+        premise_mismatch_lipschitz(zoh, bound)

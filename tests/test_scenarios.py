@@ -50,7 +50,7 @@ def _write(tmp_path: Path, body: str) -> Path:
     ("body", "field", "problem"),
     [
         ("[observer]\nbeta = 1.5\n", "observer.beta", "less than 1"),
-        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'paper', 'decay' or 'l2'"),
+        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'paper', 'decay', 'l2' or 'lipschitz'"),
         ("[sampling]\nsample_time_s = 0.0125\n", "(top level)", "whole multiple"),
         ("[sampling]\noutputs = [\"motor_angle\"]\n", "sampling", "not among outputs"),
         ("[[faults]]\nchannel = \"actuator\"\nstart_s = 5\nend_s = 2\nmagnitude = 1\n",

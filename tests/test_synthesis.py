@@ -458,3 +458,49 @@ def test_bad_arguments_raise_value_error_naming_the_field(kwargs, field):
     aug = augmented_model(random_model(2, q=2))
     with pytest.raises(ValueError, match=f"^{field}:"):
         synthesize(aug, **kwargs)
+
+
+# ------------------------------------------------------------------------- lipschitz
+def test_lipschitz_blocks_match_the_s_procedure_condition(robot_aug):
+    """Schur complement of the block w.r.t. -P equals the S-procedure matrix.
+
+    [[psi'P psi - b^2 P + tau ell^2 I, psi'P], [P psi, P - tau I]] (method.md section 7).
+    """
+    _model, aug = robot_aug
+    rng = np.random.default_rng(3)
+    n1, p, q = aug.n1, aug.p, aug.q
+    a = rng.normal(size=(n1, n1))
+    P = a @ a.T + n1 * np.eye(n1)
+    L = rng.normal(size=(q, n1, p))
+    tau, ell, beta = 0.7, 0.2, 0.9
+    blocks, index = lmi_blocks("lipschitz", aug, beta, {"P": P, "L": L, "tau": np.array([[tau]])},
+                               lipschitz_constant=ell)
+    W = np.linalg.solve(P, L)
+    for block, (_, j, h) in zip(blocks, index, strict=True):
+        psi = aug.Qt[j] - W[j] @ aug.Tt[h]
+        top = block[: 2 * n1, : 2 * n1]
+        off = block[2 * n1 :, : 2 * n1]
+        schur = top + off.T @ np.linalg.solve(P, off)  # removes the -P corner
+        expected = np.block([
+            [psi.T @ P @ psi - beta**2 * P + tau * ell**2 * np.eye(n1), psi.T @ P],
+            [P @ psi, P - tau * np.eye(n1)],
+        ])
+        np.testing.assert_allclose(schur, expected, rtol=1e-9, atol=1e-9 * np.abs(P).max())
+
+
+def test_lipschitz_feasible_for_small_ell_infeasible_for_large(robot_aug):
+    _model, aug = robot_aug
+    small = synthesize(aug, "lipschitz", 0.9, lipschitz_constant=1e-4)
+    assert small.feasible, small.reason
+    assert small.achieved_decay < 0.9 and small.lipschitz_constant == 1e-4
+    big = synthesize(aug, "lipschitz", 0.9, lipschitz_constant=0.5)
+    assert not big.feasible and big.reason
+
+
+def test_lipschitz_needs_a_constant_and_common_outputs(robot_aug):
+    _model, aug = robot_aug
+    with pytest.raises(ValueError, match="lipschitz_constant"):
+        synthesize(aug, "lipschitz", 0.9)
+    model = random_model(2)  # rule-dependent C: Tt differs between rules
+    with pytest.raises(ValueError, match="common to all rules"):
+        synthesize(augmented_model(model), "lipschitz", 0.9, lipschitz_constant=0.1)
