@@ -298,8 +298,8 @@ class SynthesisResult:
     condition_number : float or None
         Of ``P`` (or ``Y1``).
     kappa : float or None
-        ``l2`` attenuation; ``ultimate_bound_gain = kappa / sqrt(1 - beta^2)`` bounds
-        ``limsup |gamma1| <= ultimate_bound_gain * sup |[X1; u]|`` (with ``P >= I``).
+        ``l2`` attenuation; ``ultimate_bound_gain = kappa / sqrt((1 - beta^2) lambda_min(P))``
+        bounds ``limsup |gamma1| <= ultimate_bound_gain * sup |[X1; u]|``.
     findings : list of str
         Facts computed from the matrices (spectral radii, PSD blocks, detectability).
     """
@@ -690,7 +690,10 @@ def synthesize(
             if method == "l2":
                 k2 = float(values["kappa2"][0, 0])
                 result.kappa = float(np.sqrt(max(k2, 0.0)))
-                result.ultimate_bound_gain = result.kappa / float(np.sqrt(1.0 - beta**2))
+                # V+ <= b^2 V + kappa^2 |w|^2 gives limsup V <= kappa^2 w^2 / (1 - b^2),
+                # and |gamma1|^2 <= V / lambda_min(P) (P >= I is asked, >= 0.5 checked).
+                result.ultimate_bound_gain = result.kappa / float(
+                    np.sqrt((1.0 - beta**2) * np.linalg.eigvalsh(main)[0]))
     else:
         problems.append(f"the solver found no point (status {status!r})")
 

@@ -26,6 +26,10 @@ class BadInput(Exception):
     """Raised for user errors; main() prints it as one line and exits with 2."""
 
 
+class RunFailed(Exception):
+    """The simulation or the observer broke during a run; main() exits with 1."""
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="testbed",
@@ -130,13 +134,15 @@ def _cmd_run(args) -> int:
 
     scenario = _load(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
-    if out_dir.exists() and not out_dir.is_dir():
-        raise BadInput(f"--out: {out_dir} exists and is not a directory")
+    _check_out_dir(out_dir)
     # Build everything that can fail on bad input before anything is written.
     from testbed.runner import build_model
 
     build_model(scenario)
-    result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty())
+    try:
+        result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty())
+    except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
+        raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
     # Write into a temporary sibling directory, then move into place: no half-written
     # output if anything fails on the way.
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -161,6 +167,24 @@ def _cmd_run(args) -> int:
     if not args.quiet:
         _print_summary(result.summary, out_dir, sys.stdout)
     return EXIT_OK if result.summary["pass"] else EXIT_FAIL
+
+
+#: What ``testbed run`` writes; an existing --out may hold only these (a previous run).
+RUN_FILES = ("summary.json", "record.npz")
+
+
+def _check_out_dir(out_dir: Path) -> None:
+    """Refuse an --out that exists and is not a previous run directory (never delete data)."""
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise BadInput(f"--out: {out_dir} exists and is not a directory")
+    foreign = [p.name for p in out_dir.iterdir()
+               if p.name not in RUN_FILES and p.suffix != ".rrd"]
+    if foreign:
+        raise BadInput(f"--out: {out_dir} exists and holds files that are not a testbed run "
+                       f"({', '.join(sorted(foreign)[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                       "choose another directory")
 
 
 def _json_default(x):
@@ -197,11 +221,20 @@ def _cmd_report(args) -> int:
     for r in runs:
         if not r.is_dir():
             raise BadInput(f"report: {r}: no such run directory")
+    for r in runs:
+        for name in RUN_FILES:
+            if not (r / name).is_file():
+                raise BadInput(f"report: {r}: not a run directory (no {name})")
     out = args.out if args.out is not None else (Path("runs") / "report")
     out.mkdir(parents=True, exist_ok=True)
     path = write_report(runs, out)
     print(path)
     return EXIT_OK
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message on one line (MuJoCo's XML errors span several)."""
+    return " ".join(str(exc).split())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -213,12 +246,15 @@ def main(argv: list[str] | None = None) -> int:
     commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
     try:
         return commands[args.command](args)
+    except RunFailed as exc:
+        print(f"testbed {args.command}: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_FAIL
     except (BadInput, ScenarioError, ModelError, OSError,
             tomllib.TOMLDecodeError) as exc:
-        print(f"testbed {args.command}: error: {exc}", file=sys.stderr)
+        print(f"testbed {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ValueError as exc:  # e.g. a model the MJCF reader refuses, a bad override
-        print(f"testbed {args.command}: error: {exc}", file=sys.stderr)
+    except ValueError as exc:  # raised while building: e.g. an MJCF the reader refuses
+        print(f"testbed {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SynthesisError as exc:
         print(f"testbed {args.command}: solver failure: {exc}", file=sys.stderr)

@@ -7,7 +7,7 @@ event
 band
     ``max(band_rel * |step|, band_abs)`` where ``step`` is the window's magnitude
     (step or ramp faults) and 0 for a stuck sensor (so only ``band_abs`` applies).
-settle time (of an event on channel c)
+settle time (of an event on channel c; ramp onsets have none: a ramp starts from 0)
     The first time after the event from which ``|fh_c - f_c|`` stays within the band until
     the next event on any channel (or the end of the run).  ``None`` when the error is
     still outside the band at the last sample before that next event: it never settled.
@@ -84,7 +84,9 @@ def evaluate(record: RunRecord, bounds: BoundsConfig) -> dict:
         err = record.f_est[:, c] - record.f_true[:, c]
         step = 0.0 if w.kind == "stuck" else abs(w.magnitude)
         band = max(bounds.band_rel * step, bounds.band_abs)
-        kinds = [("onset", w.onset_s)]
+        # A ramp starts from zero: its onset is no step, so there is nothing to settle
+        # (its tracking shows in the error after settling); its end is a step.
+        kinds = [] if w.kind == "ramp" else [("onset", w.onset_s)]
         if bounds.check_fault_ends and w.end_s <= t[-1]:
             kinds.append(("end", w.end_s))
         for kind, te in kinds:

@@ -57,11 +57,15 @@ def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
                 ) -> tuple[FlexibleJointPlant, RobotParameters, DescriptorTSModel]:
     """The plant and the observer's T-S model, derived from the compiled MJCF."""
     if plant is None:
-        plant = FlexibleJointPlant(
-            scenario.mjcf_path(),
-            integrator=scenario.plant.integrator,
-            timestep=scenario.plant.timestep_s,
-        )
+        try:
+            plant = FlexibleJointPlant(
+                scenario.mjcf_path(),
+                integrator=scenario.plant.integrator,
+                timestep=scenario.plant.timestep_s,
+            )
+        except ValueError as exc:  # MuJoCo's XML parser or a missing named element
+            raise ValueError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
+                from None
     params = RobotParameters.from_mujoco(plant.model)
     model = robot_ts_model(
         params,
@@ -165,6 +169,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     x2_est = np.empty((N, aug.Mt.shape[1]))
     y_est = np.empty((N, p))
     mu_est = np.empty((N, aug.q))
+    stuck_value = np.nan
     observer = None
     if synth_result.feasible:
         observer = FuzzyObserver(aug, synth_result.gains, premise_from_estimate)
@@ -199,11 +204,12 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
             yk[fs_col] += faults.sensor[k]
             f_true[k, 1] = faults.sensor[k]
             if faults.stuck[k]:
-                # The reading freezes at its value at the onset; what the observer should
-                # estimate as "the sensor fault" is then the whole deviation y - C z.
-                onset = faults.stuck_onset[k]
-                if onset < k:
-                    yk[fs_col] = y[onset, fs_col]
+                # The reading freezes at its value at the onset (taken before any drop of
+                # that sample); the sensor fault the observer should estimate is then the
+                # whole deviation y - C z.
+                if faults.stuck_onset[k] == k:
+                    stuck_value = yk[fs_col]
+                yk[fs_col] = stuck_value
                 f_true[k, 1] = yk[fs_col] - z[out_idx[fs_col]]
         nz = quant > 0
         if nz.any():
@@ -213,7 +219,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         y[k] = yk
         # 5: the observer.
         if observer is not None:
-            w = sector_weights(z[1]) if measured_premise else None
+            # measured premise: weights from the true link angle, projected onto the
+            # convex set like the estimate's (outside the sector they are not convex)
+            w = premise_from_estimate(z[:4]) if measured_premise else None
             x1_est[k] = x1h
             x1h, x2_est[k], y_est[k], mu_est[k] = observer.step(x1h, u[k], yk, w)
         # 6: physics with the input held.

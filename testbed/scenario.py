@@ -44,7 +44,8 @@ class ScenarioError(ValueError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # No NaN or infinity anywhere: a non-finite number is a bad field, named as such.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class InitialState(_Strict):
@@ -211,7 +212,8 @@ class BoundsConfig(_Strict):
 class Scenario(_Strict):
     """A whole scenario file."""
 
-    name: str
+    # The default output directory is runs/<name>: a plain name, no path.
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
     description: str = ""
     expect: Literal["pass", "fail"] = "pass"
     expect_reason: str = ""
@@ -237,8 +239,10 @@ class Scenario(_Strict):
         if self.horizon_s < 10 * T:
             raise ValueError("horizon_s: shorter than ten samples")
         for k, f in enumerate(self.faults):
-            if f.start_s >= self.horizon_s:
-                raise ValueError(f"faults[{k}].start_s ({f.start_s}) is past horizon_s")
+            last_sample = (self.n_samples - 1) * T
+            if f.start_s > last_sample + 1e-9:
+                raise ValueError(f"faults[{k}].start_s ({f.start_s}) is after the last sample "
+                                 f"({last_sample:g} s) of horizon_s")
             if f.channel == "sensor" and self.sampling.sensor_fault_output is None:
                 raise ValueError(f"faults[{k}]: sensor fault but sampling.sensor_fault_output "
                                  "is not set")
@@ -247,6 +251,10 @@ class Scenario(_Strict):
             for (a0, a1), (b0, _) in itertools.pairwise(windows):
                 if b0 < a1:
                     raise ValueError(f"faults: two {ch} episodes overlap ({a0}-{a1} and {b0}-)")
+        for name in self.bounds.fault_error:
+            if name not in self.fault_names:
+                raise ValueError(f"bounds.fault_error.{name}: this scenario has no fault {name!r} "
+                                 "(sampling.sensor_fault_output is 'none')")
         if self.input.kind == "pd" and "motor_angle" not in self.sampling.outputs:
             raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
         ie = self.observer.initial_estimate

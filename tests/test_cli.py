@@ -89,3 +89,52 @@ def test_console_script_module_entry(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "testbed", "list"], capture_output=True,
                           text=True, cwd=tmp_path, check=False)
     assert proc.returncode == 0 and "paper" in proc.stdout
+
+
+def test_existing_out_dir_with_other_files_is_refused_untouched(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("precious")
+    rc = main(["run", str(short_scenario(tmp_path)), "--out", str(out), "--quiet"])
+    assert rc == 2
+    assert "not a testbed run" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "precious"
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+def test_a_previous_run_directory_is_replaced(tmp_path):
+    out = tmp_path / "run"
+    path = short_scenario(tmp_path)
+    assert main(["run", str(path), "--out", str(out), "--quiet", "--no-rrd"]) == 0
+    first = (out / "summary.json").read_text()
+    assert main(["run", str(path), "--out", str(out), "--quiet", "--no-rrd"]) == 0
+    assert json.loads((out / "summary.json").read_text())["scenario"] == json.loads(first)[
+        "scenario"]
+
+
+def test_non_finite_field_is_bad_input_before_anything_runs(tmp_path, capsys):
+    path = short_scenario(tmp_path, "[plant.initial]\nmotor_angle = nan\n")
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "plant.initial.motor_angle" in err
+    assert not out.exists()
+
+
+def test_malformed_mjcf_is_one_line_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body></worldbody></mujoco>")
+    path = tmp_path / "m.toml"
+    path.write_text(f'name = "m"\n[plant]\nmjcf = "{bad}"\n')
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "plant.mjcf" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_report_refuses_a_directory_that_is_not_a_run(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    out = tmp_path / "rep"
+    assert main(["report", str(tmp_path / "empty"), "--out", str(out)]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+    assert not out.exists()

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from testbed.robot_model import sector_weights
+from testbed.plant import DEFAULT_MJCF
+from testbed.robot_model import RobotParameters, continuous_dynamics
 from testbed.runner import run_scenario
 from testbed.scenario import load_scenario
 
@@ -41,19 +42,26 @@ def test_outputs_are_the_plant_state_plus_faults(paper_run):
     np.testing.assert_array_equal(rec.f_true[:, 0], np.where(inside, 0.3, 0.0))
 
 
-def test_true_weights_come_from_the_true_link_angle(paper_run):
+def test_true_weights_reproduce_the_sine_exactly(paper_run):
+    """mu_1 rho_1 + mu_2 rho_2 = sin(thl)/thl: the sector model is exact (method.md 8)."""
     rec = paper_run.record
-    np.testing.assert_array_equal(rec.mu_true, sector_weights(rec.z_true[:, 1]))
+    thl = rec.z_true[:, 1]
+    np.testing.assert_allclose(rec.mu_true[:, 1] * thl, np.sin(thl), rtol=1e-12, atol=1e-15)
     assert np.allclose(rec.mu_est.sum(axis=1), 1.0)
 
 
-def test_true_accelerations_follow_the_euler_states(paper_run):
-    """z_{k+1}[:4] - z_k[:4] ~ T z_k[2:] (consistency of the sampled descriptor state)."""
+def test_sampled_accelerations_are_the_ode_at_the_sample(paper_run):
+    """z5, z6 at t_k equal the ODE's right-hand side at (z1..z4)_k with u_k + fa_k applied.
+
+    This is what the algebraic rows of eq. (43) say; MuJoCo's qacc and the ODE of
+    method.md 8 are independent computations (rtol 1e-9: floating-point only).
+    """
+    import mujoco
+
     rec = paper_run.record
-    T = rec.t[1] - rec.t[0]
-    dz = np.diff(rec.z_true[:, :4], axis=0) / T
-    # velocities and accelerations vary within a sample; the Euler error is O(T)
-    assert np.max(np.abs(dz[:, :2] - rec.z_true[:-1, 2:4])) < 0.05
+    params = RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
+    rhs = continuous_dynamics(params, rec.z_true[:, :4], rec.u[:, 0], rec.f_true[:, 0])
+    np.testing.assert_allclose(rec.z_true[:, 4:6], rhs[:, 2:4], rtol=1e-9, atol=1e-9)
 
 
 def test_same_scenario_same_summary_bit_for_bit():

@@ -42,15 +42,36 @@ def test_paper_scenario_carries_the_papers_claim():
 def _write(tmp_path: Path, body: str) -> Path:
     path = tmp_path / "bad.toml"
     mjcf = Path(__file__).resolve().parents[1] / "mjcf" / "flexible_joint_robot.xml"
-    path.write_text(f'name = "bad"\n[plant]\nmjcf = "{mjcf}"\n' + body)
+    plant = f'[plant]\nmjcf = "{mjcf}"\n'
+    if body.startswith("[plant."):
+        path.write_text(f'name = "bad"\n{plant}{body}')
+    elif body.startswith("horizon_s"):
+        path.write_text(f'name = "bad"\n{body}{plant}')
+    else:
+        path.write_text(f'name = "bad"\n{plant}{body}')
     return path
+
+
+@pytest.mark.parametrize("name", ["..", "a/b", "", "../x", ".hidden"])
+def test_scenario_name_must_be_a_plain_name(tmp_path, name):
+    path = tmp_path / "n.toml"
+    path.write_text(f'name = "{name}"\n')
+    with pytest.raises(ScenarioError, match="name"):
+        load_scenario(path)
 
 
 @pytest.mark.parametrize(
     ("body", "field", "problem"),
     [
         ("[observer]\nbeta = 1.5\n", "observer.beta", "less than 1"),
-        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'paper', 'decay', 'l2' or 'lipschitz'"),
+        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'l2' or 'lipschitz'"),
+        ("horizon_s = inf\n", "horizon_s", "finite number"),
+        ("[sampling]\nsample_time_s = nan\n", "sampling.sample_time_s", "finite number"),
+        ("[[faults]]\nchannel = \"actuator\"\nstart_s = 1\nend_s = 2\nmagnitude = nan\n",
+         "faults.0.magnitude", "finite number"),
+        ("[plant.initial]\nmotor_angle = nan\n", "plant.initial.motor_angle", "finite number"),
+        ("[sampling]\nsensor_fault_output = \"none\"\n[bounds]\nfault_error = { fs = 0.1 }\n",
+         "(top level)", "no fault 'fs'"),
         ("[sampling]\nsample_time_s = 0.0125\n", "(top level)", "whole multiple"),
         ("[sampling]\noutputs = [\"motor_angle\"]\n", "sampling", "not among outputs"),
         ("[[faults]]\nchannel = \"actuator\"\nstart_s = 5\nend_s = 2\nmagnitude = 1\n",
@@ -92,5 +113,5 @@ def test_missing_mjcf_is_named(tmp_path):
 def test_overrides_merge_into_sections():
     s = load_scenario("paper", observer={"beta": 0.8}, horizon_s=70.0)
     assert s.observer.beta == 0.8 and s.observer.method == "decay" and s.horizon_s == 70.0
-    with pytest.raises(ScenarioError, match="past horizon_s"):
+    with pytest.raises(ScenarioError, match="after the last sample"):
         load_scenario("paper", horizon_s=5.0)

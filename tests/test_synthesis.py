@@ -320,7 +320,11 @@ def test_l2_on_the_robot_at_0_9(robot_aug, robot_l2):
     res = robot_l2
     assert res.feasible, res.reason
     assert 0.0 < res.kappa < np.inf
-    assert res.ultimate_bound_gain == pytest.approx(res.kappa / np.sqrt(1 - 0.9**2), rel=1e-12)
+    # limsup V <= kappa^2 sup|w|^2 / (1 - b^2) and |gamma1|^2 <= V / lambda_min(P)
+    lam_min = np.linalg.eigvalsh(res.lyapunov["P"])[0]
+    assert lam_min >= 0.5
+    assert res.ultimate_bound_gain == pytest.approx(
+        res.kappa / np.sqrt((1 - 0.9**2) * lam_min), rel=1e-12)
     P, W = res.lyapunov["P"], res.gains
     k2 = res.kappa**2
     v = {"P": P, "L": P @ W, "kappa2": np.array([[k2]])}
