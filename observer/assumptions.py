@@ -38,6 +38,11 @@ class RuleCheck:
     ok: bool
     detail: str
 
+    def __post_init__(self) -> None:
+        # numpy comparisons give numpy.bool_, which json cannot write: store plain types
+        object.__setattr__(self, "ok", bool(self.ok))
+        object.__setattr__(self, "rule", int(self.rule))
+
     def __str__(self) -> str:
         mark = "ok" if self.ok else "FAILS"
         return f"rule {self.rule}: {self.condition} {mark} ({self.detail})"
@@ -66,7 +71,7 @@ class AssumptionReport:
 
     def to_dict(self) -> dict:
         """JSON-serialisable form."""
-        return {"ok": self.ok, "checks": [asdict(c) for c in self.checks]}
+        return {"ok": bool(self.ok), "checks": [asdict(c) for c in self.checks]}
 
 
 def _rank(M: np.ndarray, tol: float = RANK_TOL) -> int:

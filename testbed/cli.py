@@ -54,6 +54,11 @@ def _parser() -> argparse.ArgumentParser:
     syn.add_argument("--method", choices=["paper", "decay", "l2", "lipschitz"], default=None)
     syn.add_argument("--beta", type=float, default=None)
     syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
+    syn.add_argument("--model", type=Path, default=None,
+                     help="your own descriptor T-S model (.toml or .npz, see observer/io.py) "
+                     "instead of the scenario's robot")
+    syn.add_argument("--lipschitz-constant", type=float, default=None,
+                     help="ell for --method lipschitz with --model")
 
     sub.add_parser("list", help="the scenarios, one line each")
 
@@ -77,9 +82,31 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
     return load_scenario(scenario_arg, **({"observer": obs} if obs else {}))
 
 
+def _synth_own_model(args) -> int:
+    from observer import augmented_model, check_assumptions, load_model, synthesize
+
+    if args.scenario is not None:
+        raise BadInput("synth: give either a SCENARIO or --model, not both")
+    model = load_model(args.model)
+    beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
+    result = synthesize(augmented_model(model), method=args.method or "decay", beta=beta,
+                        relaxation=args.relaxation or "none",
+                        lipschitz_constant=args.lipschitz_constant)
+    d = result.to_dict()
+    d["model"] = str(args.model)
+    d["assumptions"] = check_assumptions(model).to_dict()
+    d["gain_rows"] = [*model.state_names[: model.r], *model.fault_names]
+    d["gain_columns"] = list(model.output_names)
+    json.dump(d, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return EXIT_OK if result.feasible else EXIT_FAIL
+
+
 def _cmd_synth(args) -> int:
     from testbed.runner import build_model, design_observer, x1_names
 
+    if args.model is not None:
+        return _synth_own_model(args)
     beta = args.beta
     if args.method == "paper" and beta is None:
         beta = 0.5  # the decay rate the paper states for its Theorem

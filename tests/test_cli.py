@@ -138,3 +138,28 @@ def test_report_refuses_a_directory_that_is_not_a_run(tmp_path, capsys):
     assert main(["report", str(tmp_path / "empty"), "--out", str(out)]) == 2
     assert "not a run directory" in capsys.readouterr().err
     assert not out.exists()
+
+
+OWN_MODEL = """sample_time = 0.01
+state_names = ["x1", "x2", "a"]
+E = [[1,0,0],[0,1,0],[0,0,0]]
+A = [[[0.9,0.1,0.05],[0,0.8,0.1],[0.3,0.1,-1]], [[0.9,0.1,0.05],[0,0.7,0.1],[0.2,0.1,-1]]]
+B = [[0],[1],[0.5]]
+C = [[1,0,0],[0,1,0]]
+Fa = [[0],[1],[0.5]]
+Fs = [[0],[1]]
+fault_names = ["fa", "fs"]
+"""
+
+
+def test_synth_on_a_users_own_model(tmp_path, capsys):
+    path = tmp_path / "own.toml"
+    path.write_text(OWN_MODEL)
+    assert main(["synth", "--model", str(path), "--beta", "0.9"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["feasible"] and res["achieved_decay"] < 0.9
+    assert res["gain_rows"] == ["x1", "x2", "fa", "fs"] and res["assumptions"]["ok"] is True
+    assert main(["synth", "--model", str(path), "--method", "paper"]) == 1
+    assert json.loads(capsys.readouterr().out)["feasible"] is False
+    assert main(["synth", "--model", str(tmp_path / "none.toml")]) == 2
+    assert "no such model file" in capsys.readouterr().err
