@@ -18,6 +18,12 @@ Three methods (``method=``):
     ``(j, h)`` certifies decay rate ``b`` of the error *with* the unmeasured premise, as long
     as the trajectory stays in the region where ``ell`` holds.  Needs ``Tt_i``, ``U_i``
     common to all rules (then ``Delta`` does not depend on the gains).
+``"noise"``
+    Decay rate ``b`` plus the smallest l2 gain ``kappa`` from measurement noise ``v``
+    (``y = Tt X1 + v``, so ``gamma1+ = psi gamma1 + W v``) to the fault-estimation error
+    ``Cz gamma1`` (bounded-real lemma): ``[[-b^2 P, 0, (P psi)', Cz'], [0, -kappa^2 I, L_j',
+    0], [P psi, L_j, -P, 0], [Cz, 0, 0, -I]] < 0`` for all ``(j, h)``.  The trade-off of
+    speed against noise, which ``decay`` ignores.
 ``"l2"``
     The decay LMI plus the premise-mismatch term ``w = [X1; u]`` as a disturbance, with
     minimal attenuation ``kappa``: ``V+ - b^2 V <= kappa^2 |w|^2`` for all ``(i, j, h)``.
@@ -49,8 +55,8 @@ from observer.exceptions import SynthesisError
 
 __all__ = ["METHODS", "SynthesisResult", "lmi_blocks", "synthesize"]
 
-METHODS = ("paper", "decay", "l2", "lipschitz")
-Method = Literal["paper", "decay", "l2", "lipschitz"]
+METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
+Method = Literal["paper", "decay", "l2", "lipschitz", "noise"]
 Relaxation = Literal["none", "tanaka-wang"]
 
 # cvxpy statuses under which a point is returned (cvxpy.settings.SOLUTION_PRESENT) and
@@ -109,7 +115,7 @@ def _variables(method: str, aug: AugmentedModel) -> list[_Var]:
             _Var("L", (q, n1, p), False),
         ]
     variables = [_Var("P", (n1, n1), True), _Var("L", (q, n1, p), False)]
-    if method == "l2":
+    if method in ("l2", "noise"):
         variables.append(_Var("kappa2", (1, 1), True))
     if method == "lipschitz":
         variables.append(_Var("tau", (1, 1), True))
@@ -159,6 +165,23 @@ def _full_blocks(method: str, aug: AugmentedModel, beta: float, v: dict, idx) ->
         top = np.concatenate([b2 * negP, np.swapaxes(A1, 1, 2)], axis=2)
         bottom = np.concatenate([A1, negP], axis=2)
         return np.concatenate([top, bottom], axis=1)
+    if method == "noise":
+        k2 = v["kappa2"][0, 0]
+        p = aug.p
+        # performance output: the fault part of the error (all of it without faults)
+        nz = aug.n_f if aug.n_f else n1
+        Cz = np.eye(n1)[n1 - nz :]
+        Czb = np.broadcast_to(Cz, (K, nz, n1))
+        Lj = L[jj]
+        z = np.zeros
+        row1 = np.concatenate([b2 * negP, z((K, n1, p)), np.swapaxes(A1, 1, 2),
+                               np.swapaxes(Czb, 1, 2)], axis=2)
+        row2 = np.concatenate([z((K, p, n1)), np.broadcast_to(-k2 * np.eye(p), (K, p, p)),
+                               np.swapaxes(Lj, 1, 2), z((K, p, nz))], axis=2)
+        row3 = np.concatenate([A1, Lj, negP, z((K, n1, nz))], axis=2)
+        row4 = np.concatenate([Czb, z((K, nz, p)), z((K, nz, n1)),
+                               np.broadcast_to(-np.eye(nz), (K, nz, nz))], axis=2)
+        return np.concatenate([row1, row2, row3, row4], axis=1)
     if method == "lipschitz":
         tau = v["tau"][0, 0]
         ell2 = float(v["ell"]) ** 2
@@ -212,7 +235,8 @@ def lmi_blocks(
         Decay rate, ``0 < beta < 1`` (eq. 36).
     values : dict
         ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
-        ``l2``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``, ``tau`` (1, 1).
+        ``l2``, ``noise``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``,
+        ``tau`` (1, 1).
     relaxation : {"none", "tanaka-wang"}
         ``"none"``: one block per (i, j, h) (paper) or (j, h) (decay); ``"tanaka-wang"``:
         ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
@@ -485,7 +509,7 @@ def synthesize(
     ----------
     aug : AugmentedModel
         The augmented model of eq. (16) (see :func:`observer.decomposition.augmented_model`).
-    method : {"paper", "decay", "l2", "lipschitz"}
+    method : {"paper", "decay", "l2", "lipschitz", "noise"}
         See the module docstring.
     beta : float
         Decay rate ``0 < beta < 1`` (eq. 36).
@@ -570,7 +594,7 @@ def synthesize(
     if method == "lipschitz":
         constraints.append(affine_of("tau")[0, 0] >= 0)
     kappa_bound = cp.Parameter(nonneg=True, value=1e8)
-    if method == "l2":
+    if method in ("l2", "noise"):
         # Minimising kappa^2 directly drives the solver to an ill-conditioned boundary
         # (Clarabel raises there).  Instead: feasibility problems with kappa^2 <= c,
         # bisected on log c; each answer is a central point with a clear margin, and the
@@ -607,7 +631,7 @@ def synthesize(
     used = run()
     compile_time = float(getattr(problem, "compilation_time", None) or 0.0)
     bisections = 0
-    if method == "l2":
+    if method in ("l2", "noise"):
         best = verified_point()
         best_status, best_used = problem.status, used
         if best is not None:
@@ -687,6 +711,8 @@ def synthesize(
             radii = psi_spectral_radii(aug, W)
             result.psi_radii = radii
             result.achieved_decay = float(radii.max())
+            if method == "noise":
+                result.kappa = float(np.sqrt(max(float(values["kappa2"][0, 0]), 0.0)))
             if method == "l2":
                 k2 = float(values["kappa2"][0, 0])
                 result.kappa = float(np.sqrt(max(k2, 0.0)))

@@ -21,6 +21,9 @@ __all__ = ["main"]
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
+#: The synthesis methods of observer.synthesize (kept here so --help needs no cvxpy import).
+METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
+
 
 class BadInput(Exception):
     """Raised for user errors; main() prints it as one line and exits with 2."""
@@ -43,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="scenario file or name in scenarios/ (default: paper)")
     run.add_argument("--out", type=Path, default=None,
                      help="output directory (default: runs/<scenario name>/)")
-    run.add_argument("--method", choices=["paper", "decay", "l2", "lipschitz"], default=None,
+    run.add_argument("--method", choices=METHODS, default=None,
                      help="override the scenario's synthesis method")
     run.add_argument("--beta", type=float, default=None, help="override the decay rate")
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
@@ -51,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
 
     syn = sub.add_parser("synth", help="print the LMI synthesis result as JSON")
     syn.add_argument("scenario", nargs="?", default=None)
-    syn.add_argument("--method", choices=["paper", "decay", "l2", "lipschitz"], default=None)
+    syn.add_argument("--method", choices=METHODS, default=None)
     syn.add_argument("--beta", type=float, default=None)
     syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
     syn.add_argument("--model", type=Path, default=None,

@@ -177,7 +177,7 @@ class FaultConfig(_Strict):
 class ObserverConfig(_Strict):
     """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
 
-    method: Literal["paper", "decay", "l2", "lipschitz"] = "decay"
+    method: Literal["paper", "decay", "l2", "lipschitz", "noise"] = "decay"
     beta: Annotated[float, Field(gt=0, lt=1)] = 0.9
     # The region of the lipschitz certificate: |thl| <= link_angle_bound_rad (rad).
     link_angle_bound_rad: Positive = 0.02

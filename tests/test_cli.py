@@ -163,3 +163,10 @@ def test_synth_on_a_users_own_model(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["feasible"] is False
     assert main(["synth", "--model", str(tmp_path / "none.toml")]) == 2
     assert "no such model file" in capsys.readouterr().err
+
+
+def test_cli_method_choices_are_the_observers():
+    from observer.synthesis import METHODS as OBSERVER_METHODS
+    from testbed.cli import METHODS as CLI_METHODS
+
+    assert tuple(CLI_METHODS) == tuple(OBSERVER_METHODS)

@@ -508,3 +508,57 @@ def test_lipschitz_needs_a_constant_and_common_outputs(robot_aug):
     model = random_model(2)  # rule-dependent C: Tt differs between rules
     with pytest.raises(ValueError, match="common to all rules"):
         synthesize(augmented_model(model), "lipschitz", 0.9, lipschitz_constant=0.1)
+
+
+# ----------------------------------------------------------------------------- noise
+def test_noise_blocks_are_the_bounded_real_lemma(robot_aug):
+    """Schur complement of the block w.r.t. its -P and -I corners equals
+    [[psi'P psi - b^2 P + Cz'Cz, psi'P W], [W'P psi, W'P W - kappa^2 I]]."""
+    _model, aug = robot_aug
+    rng = np.random.default_rng(5)
+    n1, p, q = aug.n1, aug.p, aug.q
+    a = rng.normal(size=(n1, n1))
+    P = a @ a.T + n1 * np.eye(n1)
+    L = rng.normal(size=(q, n1, p))
+    k2, beta = 2.5, 0.9
+    blocks, index = lmi_blocks("noise", aug, beta, {"P": P, "L": L, "kappa2": np.array([[k2]])})
+    W = np.linalg.solve(P, L)
+    Cz = np.eye(n1)[aug.r :]  # the fault part of the error
+    nz = Cz.shape[0]
+    for block, (_, j, h) in zip(blocks, index, strict=True):
+        psi = aug.Qt[j] - W[j] @ aug.Tt[h]
+        m = n1 + p
+        corner = np.block([[-P, np.zeros((n1, nz))], [np.zeros((nz, n1)), -np.eye(nz)]])
+        off = block[m:, :m]
+        schur = block[:m, :m] - off.T @ np.linalg.solve(corner, off)
+        expected = np.block([
+            [psi.T @ P @ psi - beta**2 * P + Cz.T @ Cz, psi.T @ P @ W[j]],
+            [W[j].T @ P @ psi, W[j].T @ P @ W[j] - k2 * np.eye(p)],
+        ])
+        np.testing.assert_allclose(schur, expected, rtol=1e-9, atol=1e-9 * np.abs(P).max())
+
+
+def test_noise_design_trades_speed_for_less_noise_on_the_robot(robot_aug):
+    """The certified gain falls as beta rises, and simulation on the robot's own model with
+    sensor noise only confirms the noise design's fault error is below decay's and below
+    its certificate (l2 gain kappa: sum |Cz e|^2 <= kappa^2 sum |v|^2 + V(0) = kappa^2 ...)."""
+    _model, aug = robot_aug
+    fast = synthesize(aug, "noise", 0.95)
+    slow = synthesize(aug, "noise", 0.98)
+    assert fast.feasible and slow.feasible, (fast.reason, slow.reason)
+    assert slow.kappa < fast.kappa
+    decay = synthesize(aug, "decay", 0.98)
+    rng = np.random.default_rng(0)
+    n = 3000
+    v = rng.normal(size=(n, aug.p)) * 1e-3
+    energies = {}
+    for name, res in (("noise", slow), ("decay", decay)):
+        W = res.gains
+        e = np.zeros(aug.n1)
+        energy = 0.0
+        for k in range(n):  # error dynamics with a fixed rule pair (the LMI covers each)
+            e = (aug.Qt[1] - W[1] @ aug.Tt[1]) @ e + W[1] @ v[k]
+            energy += float(np.sum(e[aug.r :] ** 2))
+        energies[name] = energy
+    assert energies["noise"] < energies["decay"]
+    assert energies["noise"] <= slow.kappa**2 * float(np.sum(v**2))
