@@ -228,7 +228,7 @@ def lmi_blocks(
 
     Parameters
     ----------
-    method : {"paper", "decay", "l2"}
+    method : {"paper", "decay", "l2", "lipschitz", "noise"}
     aug : AugmentedModel
         Eq. (16).
     beta : float
@@ -322,8 +322,12 @@ class SynthesisResult:
     condition_number : float or None
         Of ``P`` (or ``Y1``).
     kappa : float or None
-        ``l2`` attenuation; ``ultimate_bound_gain = kappa / sqrt((1 - beta^2) lambda_min(P))``
-        bounds ``limsup |gamma1| <= ultimate_bound_gain * sup |[X1; u]|``.
+        ``l2``: attenuation of the premise mismatch, and ``ultimate_bound_gain =
+        kappa / sqrt((1 - beta^2) lambda_min(P))`` bounds
+        ``limsup |gamma1| <= ultimate_bound_gain * sup |[X1; u]|``.  ``noise``: the l2 gain
+        from sensor noise to the fault-estimation error.
+    lipschitz_constant : float or None
+        ``lipschitz``: the ``ell`` the certificate was computed for.
     findings : list of str
         Facts computed from the matrices (spectral radii, PSD blocks, detectability).
     """
