@@ -180,6 +180,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     m_idx = outputs.index("motor_angle") if "motor_angle" in outputs else None
     w_idx = outputs.index("motor_velocity") if "motor_velocity" in outputs else None
 
+    nz = quant > 0
+    quantised = bool(nz.any())
     sim0 = time.perf_counter()
     for k in range(N):
         # 1-2: the input from this sample's measurement (positions and velocities only).
@@ -211,8 +213,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
                     stuck_value = yk[fs_col]
                 yk[fs_col] = stuck_value
                 f_true[k, 1] = yk[fs_col] - z[out_idx[fs_col]]
-        nz = quant > 0
-        if nz.any():
+        if quantised:
             yk[nz] = np.round(yk[nz] / quant[nz]) * quant[nz]
         if drops[k]:
             yk[:] = np.nan
