@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from observer.decomposition import AugmentedModel, augmented_model
+from observer.decomposition import AugmentedModel, augment, decompose
 from observer.exceptions import AssumptionError
 from observer.model import DescriptorTSModel
 
@@ -109,7 +109,12 @@ def check_regularity(model: DescriptorTSModel, *, seed: int = 0) -> list[RuleChe
 
 
 def check_impulse_observability(model: DescriptorTSModel) -> list[RuleCheck]:
-    """``rank [[E, 0], [A_i, E], [C_i, 0]] = n + rank E`` (Dai 1989, Thm. 2-3.4)."""
+    """``rank [[E, 0], [A_i, E], [C_i, 0]] = n + rank E`` (Dai 1989, Thm. 2-3.4).
+
+    In this class (``A22_i`` invertible, so every sub-model has index one and no impulsive
+    modes) the condition always holds; it is reported for completeness, as Assumption 1
+    lists it.
+    """
     n, r = model.n, model.r
     out = []
     for i in range(model.q):
@@ -153,13 +158,10 @@ def check_detectability(model: DescriptorTSModel, *, threshold: float = 1.0) -> 
     ``|z| >= threshold`` passes the PBH test on ``(Q_i, T_i)``, equivalently
     ``rank [z E - A_i; C_i] = n``.
     """
-    reduced_q = augmented_model(model)
-    r = model.r
+    reduced = decompose(model)
     out = []
     for i in range(model.q):
-        ok, detail = _pbh_unstable_modes(
-            reduced_q.Qt[i, :r, :r], reduced_q.Tt[i, :, :r], threshold
-        )
+        ok, detail = _pbh_unstable_modes(reduced.Q[i], reduced.T[i], threshold)
         out.append(RuleCheck(i + 1, "detectability of (E, A_i, C_i)", ok, detail))
     return out
 
@@ -214,7 +216,7 @@ def check_assumptions(model: DescriptorTSModel) -> AssumptionReport:
         check_regularity(model)
         + check_impulse_observability(model)
         + check_detectability(model)
-        + check_augmented_detectability(augmented_model(model))
+        + check_augmented_detectability(augment(decompose(model)))
         + check_blending_exact(model)
     )
     return AssumptionReport(tuple(checks))

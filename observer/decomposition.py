@@ -13,7 +13,14 @@ import numpy as np
 
 from observer.model import DescriptorTSModel
 
-__all__ = ["AugmentedModel", "ReducedModel", "augment", "decompose", "pairwise_difference"]
+__all__ = [
+    "AugmentedModel",
+    "ReducedModel",
+    "augment",
+    "augmented_model",
+    "decompose",
+    "pairwise_difference",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,5 +179,3 @@ def pairwise_difference(K: np.ndarray) -> np.ndarray:
     """
     return K[:, None] - K[None, :]
 
-
-__all__ += ["augmented_model"]

@@ -411,7 +411,7 @@ def psi_spectral_radii(aug: AugmentedModel, gains: np.ndarray) -> np.ndarray:
 
 def _paper_obstructions(aug: AugmentedModel, beta: float, y2: np.ndarray | None) -> list[str]:
     """Necessary conditions of Theorem (31) that fail, computed from the matrices."""
-    n1, m = aug.n1, aug.m
+    m = aug.m
     out = []
     if m > 0:
         if y2 is not None:
@@ -443,7 +443,6 @@ def _paper_obstructions(aug: AugmentedModel, beta: float, y2: np.ndarray | None)
             f"({desc}). The Lyapunov function (34) contains the plant's own state X1, which "
             f"holds the constant faults, and (36) asks it to decay."
         )
-    del n1
     return out
 
 

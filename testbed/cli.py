@@ -87,6 +87,7 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
 
 def _synth_own_model(args) -> int:
     from observer import augmented_model, check_assumptions, load_model, synthesize
+    from testbed.runner import x1_names
 
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
@@ -98,7 +99,7 @@ def _synth_own_model(args) -> int:
     d = result.to_dict()
     d["model"] = str(args.model)
     d["assumptions"] = check_assumptions(model).to_dict()
-    d["gain_rows"] = [*model.state_names[: model.r], *model.fault_names]
+    d["gain_rows"] = x1_names(model)
     d["gain_columns"] = list(model.output_names)
     json.dump(d, sys.stdout, indent=2)
     sys.stdout.write("\n")
@@ -118,7 +119,7 @@ def _cmd_synth(args) -> int:
     result = design_observer(scenario, model)
     d = result.to_dict()
     d["scenario"] = scenario.name
-    d["gain_rows"] = x1_names(model.r, model.fault_names)
+    d["gain_rows"] = x1_names(model)
     d["gain_columns"] = list(model.output_names)
     json.dump(d, sys.stdout, indent=2)
     sys.stdout.write("\n")
@@ -160,17 +161,16 @@ def _print_summary(summary: dict, out_dir: Path, stream) -> None:
 
 
 def _cmd_run(args) -> int:
-    from testbed.runner import run_scenario
+    from testbed.runner import build_model, run_scenario
 
     scenario = _load(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
     _check_out_dir(out_dir)
     # Build everything that can fail on bad input before anything is written.
-    from testbed.runner import build_model
-
-    build_model(scenario)
+    built = build_model(scenario)
     try:
-        result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty())
+        result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty(),
+                              built=built)
     except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
         raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
     # Write into a temporary sibling directory, then move into place: no half-written

@@ -79,10 +79,10 @@ def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
 
 
 def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str | None = None,
-                    beta: float | None = None) -> SynthesisResult:
+                    beta: float | None = None, aug=None) -> SynthesisResult:
     """Synthesise the gains for the scenario's observer settings (or overrides)."""
     obs = scenario.observer
-    aug = augmented_model(model)
+    aug = augmented_model(model) if aug is None else aug
     method = method or obs.method
     ell = None
     if method == "lipschitz":
@@ -112,7 +112,7 @@ def _progress_printer(stream) -> Callable[[float], None]:
     return show
 
 
-def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
+def run_scenario(scenario: Scenario, *, progress: bool = False, built=None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -120,6 +120,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
     scenario : Scenario
     progress : bool
         Print a progress line on stderr.
+    built : tuple, optional
+        ``build_model(scenario)`` already done by the caller (the CLI validates first).
 
     Returns
     -------
@@ -128,10 +130,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         fields (``timing`` and the synthesis ``*_time_s``).
     """
     wall0 = time.perf_counter()
-    plant, params, model = build_model(scenario)
-    synth_result = design_observer(scenario, model)
-    paper_check = synthesize(augmented_model(model), method="paper", beta=0.5,
-                             margin=scenario.observer.margin)
+    plant, params, model = build_model(scenario) if built is None else built
+    aug = augmented_model(model)
+    synth_result = design_observer(scenario, model, aug=aug)
+    paper_check = synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)
     synthesis_s = time.perf_counter() - wall0
 
     T = scenario.sampling.sample_time_s
@@ -152,7 +154,6 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
                       if o in scenario.sampling.sensors else 0.0 for o in outputs])
     faults = FaultSchedule.from_scenario(scenario, t)
     u_sig = InputSignal(scenario.input, t, scenario.horizon_s)
-    aug = augmented_model(model)
 
     ic = scenario.plant.initial
     plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
@@ -276,8 +277,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False) -> RunResult:
         "expect": scenario.expect,
         "pass": bool(passed),
         "seed": scenario.seed,
-        "synthesis": _synthesis_summary(synth_result, x1_names(aug.r, fault_names), outputs),
-        "paper_theorem": _synthesis_summary(paper_check, x1_names(aug.r, fault_names), outputs),
+        "synthesis": _synthesis_summary(synth_result, x1_names(model), outputs),
+        "paper_theorem": _synthesis_summary(paper_check, x1_names(model), outputs),
         "faults": metrics["faults"],
         "signals": metrics["signals"],
         "sector_ok": bool(in_sector),
@@ -341,9 +342,9 @@ def _display_path(path) -> str:
         return str(p)
 
 
-def x1_names(r: int, fault_names) -> list[str]:
+def x1_names(model: DescriptorTSModel) -> list[str]:
     """Names of the augmented state ``X1 = [z1..z_r, faults]`` (the gains' row order)."""
-    return [*STATE_NAMES[:r], *fault_names]
+    return [*model.state_names[: model.r], *model.fault_names]
 
 
 def _synthesis_summary(res: SynthesisResult, rows: list[str], outputs: list[str]) -> dict:

@@ -108,7 +108,7 @@ def test_undetectable_rule_is_named():
         report.raise_if_failed()
 
 
-def test_impulse_observability_fails_when_algebraic_variable_unseen():
+def test_impulse_observability_holds_in_the_index_one_class():
     # The algebraic variable z3 feeds nothing back into Z1 and is not measured: its
     # impulsive behaviour is not observable (rank condition of Dai, Thm. 2-3.4).
     A = np.array([[0.5, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, -1.0]])

@@ -465,17 +465,21 @@ def test_bad_arguments_raise_value_error_naming_the_field(kwargs, field):
 
 
 # ------------------------------------------------------------------------- lipschitz
+def _random_decisions(aug, seed):
+    """A random P > 0 (eigenvalues >= n1) and random L_j, to evaluate LMI blocks at."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(aug.n1, aug.n1))
+    return a @ a.T + aug.n1 * np.eye(aug.n1), rng.normal(size=(aug.q, aug.n1, aug.p))
+
+
 def test_lipschitz_blocks_match_the_s_procedure_condition(robot_aug):
     """Schur complement of the block w.r.t. -P equals the S-procedure matrix.
 
     [[psi'P psi - b^2 P + tau ell^2 I, psi'P], [P psi, P - tau I]] (method.md section 7).
     """
     _model, aug = robot_aug
-    rng = np.random.default_rng(3)
-    n1, p, q = aug.n1, aug.p, aug.q
-    a = rng.normal(size=(n1, n1))
-    P = a @ a.T + n1 * np.eye(n1)
-    L = rng.normal(size=(q, n1, p))
+    n1 = aug.n1
+    P, L = _random_decisions(aug, seed=3)
     tau, ell, beta = 0.7, 0.2, 0.9
     blocks, index = lmi_blocks("lipschitz", aug, beta, {"P": P, "L": L, "tau": np.array([[tau]])},
                                lipschitz_constant=ell)
@@ -515,11 +519,8 @@ def test_noise_blocks_are_the_bounded_real_lemma(robot_aug):
     """Schur complement of the block w.r.t. its -P and -I corners equals
     [[psi'P psi - b^2 P + Cz'Cz, psi'P W], [W'P psi, W'P W - kappa^2 I]]."""
     _model, aug = robot_aug
-    rng = np.random.default_rng(5)
-    n1, p, q = aug.n1, aug.p, aug.q
-    a = rng.normal(size=(n1, n1))
-    P = a @ a.T + n1 * np.eye(n1)
-    L = rng.normal(size=(q, n1, p))
+    n1, p = aug.n1, aug.p
+    P, L = _random_decisions(aug, seed=5)
     k2, beta = 2.5, 0.9
     blocks, index = lmi_blocks("noise", aug, beta, {"P": P, "L": L, "kappa2": np.array([[k2]])})
     W = np.linalg.solve(P, L)
