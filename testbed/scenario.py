@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from testbed.errors import BadInputError
 from testbed.robot_model import STATE_NAMES
 
 __all__ = [
@@ -22,9 +23,13 @@ __all__ = [
     "SCENARIO_DIR",
     "Scenario",
     "ScenarioError",
+    "PERTURBABLE_PARAMETERS",
+    "PerturbConfig",
     "list_scenarios",
     "load_scenario",
+    "read_scenario_data",
     "resolve_scenario_path",
+    "scenario_from_data",
 ]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -39,7 +44,7 @@ StateName = Literal[
 ]
 
 
-class ScenarioError(ValueError):
+class ScenarioError(BadInputError):
     """A scenario file is missing, unreadable or invalid; the message is one line."""
 
 
@@ -57,6 +62,45 @@ class InitialState(_Strict):
     link_velocity: float = 0.0
 
 
+#: Physical parameters of the robot that ``[plant.perturb].scale`` may scale (see
+#: ``testbed.perturb``); each factor changes that parameter alone, the others held.
+PERTURBABLE_PARAMETERS = (
+    "link_mass",         # m, the link's mass (J_l and h held)
+    "link_inertia",      # J_l, the link's inertia about the axis
+    "com_distance",      # h, the link's centre-of-mass distance from the axis (J_l held)
+    "spring_stiffness",  # k
+    "motor_inertia",     # J_m
+    "motor_damping",     # B_v, the motor's viscous damping
+    "torque_constant",   # K_tau, the actuator's gear (N m/V)
+)
+ScaleFactor = Annotated[float, Field(gt=0, le=10)]
+
+
+class PerturbConfig(_Strict):
+    """Changes applied to the plant's compiled MuJoCo model only, never to the observer's.
+
+    ``scale`` multiplies named physical parameters (:data:`PERTURBABLE_PARAMETERS`); the
+    other fields add effects the T-S model does not have: Coulomb friction
+    (``frictionloss``, N m) and viscous damping (N m s/rad) on either joint, actuator
+    saturation (``|u + fa| <= ctrl_limit_v``), and delays of whole samples on the
+    measurements and on the input.
+    """
+
+    scale: dict[Literal[PERTURBABLE_PARAMETERS], ScaleFactor] = {}
+    motor_frictionloss_nm: NonNegative = 0.0
+    link_frictionloss_nm: NonNegative = 0.0
+    motor_extra_damping_nms: NonNegative = 0.0
+    link_damping_nms: NonNegative = 0.0
+    ctrl_limit_v: Positive | None = None
+    measurement_delay_samples: Annotated[int, Field(ge=0, le=100)] = 0
+    input_delay_samples: Annotated[int, Field(ge=0, le=100)] = 0
+
+    @property
+    def is_nominal(self) -> bool:
+        """No change at all: the plant is the observer's model."""
+        return self == PerturbConfig()
+
+
 class PlantConfig(_Strict):
     """The MuJoCo plant: MJCF path (relative to the scenario file), integrator, step."""
 
@@ -64,6 +108,17 @@ class PlantConfig(_Strict):
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
     timestep_s: Positive = 0.001
     initial: InitialState = InitialState()
+    perturb: PerturbConfig = PerturbConfig()
+
+
+class ModelConfig(_Strict):
+    """Where the observer's nominal model comes from: an MJCF (default: the plant's file).
+
+    The path is relative to the scenario file. Only this model must be of the form the
+    T-S builder assumes; the plant may hold friction, link damping and the like.
+    """
+
+    mjcf: str | None = None
 
 
 class SensorConfig(_Strict):
@@ -220,6 +275,7 @@ class Scenario(_Strict):
     horizon_s: Positive = 80.0
     seed: int = 0
     plant: PlantConfig = PlantConfig()
+    model: ModelConfig = ModelConfig()
     sampling: SamplingConfig = SamplingConfig()
     input: InputConfig = InputConfig()
     faults: list[FaultConfig] = []
@@ -278,9 +334,16 @@ class Scenario(_Strict):
         return int(math.floor(self.horizon_s / self.sampling.sample_time_s + 1e-9))
 
     def mjcf_path(self) -> Path:
-        """The MJCF file, resolved relative to the scenario file."""
+        """The plant's MJCF file, resolved relative to the scenario file."""
         base = Path(self.path).parent if self.path else SCENARIO_DIR
         return (base / self.plant.mjcf).resolve()
+
+    def model_mjcf_path(self) -> Path:
+        """The MJCF the observer's nominal model is derived from (default: the plant's)."""
+        if self.model.mjcf is None:
+            return self.mjcf_path()
+        base = Path(self.path).parent if self.path else SCENARIO_DIR
+        return (base / self.model.mjcf).resolve()
 
     @property
     def fault_names(self) -> tuple[str, ...]:
@@ -330,17 +393,43 @@ def load_scenario(name_or_path: str | Path | None = None, **overrides) -> Scenar
         One line: file, field, problem.
     """
     path = resolve_scenario_path(name_or_path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    data = read_scenario_data(path)
     for key, value in overrides.items():
         if isinstance(value, dict) and isinstance(data.get(key), dict):
             data[key] = {**data[key], **value}
         else:
             data[key] = value
+    return scenario_from_data(data, path)
+
+
+def read_scenario_data(path: Path) -> dict:
+    """The raw TOML table of a scenario file (not validated; see :func:`scenario_from_data`).
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read or is not valid TOML.
+    """
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+
+
+def scenario_from_data(data: dict, path: Path) -> Scenario:
+    """Validate a scenario table as if it had been read from ``path``.
+
+    ``path`` anchors the relative MJCF paths and names the file in error messages; a sweep
+    uses this to validate each member (its base scenario with fields replaced).
+
+    Raises
+    ------
+    ScenarioError
+        One line: file, field, problem.
+    """
+    data = dict(data)
     if "path" in data:
         raise ScenarioError(f"{path}: path: reserved key, remove it")
     data["path"] = str(path)
@@ -350,6 +439,8 @@ def load_scenario(name_or_path: str | Path | None = None, **overrides) -> Scenar
         raise ScenarioError(_format_error(path, exc)) from None
     if not scenario.mjcf_path().is_file():
         raise ScenarioError(f"{path}: plant.mjcf: no such file {scenario.mjcf_path()}")
+    if not scenario.model_mjcf_path().is_file():
+        raise ScenarioError(f"{path}: model.mjcf: no such file {scenario.model_mjcf_path()}")
     return scenario
 
 
