@@ -19,12 +19,12 @@ from testbed.errors import BadInputError
 from testbed.robot_model import STATE_NAMES
 
 __all__ = [
+    "PERTURBABLE_PARAMETERS",
     "REPO_ROOT",
     "SCENARIO_DIR",
+    "PerturbConfig",
     "Scenario",
     "ScenarioError",
-    "PERTURBABLE_PARAMETERS",
-    "PerturbConfig",
     "list_scenarios",
     "load_scenario",
     "read_scenario_data",
