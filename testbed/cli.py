@@ -161,16 +161,17 @@ def _print_summary(summary: dict, out_dir: Path, stream) -> None:
 
 
 def _cmd_run(args) -> int:
-    from testbed.runner import build_model, run_scenario
+    from testbed.runner import build, paper_theorem_check, run_scenario
 
     scenario = _load(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
     _check_out_dir(out_dir)
     # Build everything that can fail on bad input before anything is written.
-    built = build_model(scenario)
+    built = build(scenario)
     try:
         result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty(),
-                              built=built)
+                              built=built,
+                              paper_theorem=paper_theorem_check(scenario, built.model))
     except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
         raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
     # Write into a temporary sibling directory, then move into place: no half-written

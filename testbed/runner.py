@@ -1,15 +1,23 @@
 """The closed loop: MuJoCo plant, faults, sampling, the observer, and the run summary.
 
-One sample ``k`` (time ``t_k = k T``) does, in this order:
+A run is a pipeline: :func:`build` the plant and the observer's model, :func:`design_observer`,
+:func:`simulate` the plant with its sensors, :func:`estimate` with the observer on what the
+sensors delivered, :func:`evaluate` the metrics, :func:`verdict`, and summarise.
+
+One sample ``k`` (time ``t_k = k T``) of :func:`simulate` does, in this order:
 
 1. read the plant's angles and velocities at ``t_k`` and draw this sample's noise;
 2. compute ``u_k`` (open loop, or the PD law on the *measured* motor angle);
 3. apply ``u_k + fa_k`` to the motor (``Fa = B``) and read the descriptor state ``z_k``
    (the accelerations belong to ``u_k``, as in the algebraic rows of eq. 43);
 4. form ``y_k = C z_k + Fs fs_k + noise``, quantise, drop (NaN) with the scenario's
-   probability, or freeze the faulty channel for a stuck sensor;
+   probability, or freeze the faulty channel for a stuck sensor (:class:`SensorSampler`);
 5. one observer step (17) with ``(u_k, y_k)``;
 6. advance the physics by ``T / dt`` steps with the input held (zero-order hold).
+
+Step 5 never feeds back into the plant (the PD law uses measurements, not estimates), so
+:func:`estimate` runs the observer over the whole record after the physics: the numbers are
+those of an interleaved loop, bit for bit.
 """
 
 from __future__ import annotations
@@ -18,11 +26,14 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
+from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
+from testbed.errors import PlantModelError
 from testbed.metrics import evaluate
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
@@ -36,10 +47,23 @@ from testbed.robot_model import (
     sector_ok,
     sector_weights,
 )
-from testbed.scenario import Scenario
-from testbed.signals import FaultSchedule, InputSignal
+from testbed.scenario import REPO_ROOT, Scenario
+from testbed.signals import FaultSchedule, InputSignal, SensorSampler
 
-__all__ = ["RunResult", "build_model", "design_observer", "run_scenario"]
+__all__ = [
+    "Built",
+    "PlantTrace",
+    "RunResult",
+    "build",
+    "build_model",
+    "design_observer",
+    "estimate",
+    "paper_theorem_check",
+    "run_scenario",
+    "simulate",
+    "verdict",
+    "x1_names",
+]
 
 FAULT_UNITS = {"fa": "V", "fs": "rad"}
 
@@ -53,20 +77,65 @@ class RunResult:
     synthesis: SynthesisResult
 
 
-def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
-                ) -> tuple[FlexibleJointPlant, RobotParameters, DescriptorTSModel]:
-    """The plant and the observer's T-S model, derived from the compiled MJCF."""
-    if plant is None:
-        try:
-            plant = FlexibleJointPlant(
-                scenario.mjcf_path(),
-                integrator=scenario.plant.integrator,
-                timestep=scenario.plant.timestep_s,
-            )
-        except ValueError as exc:  # MuJoCo's XML parser or a missing named element
-            raise ValueError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
-                from None
-    params = RobotParameters.from_mujoco(plant.model)
+@dataclass
+class Built:
+    """What a run is built from: the MuJoCo plant and the observer's nominal model.
+
+    Attributes
+    ----------
+    plant : FlexibleJointPlant
+        The "true" plant, simulated by MuJoCo.
+    params : RobotParameters
+        The physical parameters the observer's model was derived from.
+    model : DescriptorTSModel
+        The observer's T-S descriptor model (eq. 1), from the compiled MJCF.
+    """
+
+    plant: FlexibleJointPlant
+    params: RobotParameters
+    model: DescriptorTSModel
+
+
+@dataclass
+class PlantTrace:
+    """What :func:`simulate` produced, one row per sample (see :class:`RunRecord`)."""
+
+    t: np.ndarray
+    u: np.ndarray
+    z_true: np.ndarray
+    y: np.ndarray
+    f_true: np.ndarray
+    qpos: np.ndarray
+    faults: FaultSchedule
+    warnings: list[str]
+    simulate_s: float
+
+
+def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
+    try:
+        return FlexibleJointPlant(
+            scenario.mjcf_path(),
+            integrator=scenario.plant.integrator,
+            timestep=scenario.plant.timestep_s,
+        )
+    except ValueError as exc:  # MuJoCo's XML parser or a missing named element
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
+            from None
+
+
+def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
+    """The plant and the observer's T-S model, derived from the compiled MJCF.
+
+    Raises
+    ------
+    PlantModelError
+        The MJCF cannot be compiled or is not of the form the T-S model assumes.
+    """
+    plant = _open_plant(scenario) if plant is None else plant
+    try:
+        params = RobotParameters.from_mujoco(plant.model)
+    except ValueError as exc:
+        raise PlantModelError(f"{scenario.mjcf_path()}: {exc}") from None
     model = robot_ts_model(
         params,
         scenario.sampling.sample_time_s,
@@ -75,7 +144,14 @@ def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
         actuator_fault=True,
         discretisation=scenario.observer.discretisation,
     )
-    return plant, params, model
+    return Built(plant=plant, params=params, model=model)
+
+
+def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
+                ) -> tuple[FlexibleJointPlant, RobotParameters, DescriptorTSModel]:
+    """``(plant, params, model)`` of :func:`build`, as a tuple."""
+    b = build(scenario, plant)
+    return b.plant, b.params, b.model
 
 
 def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str | None = None,
@@ -97,6 +173,17 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     )
 
 
+def paper_theorem_check(scenario: Scenario, model: DescriptorTSModel, aug=None
+                        ) -> SynthesisResult:
+    """The paper's Theorem (31) at its stated ``beta = 0.5`` (infeasible: the reasons).
+
+    It does not depend on the run, so it is asked once by the caller (``testbed run``, the
+    report), not by every run of a sweep.
+    """
+    aug = augmented_model(model) if aug is None else aug
+    return synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)
+
+
 def _progress_printer(stream) -> Callable[[float], None]:
     last = [-1]
 
@@ -112,7 +199,146 @@ def _progress_printer(stream) -> Callable[[float], None]:
     return show
 
 
-def run_scenario(scenario: Scenario, *, progress: bool = False, built=None) -> RunResult:
+def _input_value(u_sig: InputSignal, sensors: SensorSampler, plant: FlexibleJointPlant,
+                 k: int) -> float:
+    """Steps 1-2: ``u_k``, from this sample's measurement for a feedback law."""
+    if not u_sig.closed_loop:
+        return u_sig.value(k, 0.0, 0.0)
+    ma, mv = sensors.control_measurement(k, plant.motor_angle(), plant.motor_velocity())
+    return u_sig.value(k, ma, mv)
+
+
+def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = False
+             ) -> PlantTrace:
+    """Steps 1-4 and 6 of every sample: the plant, its input, faults and sensors.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    plant : FlexibleJointPlant
+        Reset to the scenario's initial state first.
+    progress : bool
+        Print a progress line on stderr.
+    """
+    T = scenario.sampling.sample_time_s
+    N = scenario.n_samples
+    t = np.arange(N) * T
+    steps = scenario.steps_per_sample
+    rng = np.random.default_rng(scenario.seed)
+    faults = FaultSchedule.from_scenario(scenario, t)
+    sensors = SensorSampler(scenario, faults, rng, STATE_NAMES)
+    u_sig = InputSignal(scenario.input, t, scenario.horizon_s)
+    ic = scenario.plant.initial
+    plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
+
+    z_true = np.empty((N, len(STATE_NAMES)))
+    y = np.empty((N, len(sensors.outputs)))
+    u = np.empty((N, 1))
+    f_true = np.zeros((N, len(scenario.fault_names)))
+    qpos = np.empty((N, plant.model.nq))
+    show = _progress_printer(sys.stderr) if progress else None
+    sim0 = time.perf_counter()
+    for k in range(N):
+        u[k, 0] = _input_value(u_sig, sensors, plant, k)    # 1-2
+        plant.set_input(u[k, 0], faults.actuator[k])        # 3
+        z_true[k] = plant.descriptor_state()
+        qpos[k] = plant.qpos()
+        y[k], f_true[k] = sensors.sample(k, z_true[k])      # 4
+        plant.advance(steps)                                # 6
+        if show is not None and (k % 200 == 0 or k == N - 1):
+            show((k + 1) / N)
+    return PlantTrace(t=t, u=u, z_true=z_true, y=y, f_true=f_true, qpos=qpos, faults=faults,
+                      warnings=plant.check_warnings(),
+                      simulate_s=time.perf_counter() - sim0)
+
+
+def estimate(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult,
+             trace: PlantTrace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step 5 over the record: observer (17) on ``(u_k, y_k)``.
+
+    Returns
+    -------
+    x1, x2, y_hat, weights : the estimate ``X1h_k`` used at sample k, ``X2h_k``, ``yh_k``
+        and the rule weights; NaN throughout when the synthesis found no gains.
+    """
+    N = trace.t.size
+    if not synthesis.feasible:
+        nan = np.full
+        return (nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
+                nan((N, aug.p), np.nan), nan((N, aug.q), np.nan))
+    observer = FuzzyObserver(aug, synthesis.gains, premise_from_estimate)
+    x1_initial = scenario.observer.initial_estimate
+    # measured premise: weights from the true link angle, projected onto the convex set
+    # like the estimate's (outside the sector they are not convex)
+    weights = (np.array([premise_from_estimate(z[:4]) for z in trace.z_true])
+               if scenario.observer.premise == "measured" else None)
+    traj = observer.run(trace.u, trace.y, x1_initial, weights)
+    return traj.x1, traj.x2, traj.y, traj.weights
+
+
+def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, y_hat, mu
+            ) -> RunRecord:
+    fault_names = scenario.fault_names
+    return RunRecord(
+        t=trace.t,
+        u=trace.u,
+        z_true=trace.z_true,
+        z_est=np.concatenate([x1[:, : aug.r], x2], axis=1),
+        f_true=trace.f_true,
+        f_est=x1[:, aug.r :],
+        y=trace.y,
+        y_est=y_hat,
+        mu_true=sector_weights(trace.z_true[:, 1]),
+        mu_est=mu,
+        qpos=trace.qpos,
+        state_names=STATE_NAMES,
+        state_units=STATE_UNITS,
+        fault_names=fault_names,
+        fault_units=tuple(FAULT_UNITS[f] for f in fault_names),
+        output_names=tuple(scenario.sampling.outputs),
+        input_names=("u",),
+        windows=trace.faults.windows,
+    )
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Pass or fail of a run, and the one reason that is reported first."""
+
+    passed: bool
+    in_sector: bool
+    in_region: bool
+    failure: str | None
+
+
+def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, record: RunRecord,
+            warnings: list[str]) -> Verdict:
+    """A run passes when an observer exists, every bound holds, the link stayed in the
+    sector ``|thl| <= pi`` (unless the scenario waives it), in the lipschitz certificate's
+    region for that method, and MuJoCo raised no warning."""
+    thl_max = float(np.max(np.abs(record.z_true[:, 1])))
+    in_sector = sector_ok(record.z_true[:, 1])
+    bound = scenario.observer.link_angle_bound_rad
+    in_region = synthesis.method != "lipschitz" or thl_max <= bound
+    passed = (synthesis.feasible and metrics["pass"]
+              and (in_sector or not scenario.bounds.require_sector)
+              and in_region and not warnings)
+    failure = None
+    if not synthesis.feasible:
+        failure = f"no observer: synthesis infeasible: {synthesis.reason}"
+    elif not in_region:
+        failure = (f"the link angle left the lipschitz certificate's region |thl| <= "
+                   f"{bound} rad (max {thl_max:.3f} rad)")
+    elif not in_sector:
+        failure = (f"the link angle left the sector |thl| <= pi (max {thl_max:.3f} rad): "
+                   "the T-S model is not valid there")
+    return Verdict(passed=bool(passed), in_sector=bool(in_sector), in_region=bool(in_region),
+                   failure=failure)
+
+
+def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | tuple | None = None,
+                 synthesis: SynthesisResult | None = None,
+                 paper_theorem: SynthesisResult | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -120,8 +346,13 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built=None) -> R
     scenario : Scenario
     progress : bool
         Print a progress line on stderr.
-    built : tuple, optional
-        ``build_model(scenario)`` already done by the caller (the CLI validates first).
+    built : Built or tuple, optional
+        :func:`build` already done by the caller (the CLI validates first).
+    synthesis : SynthesisResult, optional
+        Gains already designed for this scenario's nominal model and observer settings
+        (a sweep designs once per distinct model); default: :func:`design_observer`.
+    paper_theorem : SynthesisResult, optional
+        :func:`paper_theorem_check`, reported in the summary when given.
 
     Returns
     -------
@@ -130,211 +361,82 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built=None) -> R
         fields (``timing`` and the synthesis ``*_time_s``).
     """
     wall0 = time.perf_counter()
-    plant, params, model = build_model(scenario) if built is None else built
-    aug = augmented_model(model)
-    synth_result = design_observer(scenario, model, aug=aug)
-    paper_check = synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)
+    if built is None:
+        built = build(scenario)
+    elif isinstance(built, tuple):
+        built = Built(*built)
+    aug = augmented_model(built.model)
+    if synthesis is None:
+        synthesis = design_observer(scenario, built.model, aug=aug)
     synthesis_s = time.perf_counter() - wall0
-
-    T = scenario.sampling.sample_time_s
-    N = scenario.n_samples
-    t = np.arange(N) * T
-    steps = scenario.steps_per_sample
-    rng = np.random.default_rng(scenario.seed)
-    outputs = list(scenario.sampling.outputs)
-    out_idx = np.array([STATE_NAMES.index(o) for o in outputs])
-    p = len(outputs)
-    fault_names = scenario.fault_names
-    nf = len(fault_names)
-    fs_col = (outputs.index(scenario.sampling.sensor_fault_output)
-              if scenario.sampling.sensor_fault_output is not None else None)
-    noise_std = np.array([scenario.sampling.sensors.get(o).noise_std
-                          if o in scenario.sampling.sensors else 0.0 for o in outputs])
-    quant = np.array([scenario.sampling.sensors.get(o).quantisation
-                      if o in scenario.sampling.sensors else 0.0 for o in outputs])
-    faults = FaultSchedule.from_scenario(scenario, t)
-    u_sig = InputSignal(scenario.input, t, scenario.horizon_s)
-
-    ic = scenario.plant.initial
-    plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
-
-    z_true = np.empty((N, 6))
-    y = np.empty((N, p))
-    u = np.empty((N, 1))
-    f_true = np.zeros((N, nf))
-    qpos = np.empty((N, plant.model.nq))
-    x1h = np.zeros(aug.n1)
-    if scenario.observer.initial_estimate is not None:
-        x1h = np.asarray(scenario.observer.initial_estimate, dtype=float)
-    x1_est = np.empty((N, aug.n1))
-    x2_est = np.empty((N, aug.Mt.shape[1]))
-    y_est = np.empty((N, p))
-    mu_est = np.empty((N, aug.q))
-    stuck_value = np.nan
-    observer = None
-    if synth_result.feasible:
-        observer = FuzzyObserver(aug, synth_result.gains, premise_from_estimate)
-    show = _progress_printer(sys.stderr) if progress else None
-    measured_premise = scenario.observer.premise == "measured"
-    noise = rng.standard_normal((N, p)) * noise_std
-    drops = rng.random(N) < scenario.sampling.drop_probability
-    m_idx = outputs.index("motor_angle") if "motor_angle" in outputs else None
-    w_idx = outputs.index("motor_velocity") if "motor_velocity" in outputs else None
-
-    nz = quant > 0
-    quantised = bool(nz.any())
-    sim0 = time.perf_counter()
-    for k in range(N):
-        # 1-2: the input from this sample's measurement (positions and velocities only).
-        if u_sig.closed_loop:
-            pre = np.array([plant.motor_angle(), plant.motor_velocity()])
-            ma = pre[0] + noise[k, m_idx]
-            mv = pre[1] + noise[k, w_idx] if w_idx is not None else pre[1]
-            if drops[k]:
-                ma = mv = np.nan
-            u[k, 0] = u_sig.value(k, ma, mv)
-        else:
-            u[k, 0] = u_sig.value(k, 0.0, 0.0)
-        # 3: apply the input plus the actuator fault, read z_k.
-        plant.set_input(u[k, 0], faults.actuator[k])
-        z = plant.descriptor_state()
-        z_true[k] = z
-        qpos[k] = plant.qpos()
-        # 4: sample the outputs.
-        yk = z[out_idx] + noise[k]
-        f_true[k, 0] = faults.actuator[k]
-        if fs_col is not None:
-            yk[fs_col] += faults.sensor[k]
-            f_true[k, 1] = faults.sensor[k]
-            if faults.stuck[k]:
-                # The reading freezes at its value at the onset (taken before any drop of
-                # that sample); the sensor fault the observer should estimate is then the
-                # whole deviation y - C z.
-                if faults.stuck_onset[k] == k:
-                    stuck_value = yk[fs_col]
-                yk[fs_col] = stuck_value
-                f_true[k, 1] = yk[fs_col] - z[out_idx[fs_col]]
-        if quantised:
-            yk[nz] = np.round(yk[nz] / quant[nz]) * quant[nz]
-        if drops[k]:
-            yk[:] = np.nan
-        y[k] = yk
-        # 5: the observer.
-        if observer is not None:
-            # measured premise: weights from the true link angle, projected onto the
-            # convex set like the estimate's (outside the sector they are not convex)
-            w = premise_from_estimate(z[:4]) if measured_premise else None
-            x1_est[k] = x1h
-            x1h, x2_est[k], y_est[k], mu_est[k] = observer.step(x1h, u[k], yk, w)
-        # 6: physics with the input held.
-        plant.advance(steps)
-        if show is not None and (k % 200 == 0 or k == N - 1):
-            show((k + 1) / N)
-    simulate_s = time.perf_counter() - sim0
-    if observer is None:
-        x1_est[:] = np.nan
-        x2_est[:] = np.nan
-        y_est[:] = np.nan
-        mu_est[:] = np.nan
-
-    z_est = np.concatenate([x1_est[:, : aug.r], x2_est], axis=1)
-    record = RunRecord(
-        t=t,
-        u=u,
-        z_true=z_true,
-        z_est=z_est,
-        f_true=f_true,
-        f_est=x1_est[:, aug.r :],
-        y=y,
-        y_est=y_est,
-        mu_true=sector_weights(z_true[:, 1]),
-        mu_est=mu_est,
-        qpos=qpos,
-        state_names=STATE_NAMES,
-        state_units=STATE_UNITS,
-        fault_names=fault_names,
-        fault_units=tuple(FAULT_UNITS[f] for f in fault_names),
-        output_names=tuple(outputs),
-        input_names=("u",),
-        windows=faults.windows,
-    )
+    trace = simulate(scenario, built.plant, progress=progress)
+    record = _record(scenario, aug, trace, *estimate(scenario, aug, synthesis, trace))
     metrics = evaluate(record, scenario.bounds)
-    in_sector = sector_ok(z_true[:, 1])
-    warnings = plant.check_warnings()
-    in_region = (synth_result.method != "lipschitz"
-                 or float(np.max(np.abs(z_true[:, 1]))) <= scenario.observer.link_angle_bound_rad)
-    passed = (
-        synth_result.feasible
-        and metrics["pass"]
-        and (in_sector or not scenario.bounds.require_sector)
-        and in_region
-        and not warnings
-    )
+    result = verdict(scenario, synthesis, metrics, record, trace.warnings)
+    summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
+                       trace.warnings)
+    summary["timing"] = {
+        "wall_s": time.perf_counter() - wall0,
+        "simulate_s": trace.simulate_s,
+        "synthesis_s": synthesis_s,
+    }
+    if result.failure is not None:
+        summary["failure"] = result.failure
+    record.meta = {
+        "scenario": scenario.name,
+        "scenario_file": _display_path(scenario.path),
+        "mjcf": _display_path(scenario.mjcf_path()),
+        "method": synthesis.method,
+        "beta": synthesis.beta,
+        "gains": None if synthesis.gains is None else synthesis.gains.tolist(),
+        "pass": result.passed,
+        "seed": scenario.seed,
+    }
+    return RunResult(record=record, summary=summary, synthesis=synthesis)
+
+
+def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
+             paper_theorem: SynthesisResult | None, metrics: dict, record: RunRecord,
+             result: Verdict, warnings: list[str]) -> dict:
+    """The ``summary.json`` of a run (without ``timing`` and ``failure``)."""
+    rows, outputs = x1_names(built.model), list(scenario.sampling.outputs)
     summary = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
         "description": scenario.description,
         "expect": scenario.expect,
-        "pass": bool(passed),
+        "pass": result.passed,
         "seed": scenario.seed,
-        "synthesis": _synthesis_summary(synth_result, x1_names(model), outputs),
-        "paper_theorem": _synthesis_summary(paper_check, x1_names(model), outputs),
+        "synthesis": _synthesis_summary(synthesis, rows, outputs),
+    }
+    if paper_theorem is not None:
+        summary["paper_theorem"] = _synthesis_summary(paper_theorem, rows, outputs)
+    feasible = synthesis.feasible
+    summary |= {
         "faults": metrics["faults"],
         "signals": metrics["signals"],
-        "sector_ok": bool(in_sector),
-        "max_abs_link_angle": float(np.max(np.abs(z_true[:, 1]))),
+        "sector_ok": result.in_sector,
+        "max_abs_link_angle": float(np.max(np.abs(record.z_true[:, 1]))),
         # For method 'lipschitz': did the plant stay in the certificate's region?
-        "certified_region_ok": bool(in_region) if synth_result.method == "lipschitz" else None,
-        "max_premise_mismatch": float(np.nanmax(np.abs(record.mu_true - mu_est)))
-        if observer is not None else None,
+        "certified_region_ok": result.in_region if synthesis.method == "lipschitz" else None,
+        "max_premise_mismatch": float(np.nanmax(np.abs(record.mu_true - record.mu_est)))
+        if feasible else None,
         "mujoco_warnings": warnings,
         "plant": {
             "mjcf": _display_path(scenario.mjcf_path()),
             "integrator": scenario.plant.integrator,
             "timestep_s": scenario.plant.timestep_s,
-            "parameters": params.to_dict(),
+            "parameters": built.params.to_dict(),
         },
         "observer": scenario.observer.model_dump(),
-        "samples": N,
-        "sample_time_s": T,
-        "timing": {
-            "wall_s": time.perf_counter() - wall0,
-            "simulate_s": simulate_s,
-            "synthesis_s": synthesis_s,
-        },
+        "samples": scenario.n_samples,
+        "sample_time_s": scenario.sampling.sample_time_s,
     }
-    if not synth_result.feasible:
-        summary["failure"] = f"no observer: synthesis infeasible: {synth_result.reason}"
-    elif not in_region:
-        summary["failure"] = (
-            f"the link angle left the lipschitz certificate's region |thl| <= "
-            f"{scenario.observer.link_angle_bound_rad} rad (max "
-            f"{summary['max_abs_link_angle']:.3f} rad)"
-        )
-    elif not in_sector:
-        summary["failure"] = (
-            f"the link angle left the sector |thl| <= pi (max "
-            f"{summary['max_abs_link_angle']:.3f} rad): the T-S model is not valid there"
-        )
-    record.meta = {
-        "scenario": scenario.name,
-        "scenario_file": _display_path(scenario.path),
-        "mjcf": _display_path(scenario.mjcf_path()),
-        "method": synth_result.method,
-        "beta": synth_result.beta,
-        "gains": None if synth_result.gains is None else synth_result.gains.tolist(),
-        "pass": bool(passed),
-        "seed": scenario.seed,
-    }
-    return RunResult(record=record, summary=summary, synthesis=synth_result)
+    return summary
 
 
 def _display_path(path) -> str:
     """A path relative to the repository when inside it (portable summaries)."""
-    from pathlib import Path
-
-    from testbed.scenario import REPO_ROOT
-
     p = Path(path).resolve()
     try:
         return str(p.relative_to(REPO_ROOT))

@@ -13,7 +13,7 @@ import numpy as np
 from testbed.record import FaultWindow
 from testbed.scenario import FaultConfig, InputConfig, Scenario
 
-__all__ = ["FaultSchedule", "InputSignal"]
+__all__ = ["FaultSchedule", "InputSignal", "SensorSampler"]
 
 
 class InputSignal:
@@ -106,3 +106,83 @@ def _profile(f: FaultConfig, t: np.ndarray) -> np.ndarray:
     if f.kind == "ramp":
         return f.magnitude * np.clip((t - f.start_s) / (f.end_s - f.start_s), 0.0, 1.0)
     return np.zeros(t.shape)
+
+
+class SensorSampler:
+    """What the sensors deliver at each sample: ``y_k = C z_k + Fs fs_k + noise``, shaped.
+
+    Sensor effects in the order they act: the additive sensor fault, noise, a stuck reading
+    (frozen at its value at the onset, before any drop of that sample), quantisation, and a
+    dropped sample (NaN in every channel). The noise and the drops are drawn once, up
+    front, from the scenario's seeded generator: ``standard_normal((N, p))`` then
+    ``random(N)``, in that order.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    faults : FaultSchedule
+    rng : numpy.random.Generator
+    state_names : sequence of str
+        Names of the descriptor state's entries (the columns of ``z``).
+    """
+
+    def __init__(self, scenario: Scenario, faults: FaultSchedule, rng: np.random.Generator,
+                 state_names) -> None:
+        sampling = scenario.sampling
+        outputs = list(sampling.outputs)
+        n = scenario.n_samples
+        self.outputs = outputs
+        self.faults = faults
+        self.output_index = np.array([list(state_names).index(o) for o in outputs])
+        self.fault_column = (outputs.index(sampling.sensor_fault_output)
+                             if sampling.sensor_fault_output is not None else None)
+        noise_std = np.array([sampling.sensors[o].noise_std if o in sampling.sensors else 0.0
+                              for o in outputs])
+        quant = np.array([sampling.sensors[o].quantisation if o in sampling.sensors else 0.0
+                          for o in outputs])
+        self.noise = rng.standard_normal((n, len(outputs))) * noise_std
+        self.dropped = rng.random(n) < sampling.drop_probability
+        self._quant_mask = quant > 0
+        self._quant = quant[self._quant_mask]
+        self._stuck_value = np.nan
+        self._motor_angle = outputs.index("motor_angle") if "motor_angle" in outputs else None
+        self._motor_velocity = (outputs.index("motor_velocity")
+                                if "motor_velocity" in outputs else None)
+
+    def control_measurement(self, k: int, motor_angle: float, motor_velocity: float
+                            ) -> tuple[float, float]:
+        """The motor angle and velocity a feedback law sees at sample ``k`` (NaN if dropped).
+
+        The same noise as in ``y_k``; the velocity is exact where it is not an output.
+        """
+        ma = motor_angle + self.noise[k, self._motor_angle]
+        mv = (motor_velocity + self.noise[k, self._motor_velocity]
+              if self._motor_velocity is not None else motor_velocity)
+        if self.dropped[k]:
+            return np.nan, np.nan
+        return ma, mv
+
+    def sample(self, k: int, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(y_k, f_k)``: the reading of sample ``k`` and the faults it should reveal.
+
+        ``f_k = [fa_k, fs_k]``; for a stuck sensor ``fs_k`` is the whole deviation
+        ``y - C z`` of the frozen channel.
+        """
+        f = self.faults
+        y = z[self.output_index] + self.noise[k]
+        col = self.fault_column
+        fk = np.zeros(1 if col is None else 2)
+        fk[0] = f.actuator[k]
+        if col is not None:
+            y[col] += f.sensor[k]
+            fk[1] = f.sensor[k]
+            if f.stuck[k]:
+                if f.stuck_onset[k] == k:
+                    self._stuck_value = y[col]
+                y[col] = self._stuck_value
+                fk[1] = y[col] - z[self.output_index[col]]
+        if self._quant.size:
+            y[self._quant_mask] = np.round(y[self._quant_mask] / self._quant) * self._quant
+        if self.dropped[k]:
+            y[:] = np.nan
+        return y, fk

@@ -16,8 +16,8 @@ def paper_run():
 
 def _strip_wall_clock(summary: dict) -> dict:
     out = {k: v for k, v in summary.items() if k != "timing"}
-    for key in ("synthesis", "paper_theorem"):
-        out[key] = {k: v for k, v in summary[key].items() if not k.endswith("_time_s")}
+    out["synthesis"] = {k: v for k, v in summary["synthesis"].items()
+                        if not k.endswith("_time_s")}
     return out
 
 
@@ -96,3 +96,25 @@ def test_leaving_the_sector_is_reported():
     res = run_scenario(load_scenario("sector_exit", horizon_s=25.0))
     assert res.summary["sector_ok"] is False and res.summary["pass"] is False
     assert "left the sector" in res.summary["failure"]
+
+
+def test_the_paper_theorem_is_not_solved_by_every_run(paper_run):
+    """Theorem (31) does not depend on the run: a sweep member does not pay for it; the CLI
+    asks for it once and hands it in (tests/test_cli.py checks it is in summary.json)."""
+    assert "paper_theorem" not in paper_run.summary
+
+
+def test_observer_offline_equals_the_interleaved_loop(paper_run):
+    """The observer never feeds back into the plant, so running (17) over the record after
+    the physics gives the interleaved loop's numbers: re-run step by step and compare."""
+    from observer import FuzzyObserver, augmented_model
+    from testbed.robot_model import premise_from_estimate
+    from testbed.runner import build
+
+    rec = paper_run.record
+    aug = augmented_model(build(load_scenario("paper")).model)
+    obs = FuzzyObserver(aug, paper_run.synthesis.gains, premise_from_estimate)
+    x = np.zeros(aug.n1)
+    for k in range(0, 600):
+        np.testing.assert_array_equal(x, np.concatenate([rec.z_est[k, : aug.r], rec.f_est[k]]))
+        x, *_ = obs.step(x, rec.u[k], rec.y[k])
