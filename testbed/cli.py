@@ -19,18 +19,12 @@ import tomllib
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code
+from testbed.errors import BadInputError as BadInput
+from testbed.errors import RunFailedError as RunFailed
 
 #: The synthesis methods of observer.synthesize (kept here so --help needs no cvxpy import).
 METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
-
-
-class BadInput(Exception):
-    """Raised for user errors; main() prints it as one line and exits with 2."""
-
-
-class RunFailed(Exception):
-    """The simulation or the observer broke during a run; main() exits with 1."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -270,29 +264,38 @@ def _one_line(exc: BaseException) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``testbed`` console script."""
-    from observer.exceptions import ModelError, SynthesisError
-    from testbed.scenario import ScenarioError
-
     args = _parser().parse_args(argv)
     commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
     try:
         return commands[args.command](args)
-    except RunFailed as exc:
-        print(f"testbed {args.command}: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_FAIL
-    except (BadInput, ScenarioError, ModelError, OSError,
-            tomllib.TOMLDecodeError) as exc:
-        print(f"testbed {args.command}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except ValueError as exc:  # raised while building: e.g. an MJCF the reader refuses
-        print(f"testbed {args.command}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except SynthesisError as exc:
-        print(f"testbed {args.command}: solver failure: {exc}", file=sys.stderr)
-        return EXIT_FAIL
     except KeyboardInterrupt:
         print(f"testbed {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `testbed list | head`: the reader left, nothing is wrong
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except Exception as exc:  # every error becomes one line; its type picks the exit code
+        code, label = _classify(exc)
+        if code is None:
+            raise
+        print(f"testbed {args.command}: {label}{_one_line(exc)}", file=sys.stderr)
+        return code
+
+
+def _classify(exc: BaseException) -> tuple[int | None, str]:
+    """``(exit code, message prefix)`` of an exception, by its type; ``None``: a bug."""
+    from observer.exceptions import ModelError, SynthesisError
+
+    if isinstance(exc, RunFailed):
+        return EXIT_FAIL, ""
+    if isinstance(exc, BadInput | ModelError | OSError | tomllib.TOMLDecodeError):
+        return EXIT_BAD_INPUT, "error: "
+    if isinstance(exc, SynthesisError):
+        return EXIT_FAIL, "solver failure: "
+    if hasattr(exc, "exit_status"):
+        return exit_code(exc), "error: "
+    return None, ""
 
 
 if __name__ == "__main__":  # pragma: no cover
