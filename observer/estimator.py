@@ -146,12 +146,38 @@ class FuzzyObserver:
         x = np.zeros(self._n1) if x1_initial is None else np.asarray(x1_initial, float).copy()
         if x.shape != (self._n1,):
             raise DimensionError(f"x1_initial: expected shape ({self._n1},), got {x.shape}")
+        return self._run(u, y, x, weights)
+
+    def _run(self, u: np.ndarray, y: np.ndarray, x: np.ndarray, weights) -> ObserverTrajectory:
+        """The loop of :meth:`run`: eq. (17) as :meth:`step` computes it, bit for bit, with
+        the per-rule stacks flattened once (``mu @ stack`` instead of ``tensordot``) and
+        the convexity of the weights checked once over the whole record."""
+        N, q = y.shape[0], self.aug.q
+        dyn, out, alg = (s.reshape(q, -1) for s in (self._dyn, self._out, self._alg))
+        sd, so, sa = self._dyn.shape[1:], self._out.shape[1:], self._alg.shape[1:]
         X1 = np.empty((N, self._n1))
-        X2 = np.empty((N, self._alg.shape[1]))
-        Y = np.empty((N, self.aug.p))
-        MU = np.empty((N, self.aug.q))
+        X2 = np.empty((N, sa[0]))
+        Y = np.empty((N, so[0]))
+        MU = np.empty((N, q)) if weights is None else np.asarray(weights, dtype=float)
+        if MU.shape != (N, q):
+            raise DimensionError(f"weights: expected shape ({N}, {q}), got {MU.shape}")
+        premise = self.premise
         for k in range(N):
             X1[k] = x
-            w = None if weights is None else weights[k]
-            x, X2[k], Y[k], MU[k] = self.step(x, u[k], y[k], w)
+            if weights is None:
+                MU[k] = premise(x, u[k])
+                if not np.isfinite(MU[k]).all():
+                    break  # reported below, as step() would
+            mu = MU[k]
+            xu = np.concatenate([x, u[k]])
+            Y[k] = (mu @ out).reshape(so) @ xu
+            X2[k] = (mu @ alg).reshape(sa) @ xu
+            innovation = Y[k] - y[k]
+            innovation[np.isnan(innovation)] = 0.0
+            x = (mu @ dyn).reshape(sd) @ np.concatenate([xu, innovation])
+        bad = ~(np.isfinite(MU).all(axis=1) & (np.abs(MU.sum(axis=1) - 1.0) <= _WEIGHT_TOL)
+                & (MU.min(axis=1) >= -_WEIGHT_TOL))
+        if bad.any():
+            raise ValueError(f"weights: must be convex (eq. 5), got {MU[np.argmax(bad)]} at "
+                             f"sample {int(np.argmax(bad))}")
         return ObserverTrajectory(x1=X1, x2=X2, y=Y, weights=MU, x1_next=x)

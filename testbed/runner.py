@@ -200,12 +200,26 @@ def _progress_printer(stream) -> Callable[[float], None]:
 
 
 def _input_value(u_sig: InputSignal, sensors: SensorSampler, plant: FlexibleJointPlant,
-                 k: int) -> float:
-    """Steps 1-2: ``u_k``, from this sample's measurement for a feedback law."""
+                 k: int, measured: np.ndarray, delay: int) -> float:
+    """Steps 1-2: ``u_k``, from the measurement delivered at ``k`` for a feedback law.
+
+    ``measured[k]`` keeps this sample's (motor angle, velocity) reading; with a
+    measurement delay of ``d`` samples the law sees ``measured[k - d]`` (nothing before).
+    """
     if not u_sig.closed_loop:
         return u_sig.value(k, 0.0, 0.0)
-    ma, mv = sensors.control_measurement(k, plant.motor_angle(), plant.motor_velocity())
+    measured[k] = sensors.control_measurement(k, plant.motor_angle(), plant.motor_velocity())
+    ma, mv = measured[k - delay] if k >= delay else (np.nan, np.nan)
     return u_sig.value(k, ma, mv)
+
+
+def _delayed(rows: np.ndarray, samples: int) -> np.ndarray:
+    """``rows`` delivered ``samples`` later: row ``k`` is ``rows[k - samples]``, NaN before."""
+    if samples == 0:
+        return rows
+    out = np.full_like(rows, np.nan)
+    out[samples:] = rows[:-samples]
+    return out
 
 
 def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = False
@@ -236,19 +250,26 @@ def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = 
     u = np.empty((N, 1))
     f_true = np.zeros((N, len(scenario.fault_names)))
     qpos = np.empty((N, plant.model.nq))
+    perturb = scenario.plant.perturb
+    y_delay, u_delay = perturb.measurement_delay_samples, perturb.input_delay_samples
+    measured = np.empty((N, 2))
     show = _progress_printer(sys.stderr) if progress else None
     sim0 = time.perf_counter()
     for k in range(N):
-        u[k, 0] = _input_value(u_sig, sensors, plant, k)    # 1-2
-        plant.set_input(u[k, 0], faults.actuator[k])        # 3
+        u[k, 0] = _input_value(u_sig, sensors, plant, k, measured, y_delay)   # 1-2
+        # 3: the motor receives the input commanded u_delay samples ago (0 before).
+        applied = u[k - u_delay, 0] if k >= u_delay else 0.0
+        plant.set_input(applied, faults.actuator[k])
         z_true[k] = plant.descriptor_state()
         qpos[k] = plant.qpos()
-        y[k], f_true[k] = sensors.sample(k, z_true[k])      # 4
-        plant.advance(steps)                                # 6
+        y[k], f_true[k] = sensors.sample(k, z_true[k])                        # 4
+        plant.advance(steps)                                                  # 6
         if show is not None and (k % 200 == 0 or k == N - 1):
             show((k + 1) / N)
-    return PlantTrace(t=t, u=u, z_true=z_true, y=y, f_true=f_true, qpos=qpos, faults=faults,
-                      warnings=plant.check_warnings(),
+    # The observer is told the commanded u_k and receives y_{k - d}: the delays are
+    # unmodelled. f_true stays the fault acting at t_k.
+    return PlantTrace(t=t, u=u, z_true=z_true, y=_delayed(y, y_delay), f_true=f_true,
+                      qpos=qpos, faults=faults, warnings=plant.check_warnings(),
                       simulate_s=time.perf_counter() - sim0)
 
 
