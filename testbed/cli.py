@@ -9,9 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +20,7 @@ __all__ = ["main"]
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code
 from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
+from testbed.outdir import OutputDirectory, is_previous_run_entry
 
 #: The synthesis methods of observer.synthesize (kept here so --help needs no cvxpy import).
 METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
@@ -159,7 +158,7 @@ def _cmd_run(args) -> int:
 
     scenario = _load(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
-    _check_out_dir(out_dir)
+    output = OutputDirectory(out_dir, "--out", is_previous_run_entry)
     # Build everything that can fail on bad input before anything is written.
     built = build(scenario)
     try:
@@ -168,11 +167,7 @@ def _cmd_run(args) -> int:
                               paper_theorem=paper_theorem_check(scenario, built.model))
     except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
         raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
-    # Write into a temporary sibling directory, then move into place: no half-written
-    # output if anything fails on the way.
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with output as tmp:  # a temporary sibling, moved into place once everything is written
         result.record.save_npz(tmp / "record.npz")
         if not args.no_rrd:
             from testbed.recording import write_recording
@@ -183,33 +178,13 @@ def _cmd_run(args) -> int:
         with open(tmp / "summary.json", "w") as fh:
             json.dump(result.summary, fh, indent=2, default=_json_default)
             fh.write("\n")
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     if not args.quiet:
         _print_summary(result.summary, out_dir, sys.stdout)
     return EXIT_OK if result.summary["pass"] else EXIT_FAIL
 
 
-#: What ``testbed run`` writes; an existing --out may hold only these (a previous run).
+#: What ``testbed run`` writes (``testbed report`` reads these).
 RUN_FILES = ("summary.json", "record.npz")
-
-
-def _check_out_dir(out_dir: Path) -> None:
-    """Refuse an --out that exists and is not a previous run directory (never delete data)."""
-    if not out_dir.exists():
-        return
-    if not out_dir.is_dir():
-        raise BadInput(f"--out: {out_dir} exists and is not a directory")
-    foreign = [p.name for p in out_dir.iterdir()
-               if p.name not in RUN_FILES and p.suffix != ".rrd"]
-    if foreign:
-        raise BadInput(f"--out: {out_dir} exists and holds files that are not a testbed run "
-                       f"({', '.join(sorted(foreign)[:3])}{', ...' if len(foreign) > 3 else ''}); "
-                       "choose another directory")
 
 
 def _json_default(x):

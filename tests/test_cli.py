@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from testbed.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,9 +99,51 @@ def test_existing_out_dir_with_other_files_is_refused_untouched(tmp_path, capsys
     (out / "notes.txt").write_text("precious")
     rc = main(["run", str(short_scenario(tmp_path)), "--out", str(out), "--quiet"])
     assert rc == 2
-    assert "not a testbed run" in capsys.readouterr().err
+    assert "not an earlier output" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "precious"
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+@pytest.mark.parametrize("impostor", [
+    "dir.rrd/",                 # a folder named like a recording (it was deleted once)
+    "summary.json/",            # a folder named like the summary
+    "paper.rrd:not rerun",      # a file named .rrd that is no Rerun recording
+    "record.npz:not a zip",     # a file named record.npz that is no archive
+    "summary.json:[1, 2]",      # JSON, but not a run summary
+])
+def test_an_entry_named_like_a_run_file_is_checked_by_type_and_content(tmp_path, capsys,
+                                                                        impostor):
+    """--out is replaced only when every entry IS an earlier run's file, whatever its name."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    name, _, content = impostor.partition(":")
+    if name.endswith("/"):
+        (out / name.rstrip("/")).mkdir()
+        (out / name.rstrip("/") / "inside.txt").write_text("precious")
+    else:
+        (out / name).write_text(content)
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    rc = main(["run", str(short_scenario(tmp_path)), "--out", str(out), "--quiet", "--no-rrd"])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not an earlier output" in err[0], err
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted(["mine", *_scenario_files(tmp_path)])
+
+
+def _scenario_files(directory):
+    return [p.name for p in directory.iterdir() if p.suffix == ".toml"]
+
+
+def test_an_out_whose_parents_cannot_be_created_leaves_nothing(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    rc = main(["run", str(short_scenario(tmp_path)), "--out", str(blocker / "a" / "b"),
+               "--quiet", "--no-rrd"])
+    assert rc == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert blocker.read_text() == "x"
 
 
 def test_a_previous_run_directory_is_replaced(tmp_path):
