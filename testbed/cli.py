@@ -26,13 +26,21 @@ from testbed.outdir import OutputDirectory, is_previous_run_entry
 METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (no usage block), exit 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {' '.join(message.split())} "
+                                  f"(see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _OneLineParser(
         prog="testbed",
         description="MuJoCo-in-the-loop validation of fuzzy fault-estimation observers "
         "for discrete-time T-S singular models.",
     )
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
 
     run = sub.add_parser("run", help="run a scenario headless; exit 0 pass, 1 fail, 2 bad input")
     run.add_argument("scenario", nargs="?", default=None,
@@ -72,6 +80,8 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
     if method is not None:
         obs["method"] = method
     if beta is not None:
+        if not 0 < beta < 1:  # the flag's fault, not the scenario file's
+            raise BadInput(f"--beta: the decay rate must lie in (0, 1), got {beta}")
         obs["beta"] = beta
     if relaxation is not None:
         obs["relaxation"] = relaxation
@@ -240,6 +250,7 @@ def _one_line(exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``testbed`` console script."""
     args = _parser().parse_args(argv)
+    _quiet_libraries()
     commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
     try:
         return commands[args.command](args)
@@ -256,6 +267,21 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"testbed {args.command}: {label}{_one_line(exc)}", file=sys.stderr)
         return code
+
+
+def _quiet_libraries() -> None:
+    """Keep stderr to the one line a command owes: what the libraries would print there is
+    reported in the summary instead (MuJoCo's warnings in ``mujoco_warnings``, a run that
+    blew up in ``failure``), and nothing is written to the working directory (MuJoCo's
+    default warning handler appends to ``MUJOCO_LOG.TXT``)."""
+    import logging
+    import warnings
+
+    import mujoco
+
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
+    logging.getLogger("cvxpy").setLevel(logging.ERROR)
+    mujoco.set_mju_user_warning(lambda message: None)  # the counters in data.warning stay
 
 
 def _classify(exc: BaseException) -> tuple[int | None, str]:

@@ -353,6 +353,8 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
     elif not in_sector:
         failure = (f"the link angle left the sector |thl| <= pi (max {thl_max:.3f} rad): "
                    "the T-S model is not valid there")
+    elif warnings:
+        failure = f"the simulation is not trustworthy: MuJoCo warned {'; '.join(warnings)}"
     return Verdict(passed=bool(passed), in_sector=bool(in_sector), in_region=bool(in_region),
                    failure=failure)
 

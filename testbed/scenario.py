@@ -36,6 +36,11 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper.toml"
 
+#: Limits that keep a run within this machine's memory and a working day.
+MAX_SAMPLES = 1_000_000
+MAX_STEPS_PER_SAMPLE = 10_000
+MAX_PHYSICS_STEPS = 50_000_000
+
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 StateName = Literal[
@@ -268,12 +273,12 @@ class Scenario(_Strict):
     """A whole scenario file."""
 
     # The default output directory is runs/<name>: a plain name, no path.
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$", max_length=100)]
     description: str = ""
     expect: Literal["pass", "fail"] = "pass"
     expect_reason: str = ""
     horizon_s: Positive = 80.0
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     plant: PlantConfig = PlantConfig()
     model: ModelConfig = ModelConfig()
     sampling: SamplingConfig = SamplingConfig()
@@ -294,6 +299,15 @@ class Scenario(_Strict):
             )
         if self.horizon_s < 10 * T:
             raise ValueError("horizon_s: shorter than ten samples")
+        if self.horizon_s / T > MAX_SAMPLES:
+            raise ValueError(f"horizon_s: {self.horizon_s / T:.3g} samples of {T} s; at most "
+                             f"{MAX_SAMPLES} fit a run's memory")
+        if round(ratio) > MAX_STEPS_PER_SAMPLE:
+            raise ValueError(f"plant.timestep_s: {round(ratio)} physics steps per sample; at "
+                             f"most {MAX_STEPS_PER_SAMPLE}")
+        if self.horizon_s / dt > MAX_PHYSICS_STEPS:
+            raise ValueError(f"plant.timestep_s: {self.horizon_s / dt:.3g} physics steps over "
+                             f"horizon_s; at most {MAX_PHYSICS_STEPS:.0e} (about an hour)")
         for k, f in enumerate(self.faults):
             last_sample = (self.n_samples - 1) * T
             if f.start_s > last_sample + 1e-9:
