@@ -24,6 +24,7 @@ __all__ = [
     "check_detectability",
     "check_impulse_observability",
     "check_regularity",
+    "unobservable_modes",
 ]
 
 RANK_TOL = 1e-9
@@ -133,19 +134,22 @@ def check_impulse_observability(model: DescriptorTSModel) -> list[RuleCheck]:
     return out
 
 
+def unobservable_modes(F: np.ndarray, H: np.ndarray, threshold: float) -> list[complex]:
+    """PBH test: the eigenvalues ``z`` of ``F`` with ``|z| >= threshold`` for which
+    ``rank [z I - F; H] < n`` (no output injection through ``H`` can move them)."""
+    n = F.shape[0]
+    return [z for z in np.linalg.eigvals(F)
+            if abs(z) >= threshold and _rank(np.vstack([z * np.eye(n) - F,
+                                                        H.astype(complex)])) < n]
+
+
 def _pbh_unstable_modes(F: np.ndarray, H: np.ndarray, threshold: float) -> tuple[bool, str]:
     """PBH test: every eigenvalue of F with |z| >= threshold is observable through H."""
-    eig = np.linalg.eigvals(F)
-    n = F.shape[0]
-    bad = []
-    for z in eig:
-        if abs(z) >= threshold:
-            rk = _rank(np.vstack([z * np.eye(n) - F, H.astype(complex)]))
-            if rk < n:
-                bad.append(z)
+    bad = unobservable_modes(F, H, threshold)
     if bad:
         txt = ", ".join(f"{complex(z):.4g}" for z in bad)
         return False, f"unobservable mode(s) with |z| >= {threshold:g}: {txt}"
+    eig = np.linalg.eigvals(F)
     rho = float(np.max(np.abs(eig))) if eig.size else 0.0
     return True, f"every mode with |z| >= {threshold:g} observable; spectral radius {rho:.4g}"
 

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
+from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
+
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
-#: The synthesis methods of observer.synthesize (kept here so --help needs no cvxpy import).
-METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
 
 
 class BadInput(Exception):
@@ -56,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
     syn.add_argument("scenario", nargs="?", default=None)
     syn.add_argument("--method", choices=METHODS, default=None)
     syn.add_argument("--beta", type=float, default=None)
-    syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
+    syn.add_argument("--relaxation", choices=RELAXATIONS, default=None)
     syn.add_argument("--model", type=Path, default=None,
                      help="your own descriptor T-S model (.toml or .npz, see observer/io.py) "
                      "instead of the scenario's robot")

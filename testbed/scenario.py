@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
 from testbed.robot_model import STATE_NAMES
 
@@ -232,13 +233,13 @@ class FaultConfig(_Strict):
 class ObserverConfig(_Strict):
     """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
 
-    method: Literal["paper", "decay", "l2", "lipschitz", "noise"] = "decay"
+    method: Method = "decay"
     beta: Annotated[float, Field(gt=0, lt=1)] = 0.9
     # The region of the lipschitz certificate: |thl| <= link_angle_bound_rad (rad).
     link_angle_bound_rad: Positive = 0.02
-    relaxation: Literal["none", "tanaka-wang"] = "none"
+    relaxation: Relaxation = "none"
     margin: Positive = 1e-4
-    discretisation: Literal["euler", "zoh"] = "euler"
+    discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
 

@@ -1,0 +1,82 @@
+"""The LMI families of the observer synthesis, one module each, in one registry.
+
+Each family (:class:`~observer.lmi.core.LmiFamily`) names its decision variables next to
+its blocks.  :func:`lmi_blocks` assembles any family's blocks at given decision matrices;
+the synthesis (:mod:`observer.synthesis`) builds its solver constraint and its
+verification from the same function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from observer.decomposition import AugmentedModel
+from observer.lmi import decay, l2, lipschitz, noise, paper
+from observer.lmi.core import LmiFamily, assemble, index_grid
+from observer.vocabulary import METHODS
+
+__all__ = ["FAMILIES", "family", "lmi_blocks"]
+
+#: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
+FAMILIES: dict[str, LmiFamily] = {
+    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, lipschitz, noise)
+}
+assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
+
+
+def family(method: str) -> LmiFamily:
+    """The registered family of ``method``; ``ValueError`` naming the field otherwise."""
+    try:
+        return FAMILIES[method]
+    except KeyError:
+        raise ValueError(
+            f"method: unknown LMI method {method!r}; choose from {', '.join(METHODS)}"
+        ) from None
+
+
+def lmi_blocks(
+    method: str,
+    aug: AugmentedModel,
+    beta: float,
+    values: Mapping[str, np.ndarray],
+    relaxation: str = "none",
+    lipschitz_constant: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Assemble every LMI block of ``method`` at given decision matrices.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`observer.vocabulary.METHODS`.
+    aug : AugmentedModel
+        Eq. (16).
+    beta : float
+        Decay rate, ``0 < beta < 1`` (eq. 36).
+    values : dict
+        ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
+        ``l2``, ``noise``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``,
+        ``tau`` (1, 1).
+    relaxation : {"none", "tanaka-wang"}
+        ``"none"``: one block per (i, j, h) (paper, l2) or (j, h) (the others);
+        ``"tanaka-wang"``: ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
+    lipschitz_constant : float, optional
+        ``ell`` of the ``lipschitz`` family.
+
+    Returns
+    -------
+    blocks : ndarray, shape (K, s, s)
+        Symmetric blocks; the LMI holds when each is negative definite.
+    index : ndarray, shape (K, 3)
+        The rule indices ``(i, j, h)`` (0-based) of each block (``i = 0`` for pairs).
+
+    References
+    ----------
+    Eq. (28)-(31) and (38)-(42) of the paper; method.md sections 6-7.
+    """
+    fam = family(method)
+    data = {"ell": lipschitz_constant}
+    index = index_grid(aug.q, relaxation, fam.outer(aug, data))
+    blocks = assemble(fam, aug, beta, values, relaxation, data, index)
+    return blocks, np.stack(index, axis=1)

@@ -1,0 +1,164 @@
+"""What every LMI family shares: decision variables, the block index grid, the registry
+entry, the assembly with or without the Tanaka-Wang relaxation, and the affine map.
+
+Every family's blocks are written once, in numpy, as a function of the decision matrices.
+They are affine in the decisions, so the solver's constraint ``vec(blocks) = F x + g`` is
+obtained by evaluating that function at the basis vectors of the decision space
+(:func:`affine_map`); the same function evaluated at the solution is the verification.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from observer.decomposition import AugmentedModel
+
+__all__ = [
+    "BlockIndex",
+    "LmiFamily",
+    "Var",
+    "affine_map",
+    "assemble",
+    "block_matrix",
+    "every_rule",
+    "index_grid",
+    "pairs_only",
+    "unpack",
+]
+
+#: Rule indices ``(i, j, h)`` of the blocks, three equally long integer arrays.
+BlockIndex = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class Var:
+    """One decision matrix (or stack of matrices); symmetric ones store the upper triangle."""
+
+    name: str
+    shape: tuple[int, ...]
+    symmetric: bool
+
+    @property
+    def size(self) -> int:
+        """Number of scalar decisions."""
+        if self.symmetric:
+            k = self.shape[-1]
+            return int(np.prod(self.shape[:-2], dtype=int)) * k * (k + 1) // 2
+        return int(np.prod(self.shape, dtype=int))
+
+    def from_vector(self, x: np.ndarray) -> np.ndarray:
+        """The matrix whose free entries are ``x``."""
+        if not self.symmetric:
+            return x.reshape(self.shape)
+        k = self.shape[-1]
+        iu = np.triu_indices(k)
+        lead = int(np.prod(self.shape[:-2], dtype=int))
+        out = np.zeros((lead, k, k))
+        out[:, iu[0], iu[1]] = x.reshape(lead, -1)
+        out = out + np.swapaxes(out, -1, -2) - out * np.eye(k)
+        return out.reshape(self.shape)
+
+
+def unpack(variables: list[Var], x: np.ndarray) -> dict[str, np.ndarray]:
+    """Split the decision vector ``x`` into named matrices."""
+    out, offset = {}, 0
+    for v in variables:
+        out[v.name] = v.from_vector(x[offset : offset + v.size])
+        offset += v.size
+    return out
+
+
+@dataclass(frozen=True)
+class LmiFamily:
+    """One LMI family: its variables, its blocks and the rule indices they run over.
+
+    Attributes
+    ----------
+    name : str
+        The method name (:data:`observer.vocabulary.METHODS`).
+    variables : callable ``(aug, data) -> list[Var]``
+    blocks : callable ``(aug, beta, values, index, data) -> ndarray (K, s, s)``
+        The blocks for the index triples, without relaxation.
+    outer : callable ``(aug, data) -> int``
+        How many values the first index ``i`` takes (``1``: pairs ``(j, h)`` only).
+    lyapunov : tuple of str
+        Names of the Lyapunov matrices, asked ``>= I`` (normalisation).
+    attenuation : str or None
+        Name of the ``kappa^2`` variable of the bounded-real families.
+    """
+
+    name: str
+    variables: Callable[[AugmentedModel, Mapping], list[Var]]
+    blocks: Callable[[AugmentedModel, float, Mapping, BlockIndex, Mapping], np.ndarray]
+    outer: Callable[[AugmentedModel, Mapping], int]
+    lyapunov: tuple[str, ...] = ("P",)
+    attenuation: str | None = None
+
+
+def index_grid(q: int, relaxation: str, outer: int = 1) -> BlockIndex:
+    """Indices (i, j, h) of the blocks; Tanaka-Wang keeps j <= h."""
+    ii, jj, hh = (a.ravel() for a in np.meshgrid(np.arange(outer), np.arange(q),
+                                                 np.arange(q), indexing="ij"))
+    if relaxation == "tanaka-wang":
+        keep = jj <= hh
+        ii, jj, hh = ii[keep], jj[keep], hh[keep]
+    return ii, jj, hh
+
+
+def assemble(family: LmiFamily, aug: AugmentedModel, beta: float, values: Mapping,
+             relaxation: str, data: Mapping, index: BlockIndex | None = None) -> np.ndarray:
+    """Every block of ``family`` at ``values``; Tanaka-Wang adds ``Gamma_jh + Gamma_hj``."""
+    if relaxation not in ("none", "tanaka-wang"):
+        raise ValueError(f"relaxation: must be 'none' or 'tanaka-wang', got {relaxation!r}")
+    if index is None:
+        index = index_grid(aug.q, relaxation, family.outer(aug, data))
+    blocks = family.blocks(aug, beta, values, index, data)
+    if relaxation == "tanaka-wang":
+        ii, jj, hh = index
+        off = jj < hh
+        swapped = family.blocks(aug, beta, values, (ii[off], hh[off], jj[off]), data)
+        blocks = blocks.copy()
+        blocks[off] = blocks[off] + swapped
+    return blocks
+
+
+def affine_map(evaluate: Callable[[dict[str, np.ndarray]], np.ndarray],
+               variables: list[Var]) -> tuple[sp.csr_matrix, np.ndarray, tuple[int, ...]]:
+    """``vec(evaluate(x)) = F x + g`` by evaluating the blocks at the basis vectors."""
+    nx = sum(v.size for v in variables)
+    zero = np.zeros(nx)
+    g_blocks = evaluate(unpack(variables, zero))
+    g = g_blocks.ravel()
+    rows, cols, vals = [], [], []
+    for k in range(nx):
+        e = zero.copy()
+        e[k] = 1.0
+        col = evaluate(unpack(variables, e)).ravel() - g
+        nz = np.flatnonzero(col)
+        rows.append(nz)
+        cols.append(np.full(nz.size, k))
+        vals.append(col[nz])
+    F = sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(g.size, nx),
+    )
+    return F, g, g_blocks.shape
+
+
+def block_matrix(rows: list[list[np.ndarray]]) -> np.ndarray:
+    """Stack ``(K, a, b)`` arrays laid out as a block matrix into ``(K, s, s)``."""
+    return np.concatenate([np.concatenate(row, axis=2) for row in rows], axis=1)
+
+
+def pairs_only(aug: AugmentedModel, data: Mapping) -> int:
+    """``outer`` of the families whose blocks run over ``(j, h)`` only."""
+    return 1
+
+
+def every_rule(aug: AugmentedModel, data: Mapping) -> int:
+    """``outer`` of the families whose blocks run over ``(i, j, h)``."""
+    return aug.q

@@ -1,0 +1,53 @@
+"""The decay LMI plus the premise-mismatch term ``w = [X1; u]`` as a disturbance, with
+minimal attenuation ``kappa``: ``V+ - b^2 V <= kappa^2 |w|^2`` for all ``(i, j, h)``::
+
+    [[-b^2 P, 0, (P psi)'], [0, -kappa^2 I, (P Gamma)'], [P psi, P Gamma, -P]] < 0
+    P Gamma = [L_j dTt_ih - P dQt_ij, L_j dU_ih - P dRt_ij]
+
+(method.md section 7).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from observer.decomposition import AugmentedModel
+from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix, every_rule
+from observer.lmi.decay import closed_loop
+from observer.lmi.noise import variables as bounded_real_variables
+
+
+def variables(aug: AugmentedModel, data: Mapping) -> list[Var]:
+    """``P``, ``L`` and ``kappa2 = kappa^2`` (1, 1)."""
+    return bounded_real_variables(aug, data)
+
+
+def mismatch_coupling(aug: AugmentedModel, v: Mapping, idx: BlockIndex) -> np.ndarray:
+    """``P Gamma_ijh``: the premise mismatch's input matrix times ``P``, (K, n1, n1 + m)."""
+    ii, jj, hh = idx
+    L, P = v["L"], v["P"]
+    Qt, Tt, Rt, U = aug.Qt, aug.Tt, aug.Rt, aug.U
+    return np.concatenate([L[jj] @ (Tt[ii] - Tt[hh]) - P @ (Qt[ii] - Qt[jj]),
+                           L[jj] @ (U[ii] - U[hh]) - P @ (Rt[ii] - Rt[jj])], axis=2)
+
+
+def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
+           data: Mapping) -> np.ndarray:
+    """The bounded-real blocks of the premise mismatch for the triples ``(i, j, h)``."""
+    n1, K, b2 = aug.n1, idx[0].size, beta**2
+    A1 = closed_loop(aug, v, idx)
+    negP = np.broadcast_to(-v["P"], (K, n1, n1))
+    PG = mismatch_coupling(aug, v, idx)
+    nw = PG.shape[2]
+    k2 = v["kappa2"][0, 0]
+    return block_matrix([
+        [b2 * negP, np.zeros((K, n1, nw)), np.swapaxes(A1, 1, 2)],
+        [np.zeros((K, nw, n1)), np.broadcast_to(-k2 * np.eye(nw), (K, nw, nw)),
+         np.swapaxes(PG, 1, 2)],
+        [A1, PG, negP],
+    ])
+
+
+FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2")
