@@ -46,7 +46,15 @@ from observer.diagnosis import (
 )
 from observer.exceptions import SynthesisError
 from observer.lmi import family, lmi_blocks
-from observer.lmi.core import LmiFamily, Var, affine_map, assemble, index_grid, unpack
+from observer.lmi.core import (
+    LmiFamily,
+    Var,
+    affine_map,
+    assemble,
+    index_grid,
+    outputs_common,
+    unpack,
+)
 from observer.vocabulary import METHODS, RELAXATIONS, Method, Relaxation
 
 __all__ = ["METHODS", "SynthesisResult", "lmi_blocks", "psi_spectral_radii", "synthesize"]
@@ -175,9 +183,21 @@ class SynthesisResult:
 
 
 # ------------------------------------------------------------------------------- build
+#: Where the minimum of ``kappa^2`` misses the margin, the feasibility problem is solved
+#: with ``kappa^2 <= GAMMA_SLACK * kappa_min^2 + margin``: its central point has slack.
+GAMMA_SLACK = 1.02
+
+
 @dataclass
 class LmiProblem:
-    """One compiled LMI problem: the family, its data and the cvxpy objects."""
+    """One LMI problem: the family, its data and the cvxpy objects.
+
+    ``problem`` minimises ``kappa^2`` for the attenuation families and is a pure
+    feasibility problem otherwise; ``feasibility`` (attenuation families only) asks
+    ``kappa^2 <= kappa_bound`` with no objective, whose interior-point answer is central.
+    ``data`` is the family's data plus its exact reductions (what the solver sees);
+    ``check_data`` is without the reductions (what the verification assembles).
+    """
 
     family: LmiFamily
     aug: AugmentedModel
@@ -185,11 +205,13 @@ class LmiProblem:
     margin: float
     relaxation: str
     data: dict[str, Any]
+    check_data: dict[str, Any]
     variables: list[Var]
     index: tuple[np.ndarray, np.ndarray, np.ndarray]
     shape: tuple[int, ...]
     x: Any
     problem: Any
+    feasibility: Any
     kappa_bound: Any
     build_time_s: float
 
@@ -215,14 +237,21 @@ def _matrix_of(x, variables: list[Var], name: str):
 
 def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: float,
                   relaxation: str, data: dict[str, Any]) -> LmiProblem:
-    """The family's blocks as one batched PSD constraint plus normalisation (``>= I``)."""
+    """The family's blocks as one batched PSD constraint plus normalisation (``>= I``).
+
+    Exact reductions: the ``(i, j, h)`` copies that do not depend on ``h`` are dropped
+    when ``Tt`` and ``U`` are common to all rules, and the family's own reductions (the
+    identically-zero disturbance rows of ``l2``) are applied.
+    """
     import cvxpy as cp
 
     t0 = time.perf_counter()
+    solver_data = {**data, **(fam.reductions(aug) if fam.reductions else {})}
     variables = fam.variables(aug, data)
-    index = index_grid(aug.q, relaxation, fam.outer(aug, data))
+    index = index_grid(aug.q, relaxation, fam.outer(aug, data),
+                       h_common=outputs_common(aug))
     F, g, shape = affine_map(
-        lambda v: assemble(fam, aug, beta, v, relaxation, data, index), variables)
+        lambda v: assemble(fam, aug, beta, v, relaxation, solver_data, index), variables)
     K, s, _ = shape
     x = cp.Variable(sum(v.size for v in variables))
     blocks_expr = cp.reshape(F @ x + g, (K, s, s), order="C")
@@ -233,14 +262,16 @@ def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: floa
     if "tau" in (v.name for v in variables):
         constraints.append(_matrix_of(x, variables, "tau")[0, 0] >= 0)
     kappa_bound = cp.Parameter(nonneg=True, value=1e8)
+    problem, feasibility = cp.Problem(cp.Minimize(0), constraints), None
     if fam.attenuation:
+        # gamma = kappa^2 enters the blocks linearly: minimise it in one solve.
         k2 = _matrix_of(x, variables, fam.attenuation)[0, 0]
-        constraints += [k2 >= 0, k2 <= kappa_bound]
-    # A pure feasibility problem: the interior-point method then returns a central
-    # point, far better conditioned than pushing an objective to a boundary.
-    problem = cp.Problem(cp.Minimize(0), constraints)
-    return LmiProblem(fam, aug, beta, margin, relaxation, data, variables, index, shape, x,
-                      problem, kappa_bound, time.perf_counter() - t0)
+        constraints.append(k2 >= 0)
+        problem = cp.Problem(cp.Minimize(k2), constraints)
+        feasibility = cp.Problem(cp.Minimize(0), [*constraints, k2 <= kappa_bound])
+    return LmiProblem(fam, aug, beta, margin, relaxation, solver_data, dict(data), variables,
+                      index, shape, x, problem, feasibility, kappa_bound,
+                      time.perf_counter() - t0)
 
 
 # ------------------------------------------------------------------------------- solve
@@ -272,15 +303,13 @@ def _solve_inner(problem, solver: str, kwargs: dict) -> bool:
     return True
 
 
-def _solve_with_fallback(lp: LmiProblem, solver: str, fallback: bool = True) -> str | None:
-    """Solve; on a raise retry with SCS.  The solver used, or None (no fallback asked)."""
-    if _solve(lp.problem, solver):
+def _solve_with_fallback(problem, name: str, solver: str) -> str:
+    """Solve; on a raise retry with SCS.  The solver used."""
+    if _solve(problem, solver):
         return solver
-    if not fallback:
-        return None
-    if solver != "SCS" and _solve(lp.problem, "SCS"):
+    if solver != "SCS" and _solve(problem, "SCS"):
         return "SCS"
-    raise SynthesisError(f"{lp.family.name}: every solver raised an error ({solver}, SCS)")
+    raise SynthesisError(f"{name}: every solver raised an error ({solver}, SCS)")
 
 
 @dataclass
@@ -294,56 +323,49 @@ class SolveOutcome:
     solve_time_s: float
 
 
-def _returned_point(lp: LmiProblem) -> np.ndarray | None:
-    if lp.problem.status not in _SOLUTION_STATUSES or lp.x.value is None:
+def _returned_point(lp: LmiProblem, problem) -> np.ndarray | None:
+    if problem.status not in _SOLUTION_STATUSES or lp.x.value is None:
         return None
     return np.asarray(lp.x.value, dtype=float).copy()
 
 
-def _verified_point(lp: LmiProblem) -> np.ndarray | None:
-    """The returned point if its blocks satisfy the margin, else None."""
-    x = _returned_point(lp)
-    if x is None:
-        return None
-    check = check_point(lp.family, lp.aug, lp.beta, lp.values(x), lp.margin,
-                        relaxation=lp.relaxation, data=lp.data, index=lp.index)
-    return x if check.blocks_hold else None
+def _check(lp: LmiProblem, x: np.ndarray):
+    """The shared certificate check on the full set of blocks, without reductions."""
+    return check_point(lp.family, lp.aug, lp.beta, lp.values(x), lp.margin,
+                       relaxation=lp.relaxation, data=lp.check_data)
 
 
-def _bisect_attenuation(lp: LmiProblem, best: np.ndarray, solver: str,
-                        used: str) -> tuple[np.ndarray, str, str]:
-    """Feasibility problems with ``kappa^2 <= c`` bisected on ``log c`` from a verified
-    point; the answer is the last verified point (a central point with a clear margin)."""
-    best_status, best_used = str(lp.problem.status), used
-    hi, lo, bisections = float(lp.values(best)[lp.family.attenuation][0, 0]), 0.0, 0
-    # kappa to within 10 % of the LMI's optimum: about six further solves.
-    while bisections < 10 and (lo == 0.0 or hi / lo > 1.1**2) and hi > 1e-12:
-        c = np.sqrt(hi * lo) if lo > 0 else hi / 100.0
-        lp.kappa_bound.value = c
-        # a raise near the boundary counts as infeasible: no fallback
-        used_here = _solve_with_fallback(lp, solver, fallback=False)
-        bisections += 1
-        point = None if used_here is None else _verified_point(lp)
-        if point is None:
-            lo = c
-        else:
-            best, best_status, best_used = point, str(lp.problem.status), used_here
-            hi = float(lp.values(point)[lp.family.attenuation][0, 0])
-    return best, best_status, best_used
+def _solve_attenuation(lp: LmiProblem, solver: str) -> tuple[np.ndarray | None, Any, str]:
+    """Minimise ``kappa^2`` once; where that point misses the margin (or Clarabel raised
+    at the boundary), one feasibility solve at a slightly larger ``kappa^2``."""
+    x = _returned_point(lp, lp.problem) if _solve(lp.problem, solver) else None
+    if x is not None and _check(lp, x).blocks_hold:
+        return x, lp.problem, solver
+    if x is not None:
+        gamma = float(lp.values(x)[lp.family.attenuation][0, 0])
+        lp.kappa_bound.value = max(GAMMA_SLACK * gamma, 0.0) + lp.margin
+    used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
+    return _returned_point(lp, lp.feasibility), lp.feasibility, used
+
+
+def _compile_time(*problems) -> float:
+    return float(sum(getattr(p, "compilation_time", None) or 0.0
+                     for p in problems if p is not None and p.status is not None))
 
 
 def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
-    """One feasibility solve (with fallback); for the attenuation families, the bisection."""
+    """One solve (with fallback); see :func:`_solve_attenuation` for the kappa families."""
     t1 = time.perf_counter()
-    used = _solve_with_fallback(lp, solver)
-    compile_time = float(getattr(lp.problem, "compilation_time", None) or 0.0)
-    x, status = _returned_point(lp), str(lp.problem.status)
     if lp.family.attenuation:
-        best = _verified_point(lp)
-        if best is not None:
-            x, status, used = _bisect_attenuation(lp, best, solver, used)
+        x, answered, used = _solve_attenuation(lp, solver)
+    else:
+        used = _solve_with_fallback(lp.problem, lp.family.name, solver)
+        answered = lp.problem
+        x = _returned_point(lp, answered)
+    compile_time = _compile_time(lp.problem, lp.feasibility)
     elapsed = time.perf_counter() - t1
-    return SolveOutcome(x, status, used, compile_time, max(elapsed - compile_time, 0.0))
+    return SolveOutcome(x, str(answered.status), used, compile_time,
+                        max(elapsed - compile_time, 0.0))
 
 
 # ------------------------------------------------------------------------------ verify
@@ -399,8 +421,7 @@ def verify(lp: LmiProblem, outcome: SolveOutcome, result: SynthesisResult
     if outcome.x is None:
         return None, [f"the solver found no point (status {outcome.status!r})"]
     values = lp.values(outcome.x)
-    check = check_point(lp.family, lp.aug, lp.beta, values, lp.margin,
-                        relaxation=lp.relaxation, data=lp.data, index=lp.index)
+    check = _check(lp, outcome.x)
     result.max_block_eigenvalue = check.max_block_eigenvalue
     result.worst_block = [int(a) + 1 for a in check.worst_block]
     result.lyapunov = {name: values[name] for name in lp.family.lyapunov}
@@ -434,8 +455,26 @@ def explain(result: SynthesisResult, lp: LmiProblem, values: dict[str, np.ndarra
             elif values is None:  # no point at all: say where the obstruction lies
                 problems.append(common_lyapunov_sentence(lp.beta))
     if not result.feasible:
-        result.reason = " ".join(p[0].upper() + p[1:] + ("" if p.endswith(".") else ".")
-                                 for p in problems)
+        result.reason = _reason(problems)
+
+
+def _reason(problems: list[str]) -> str:
+    return " ".join(p[0].upper() + p[1:] + ("" if p.endswith(".") else ".") for p in problems)
+
+
+def _diagnosed_infeasible(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: float,
+                          relaxation: str, obstructions: list[str]) -> SynthesisResult:
+    """The answer of a problem that a necessary condition already refutes: no solve."""
+    zero = {v.name: np.zeros(v.shape) for v in fam.variables(aug, {})}
+    K, s, _ = assemble(fam, aug, beta, zero, relaxation, {}).shape
+    result = SynthesisResult(
+        method=fam.name, beta=float(beta), margin=float(margin), relaxation=relaxation,
+        feasible=False, status="infeasible", solver="none", n_blocks=int(K),
+        block_size=int(s), n_variables=int(sum(v.size for v in fam.variables(aug, {}))),
+        findings=[*obstructions, "answered from these necessary conditions, without a solve"],
+    )
+    result.reason = _reason(obstructions)
+    return result
 
 
 # --------------------------------------------------------------------------- synthesize
@@ -489,6 +528,8 @@ def synthesize(
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
     fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant)
+    if method == "paper" and (obstructions := paper_obstructions(aug, beta, None)):
+        return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
     lp = build_problem(fam, aug, beta, margin, relaxation, {"ell": lipschitz_constant})
     outcome = solve_problem(lp, solver)
     K, s, _ = lp.shape

@@ -389,15 +389,37 @@ def fake_optimal_at_zero(problem, solver):
     return True
 
 
-@pytest.mark.parametrize("method", ["paper", "decay", "l2"])
+# The paper's theorem is only solved where no necessary condition refutes it: no input,
+# no fault, stable rules (the positive control below).
+SOLVABLE_PAPER = {"seed": 0, "q": 2, "r": 3, "n_alg": 1, "m": 0, "p": 2, "n_a": 0, "n_s": 0,
+                  "stable_scale": 0.5}
+
+
+@pytest.mark.parametrize("method", ["paper", "decay", "l2", "noise"])
 def test_optimal_status_at_an_invalid_point_is_infeasible(monkeypatch, method):
     monkeypatch.setattr(synthesis, "_solve", fake_optimal_at_zero)
-    aug = augmented_model(random_model(2, q=2))
-    res = synthesize(aug, method, 0.9)
+    model = random_model(**SOLVABLE_PAPER) if method == "paper" else random_model(2, q=2)
+    res = synthesize(augmented_model(model), method, 0.9)
     assert res.status == "optimal"
     assert not res.feasible and res.gains is None and res.kappa is None
     assert "margin" in res.reason and "certificate does not hold" in res.reason
-    assert res.max_block_eigenvalue == 0.0  # every block is zero at the origin
+    # At the origin P (or Y1) = 0: the blocks' -b^2 P corner is zero, so no block is
+    # negative definite (decay, l2, paper: the whole block is zero; noise keeps its
+    # [[0, Cz'], [Cz, -I]] part, largest eigenvalue (sqrt(5) - 1) / 2).
+    assert res.max_block_eigenvalue == (0.0 if method != "noise" else
+                                        pytest.approx((5**0.5 - 1) / 2))
+
+
+def test_paper_refuted_by_its_diagnosis_runs_no_solver(monkeypatch):
+    def no_solver(problem, solver):
+        raise AssertionError("the diagnosis already answers: no solve expected")
+
+    monkeypatch.setattr(synthesis, "_solve", no_solver)
+    aug = augmented_model(random_model(2, q=8))
+    res = synthesize(aug, "paper", 0.5)
+    assert not res.feasible and res.solver == "none" and res.status == "infeasible"
+    assert INPUT_SENTENCE in res.reason and EIGEN_SENTENCE in res.reason
+    assert res.n_blocks == 8**3 and res.block_size == 3 * aug.n1 + aug.m
 
 
 def test_clarabel_error_falls_back_to_scs(monkeypatch):

@@ -26,6 +26,7 @@ __all__ = [
     "block_matrix",
     "every_rule",
     "index_grid",
+    "outputs_common",
     "pairs_only",
     "unpack",
 ]
@@ -89,6 +90,9 @@ class LmiFamily:
         Names of the Lyapunov matrices, asked ``>= I`` (normalisation).
     attenuation : str or None
         Name of the ``kappa^2`` variable of the bounded-real families.
+    reductions : callable ``aug -> dict`` or None
+        Extra ``data`` that removes exactly redundant parts of the blocks for the solver
+        (the verification assembles the blocks without it).
     """
 
     name: str
@@ -97,10 +101,28 @@ class LmiFamily:
     outer: Callable[[AugmentedModel, Mapping], int]
     lyapunov: tuple[str, ...] = ("P",)
     attenuation: str | None = None
+    reductions: Callable[[AugmentedModel], dict] | None = None
 
 
-def index_grid(q: int, relaxation: str, outer: int = 1) -> BlockIndex:
-    """Indices (i, j, h) of the blocks; Tanaka-Wang keeps j <= h."""
+def outputs_common(aug: AugmentedModel) -> bool:
+    """``Tt_h`` and ``U_h`` identical in every rule (every model with ``C2 = 0`` and
+    rule-independent ``C1``, ``D``): no block then depends on ``h``."""
+    return all(bool(np.array_equal(M, np.broadcast_to(M[0], M.shape))) for M in (aug.Tt, aug.U))
+
+
+def index_grid(q: int, relaxation: str, outer: int = 1, *, h_common: bool = False
+               ) -> BlockIndex:
+    """Indices (i, j, h) of the blocks; Tanaka-Wang keeps j <= h.
+
+    ``h_common``: the blocks do not depend on ``h`` (:func:`outputs_common`), so the
+    ``(i, j, h)`` blocks are ``q`` copies of the ``(i, j, j)`` ones and only those are
+    kept: ``q^3 -> q^2`` (``q^2 -> q`` for pairs) exactly.  Under Tanaka-Wang the kept
+    ``Gamma_jj`` then imply every ``Gamma_jh + Gamma_hj``, so the set is the same.
+    """
+    if h_common:
+        ii, jj = (a.ravel() for a in np.meshgrid(np.arange(outer), np.arange(q),
+                                                 indexing="ij"))
+        return ii, jj, jj.copy()
     ii, jj, hh = (a.ravel() for a in np.meshgrid(np.arange(outer), np.arange(q),
                                                  np.arange(q), indexing="ij"))
     if relaxation == "tanaka-wang":

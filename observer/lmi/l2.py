@@ -24,6 +24,22 @@ def variables(aug: AugmentedModel, data: Mapping) -> list[Var]:
     return bounded_real_variables(aug, data)
 
 
+def active_disturbance(aug: AugmentedModel) -> np.ndarray:
+    """Entries of ``w = [X1; u]`` whose column of ``P Gamma_ijh`` is not identically zero.
+
+    Column ``c`` of ``P Gamma`` is zero for every decision when column ``c`` of ``Tt``
+    and of ``Qt`` (for ``X1``), or of ``U`` and of ``Rt`` (for ``u``), is the same in every
+    rule.  Such an entry only adds a decoupled ``-kappa^2`` to the block, which the other
+    diagonal entries already bound, so dropping it is exact.  At least one entry is kept.
+    """
+    def varies(M: np.ndarray) -> np.ndarray:
+        return np.any(M != M[:1], axis=(0, 1))
+
+    active = np.flatnonzero(np.concatenate([varies(aug.Tt) | varies(aug.Qt),
+                                            varies(aug.U) | varies(aug.Rt)]))
+    return active if active.size else np.arange(1)
+
+
 def mismatch_coupling(aug: AugmentedModel, v: Mapping, idx: BlockIndex) -> np.ndarray:
     """``P Gamma_ijh``: the premise mismatch's input matrix times ``P``, (K, n1, n1 + m)."""
     ii, jj, hh = idx
@@ -35,11 +51,17 @@ def mismatch_coupling(aug: AugmentedModel, v: Mapping, idx: BlockIndex) -> np.nd
 
 def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
            data: Mapping) -> np.ndarray:
-    """The bounded-real blocks of the premise mismatch for the triples ``(i, j, h)``."""
+    """The bounded-real blocks of the premise mismatch for the triples ``(i, j, h)``.
+
+    ``data["w_columns"]`` (optional): keep only these entries of ``w``
+    (:func:`active_disturbance`); all of them by default.
+    """
     n1, K, b2 = aug.n1, idx[0].size, beta**2
     A1 = closed_loop(aug, v, idx)
     negP = np.broadcast_to(-v["P"], (K, n1, n1))
     PG = mismatch_coupling(aug, v, idx)
+    if data.get("w_columns") is not None:
+        PG = PG[:, :, data["w_columns"]]
     nw = PG.shape[2]
     k2 = v["kappa2"][0, 0]
     return block_matrix([
@@ -50,4 +72,5 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
     ])
 
 
-FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2")
+FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2",
+                   reductions=lambda aug: {"w_columns": active_disturbance(aug)})
