@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
+from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
+
 __all__ = ["main"]
 
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code
@@ -22,8 +24,6 @@ from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_run_entry
 
-#: The synthesis methods of observer.synthesize (kept here so --help needs no cvxpy import).
-METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -57,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     syn.add_argument("scenario", nargs="?", default=None)
     syn.add_argument("--method", choices=METHODS, default=None)
     syn.add_argument("--beta", type=float, default=None)
-    syn.add_argument("--relaxation", choices=["none", "tanaka-wang"], default=None)
+    syn.add_argument("--relaxation", choices=RELAXATIONS, default=None)
     syn.add_argument("--model", type=Path, default=None,
                      help="your own descriptor T-S model (.toml or .npz, see observer/io.py) "
                      "instead of the scenario's robot")
