@@ -25,7 +25,6 @@ from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_run_entry
 
 
-
 class _OneLineParser(argparse.ArgumentParser):
     """argparse with its errors on one line (no usage block), exit 2."""
 
