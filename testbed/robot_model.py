@@ -1,9 +1,19 @@
 """The flexible joint robot as a discrete-time T-S descriptor model (method.md section 8).
 
-Everything here is derived from the compiled MuJoCo model: :meth:`RobotParameters.from_mujoco`
-reads the inertias, the spring, the damping, the gear, the mass, the centre-of-mass distance
-and gravity by name (joints ``motor`` and ``link``, tendon ``spring``, actuator ``motor``),
-so the observer's model and the simulated plant share one source of truth.
+Everything here is derived from a compiled MuJoCo model, read by the names of its elements
+(joints ``motor`` and ``link``, tendon ``spring``, actuator ``motor``), in three separate
+pieces:
+
+* :func:`read_robot_parameters`: the physical parameters (inertias, spring, damping, gear,
+  mass, centre-of-mass distance, gravity) of *any* model with those elements, a perturbed
+  plant with friction or saturation included;
+* :func:`read_unmodelled_effects`: what such a plant has that the T-S model does not
+  (friction losses, spring damping, a control range);
+* :func:`check_model_form`: the strict check that a model is of the form the ODE below
+  assumes, which the observer's nominal model must pass.
+
+:meth:`RobotParameters.from_mujoco` is the check followed by the reader, so the observer's
+model and the simulated plant share one source of truth.
 
 The continuous-time model (method.md section 8, the robot of the paper's section 4) is
 
@@ -31,13 +41,21 @@ import numpy as np
 import scipy.linalg
 
 from observer.model import DescriptorTSModel
+from testbed.errors import PlantModelError
 
 __all__ = [
     "STATE_NAMES",
     "STATE_UNITS",
+    "HingeGeometry",
+    "RobotElements",
     "RobotParameters",
+    "UnmodelledEffects",
+    "check_model_form",
     "continuous_dynamics",
+    "element_id",
     "premise_from_estimate",
+    "read_robot_parameters",
+    "read_unmodelled_effects",
     "robot_ts_model",
     "sector_ok",
     "sector_weights",
@@ -60,38 +78,120 @@ RHO = (0.0, 1.0)
 
 _DISCRETISATIONS = ("euler", "zoh")
 
-#: Relative tolerance for the structural checks of :meth:`RobotParameters.from_mujoco`
-#: (values read back from a compiled model agree with each other to rounding, ~1e-16).
+#: Relative tolerance for the form checks of :func:`check_model_form` (values read back
+#: from a compiled model agree with each other to rounding, ~1e-16).
 _STRUCT_RTOL = 1e-9
 
 
-def _require_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
+def element_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
+    """Id of the element ``name`` of type ``obj``; ``kind`` names the type in the message.
+
+    Raises
+    ------
+    testbed.errors.PlantModelError
+        No such element: ``"<kind> '<name>': not in the MuJoCo model"``.
+    """
     idx = mujoco.mj_name2id(model, obj, name)
     if idx < 0:
-        raise ValueError(f"the MuJoCo model has no {kind} named {name!r}")
+        raise PlantModelError(f"{kind} {name!r}: not in the MuJoCo model")
     return idx
 
 
-def _axis_inertia_and_offset(
-    model: mujoco.MjModel, data: mujoco.MjData, joint_id: int
-) -> tuple[float, float, np.ndarray, np.ndarray]:
-    """Inertia of a hinge joint's body about the joint axis, and the COM offset.
+@dataclass(frozen=True)
+class RobotElements:
+    """Ids of the robot's named elements in one compiled model.
 
-    Returns ``(I_com_axis, h, d, axis)`` in world coordinates at ``qpos0``: the body's
-    inertia about the axis through its centre of mass parallel to the joint axis, the
-    distance ``h`` of the centre of mass from the axis, the offset ``d`` from the joint
-    anchor to the centre of mass and the unit axis.  Parallel-axis theorem:
-    ``J_axis = I_com_axis + m h^2``.
+    Joints ``motor`` and ``link``, fixed tendon ``spring``, actuator ``motor``
+    (:meth:`find` resolves them by name, never by raw index).
     """
-    body = model.jnt_bodyid[joint_id]
-    axis = np.array(data.xaxis[joint_id], dtype=float)
-    axis /= np.linalg.norm(axis)
-    rot = np.array(data.ximat[body], dtype=float).reshape(3, 3)  # inertia frame -> world
-    inertia = np.diag(np.asarray(model.body_inertia[body], dtype=float))
-    i_com_axis = float(axis @ rot @ inertia @ rot.T @ axis)
-    d = np.array(data.xipos[body], dtype=float) - np.array(data.xanchor[joint_id], dtype=float)
-    h = float(np.linalg.norm(np.cross(axis, d)))
-    return i_com_axis, h, d, axis
+
+    motor_joint: int
+    link_joint: int
+    spring: int
+    actuator: int
+
+    @classmethod
+    def find(cls, model: mujoco.MjModel) -> RobotElements:
+        """Resolve the names; a missing one is a :class:`~testbed.errors.PlantModelError`."""
+        return cls(
+            motor_joint=element_id(model, mujoco.mjtObj.mjOBJ_JOINT, "motor", "joint"),
+            link_joint=element_id(model, mujoco.mjtObj.mjOBJ_JOINT, "link", "joint"),
+            spring=element_id(model, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon"),
+            actuator=element_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator"),
+        )
+
+    def dof(self, model: mujoco.MjModel, joint: str) -> int:
+        """Dof address of joint ``"motor"`` or ``"link"``."""
+        joint_id = self.motor_joint if joint == "motor" else self.link_joint
+        return int(model.jnt_dofadr[joint_id])
+
+
+@dataclass(frozen=True)
+class HingeGeometry:
+    """A hinge joint's body at ``qpos0``, in world coordinates.
+
+    Attributes
+    ----------
+    axis : ndarray, shape (3,)
+        Unit joint axis.
+    anchor : ndarray, shape (3,)
+        Joint anchor.
+    com_offset : ndarray, shape (3,)
+        ``d``, from the anchor to the body's centre of mass.
+    inertia_com_axis : float
+        The body's inertia about the axis through its centre of mass parallel to the joint
+        axis (parallel-axis theorem: ``J_axis = inertia_com_axis + m h^2``).
+    com_distance : float
+        ``h = |axis x d|``, the distance of the centre of mass from the axis.
+    mass : float
+        The body's mass.
+    """
+
+    axis: np.ndarray
+    anchor: np.ndarray
+    com_offset: np.ndarray
+    inertia_com_axis: float
+    com_distance: float
+    mass: float
+
+    @classmethod
+    def at_qpos0(cls, model: mujoco.MjModel, data: mujoco.MjData, joint_id: int) -> HingeGeometry:
+        """Read it from ``data`` after ``mj_kinematics`` at ``qpos0``."""
+        body = model.jnt_bodyid[joint_id]
+        axis = np.array(data.xaxis[joint_id], dtype=float)
+        axis /= np.linalg.norm(axis)
+        rot = np.array(data.ximat[body], dtype=float).reshape(3, 3)  # inertia frame -> world
+        inertia = np.diag(np.asarray(model.body_inertia[body], dtype=float))
+        anchor = np.array(data.xanchor[joint_id], dtype=float)
+        d = np.array(data.xipos[body], dtype=float) - anchor
+        return cls(
+            axis=axis,
+            anchor=anchor,
+            com_offset=d,
+            inertia_com_axis=float(axis @ rot @ inertia @ rot.T @ axis),
+            com_distance=float(np.linalg.norm(np.cross(axis, d))),
+            mass=float(model.body_mass[body]),
+        )
+
+
+def _hinge_geometries(model: mujoco.MjModel, ids: RobotElements
+                      ) -> tuple[HingeGeometry, HingeGeometry]:
+    """The motor's and the link's :class:`HingeGeometry` at ``qpos0``."""
+    data = mujoco.MjData(model)  # qpos = qpos0
+    mujoco.mj_kinematics(model, data)
+    return (HingeGeometry.at_qpos0(model, data, ids.motor_joint),
+            HingeGeometry.at_qpos0(model, data, ids.link_joint))
+
+
+def _spring_coefficients(model: mujoco.MjModel, ids: RobotElements) -> dict[int, float]:
+    """Joint id -> coefficient of the joint wraps of tendon ``spring`` (length ``sum c q``)."""
+    adr, num = int(model.tendon_adr[ids.spring]), int(model.tendon_num[ids.spring])
+    coef: dict[int, float] = {}
+    for w in range(adr, adr + num):
+        if model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT:
+            joint = int(model.wrap_objid[w])
+            coef[joint] = coef.get(joint, 0.0) + float(model.wrap_prm[w])
+    return coef
 
 
 @dataclass(frozen=True)
@@ -139,144 +239,271 @@ class RobotParameters:
         return self.mass * self.gravity * self.com_distance
 
     @classmethod
-    def from_mujoco(cls, model: mujoco.MjModel) -> RobotParameters:
-        """Read the parameters from a compiled model, by the names of its elements.
-
-        Uses the hinge joints ``motor`` and ``link``, the fixed tendon ``spring`` and the
-        actuator ``motor``.  The model is checked to be of the form assumed by the ODE of
-        method.md section 8 (both joints on one axis perpendicular to gravity, link centre
-        of mass hanging below the axis at ``qpos0``, a linear spring ``k (thm - thl)``, a
-        plain motor actuator, no joint springs or friction); the joint-space mass matrix
-        from ``mj_fullM`` is checked to be ``diag(J_m, J_l)``.
+    def from_mujoco(cls, model: mujoco.MjModel, *, source: object = None) -> RobotParameters:
+        """The observer's nominal parameters: :func:`check_model_form`, then the reader.
 
         Parameters
         ----------
         model : mujoco.MjModel
             A compiled model, e.g. of ``mjcf/flexible_joint_robot.xml``.
+        source : str or Path, optional
+            Where the model came from (the MJCF path); prefixes the error message.
 
         Returns
         -------
         RobotParameters
+            As :func:`read_robot_parameters`.
 
         Raises
         ------
-        ValueError
-            A named element is missing, or the model is not of the assumed form (the
-            message says which check failed).
+        testbed.errors.PlantModelError
+            A named element is missing or the model is not of the form of the ODE of
+            method.md section 8 (one line, see :func:`check_model_form`).
         """
-        jm = _require_id(model, mujoco.mjtObj.mjOBJ_JOINT, "motor", "joint")
-        jl = _require_id(model, mujoco.mjtObj.mjOBJ_JOINT, "link", "joint")
-        ten = _require_id(model, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
-        act = _require_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
-        hinge = mujoco.mjtJoint.mjJNT_HINGE
-        for name, j in (("motor", jm), ("link", jl)):
-            if model.jnt_type[j] != hinge:
-                raise ValueError(f"joint {name!r} must be a hinge")
-            if model.jnt_stiffness[j] != 0.0 or np.any(model.jnt_stiffnesspoly[j] != 0.0):
-                raise ValueError(f"joint {name!r} has a joint spring; the spring must be the "
-                                 "tendon 'spring'")
-            dof = model.jnt_dofadr[j]
-            if model.dof_frictionloss[dof] != 0.0 or np.any(model.dof_dampingpoly[dof] != 0.0):
-                raise ValueError(f"joint {name!r}: friction loss or nonlinear damping is not "
-                                 "part of the model")
-        dof_m = int(model.jnt_dofadr[jm])
-        dof_l = int(model.jnt_dofadr[jl])
-
-        data = mujoco.MjData(model)  # qpos = qpos0
-        mujoco.mj_kinematics(model, data)
-        i_rot, h_rot, _, axis_m = _axis_inertia_and_offset(model, data, jm)
-        i_link, h, d, axis_l = _axis_inertia_and_offset(model, data, jl)
-        rotor_body = model.jnt_bodyid[jm]
-        link_body = model.jnt_bodyid[jl]
-        m_rot = float(model.body_mass[rotor_body])
-        m = float(model.body_mass[link_body])
-
-        gvec = np.asarray(model.opt.gravity, dtype=float)
-        g = float(np.linalg.norm(gvec))
-        # Same axis, same sense: then thm - thl is the spring's deflection.
-        if axis_m @ axis_l < 1.0 - _STRUCT_RTOL or np.linalg.norm(
-            np.cross(axis_l, data.xanchor[jm] - data.xanchor[jl])
-        ) > 1e-12:
-            raise ValueError("joints 'motor' and 'link' must share one axis, in the same sense")
-        if g > 0.0:
-            if abs(axis_l @ gvec) > _STRUCT_RTOL * g:
-                raise ValueError("the joint axis must be perpendicular to gravity")
-            if h > 0.0 and np.linalg.norm(np.cross(d, gvec)) > 1e-9 * g * max(h, 1.0):
-                raise ValueError("at qpos0 the link's centre of mass must hang straight "
-                                 "below the axis (torque -m g h sin(thl))")
-            if h > 0.0 and d @ gvec < 0.0:
-                raise ValueError("at qpos0 the link's centre of mass is above the axis")
-            if m_rot > 0.0 and h_rot > 1e-12:
-                raise ValueError("the rotor's centre of mass must lie on the axis "
-                                 "(no gravity torque on the motor)")
-
-        # Spring: fixed tendon L = c_m thm + c_l thl, force -k (L - L0) on both joints.
-        adr, num = int(model.tendon_adr[ten]), int(model.tendon_num[ten])
-        coef = {}
-        for w in range(adr, adr + num):
-            if model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT:
-                raise ValueError("tendon 'spring' must be a fixed (joint) tendon")
-            coef[int(model.wrap_objid[w])] = coef.get(int(model.wrap_objid[w]), 0.0) + float(
-                model.wrap_prm[w]
-            )
-        c_m, c_l = coef.get(jm, 0.0), coef.get(jl, 0.0)
-        if set(coef) != {jm, jl} or c_m == 0.0 or c_m != -c_l:
-            raise ValueError("tendon 'spring' must couple exactly joints 'motor' and 'link' "
-                             "with opposite coefficients (length c (thm - thl))")
-        if np.any(model.tendon_lengthspring[ten] != 0.0):
-            raise ValueError("tendon 'spring' must have springlength 0 (relaxed at thm = thl)")
-        if (model.tendon_damping[ten] != 0.0 or model.tendon_frictionloss[ten] != 0.0
-                or np.any(model.tendon_stiffnesspoly[ten] != 0.0)
-                or np.any(model.tendon_dampingpoly[ten] != 0.0)
-                or model.tendon_armature[ten] != 0.0):
-            raise ValueError("tendon 'spring' must be a plain linear spring (no damping, "
-                             "friction, armature or polynomial terms)")
-        k = float(model.tendon_stiffness[ten]) * c_m * c_m
-
-        # Actuator: torque = gear * gain * ctrl on the motor joint.
-        if (model.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_JOINT
-                or model.actuator_trnid[act, 0] != jm):
-            raise ValueError("actuator 'motor' must drive joint 'motor'")
-        if (model.actuator_gaintype[act] != mujoco.mjtGain.mjGAIN_FIXED
-                or model.actuator_biastype[act] != mujoco.mjtBias.mjBIAS_NONE
-                or model.actuator_dyntype[act] != mujoco.mjtDyn.mjDYN_NONE
-                or model.actuator_damping[act] != 0.0
-                or model.actuator_armature[act] != 0.0):
-            raise ValueError("actuator 'motor' must be a plain <motor> (fixed gain, no bias, "
-                             "no dynamics, damping or armature)")
-        gear = float(model.actuator_gear[act, 0] * model.actuator_gainprm[act, 0])
-
-        j_m = float(model.dof_armature[dof_m]) + i_rot
-        j_l = i_link + m * h * h + float(model.dof_armature[dof_l])
-
-        # Cross-check against MuJoCo's own joint-space inertia.
-        mujoco.mj_forward(model, data)
-        full = _full_mass_matrix(model, data)
-        sub = full[np.ix_([dof_m, dof_l], [dof_m, dof_l])]
-        if (not math.isclose(sub[0, 0], j_m, rel_tol=_STRUCT_RTOL)
-                or not math.isclose(sub[1, 1], j_l, rel_tol=_STRUCT_RTOL)
-                or abs(sub[0, 1]) > _STRUCT_RTOL * max(j_m, j_l)):
-            raise ValueError(
-                "the joint-space mass matrix is not diag(J_m, J_l): the link and the rotor "
-                f"must be independent bodies (mj_fullM gives {sub.tolist()}, expected "
-                f"diag({j_m}, {j_l}))"
-            )
-
-        return cls(
-            motor_inertia=j_m,
-            link_inertia=j_l,
-            stiffness=k,
-            damping=float(model.dof_damping[dof_m]),
-            gear=gear,
-            mass=m,
-            com_distance=h,
-            gravity=g,
-            link_damping=float(model.dof_damping[dof_l]),
-        )
+        check_model_form(model, source=source)
+        return read_robot_parameters(model)
 
     def to_dict(self) -> dict:
         """Parameters as a plain ``dict`` of floats (JSON-serialisable)."""
         return {key: float(value) for key, value in asdict(self).items()}
+
+
+def read_robot_parameters(model: mujoco.MjModel) -> RobotParameters:
+    """Read the physical parameters of any compiled model with the robot's named elements.
+
+    Lenient: nothing about the model's form is checked beyond the names (joints ``motor``
+    and ``link``, tendon ``spring``, actuator ``motor``), so a plant with friction, link
+    damping, spring damping or a control range is read as well (its extra effects are
+    :func:`read_unmodelled_effects`).  ``J_m`` is the motor armature plus the rotor's axis
+    inertia, ``J_l = I_com,axis + m h^2 +`` link armature (at ``qpos0``), ``k`` the tendon
+    stiffness times ``c^2`` (``c`` the motor joint's tendon coefficient), ``K_tau`` gear times
+    fixed gain, ``B_v`` and ``B_l`` the dof dampings, ``g = |gravity|``.
+
+    Raises
+    ------
+    testbed.errors.PlantModelError
+        A named element is missing.
+    """
+    ids = RobotElements.find(model)
+    motor, link = _hinge_geometries(model, ids)
+    dof_m, dof_l = ids.dof(model, "motor"), ids.dof(model, "link")
+    c_m = _spring_coefficients(model, ids).get(ids.motor_joint, 0.0)
+    h = link.com_distance
+    act = ids.actuator
+    return RobotParameters(
+        motor_inertia=float(model.dof_armature[dof_m]) + motor.inertia_com_axis,
+        link_inertia=link.inertia_com_axis + link.mass * h * h + float(model.dof_armature[dof_l]),
+        stiffness=float(model.tendon_stiffness[ids.spring]) * c_m * c_m,
+        damping=float(model.dof_damping[dof_m]),
+        gear=float(model.actuator_gear[act, 0] * model.actuator_gainprm[act, 0]),
+        mass=link.mass,
+        com_distance=h,
+        gravity=float(np.linalg.norm(np.asarray(model.opt.gravity, dtype=float))),
+        link_damping=float(model.dof_damping[dof_l]),
+    )
+
+
+@dataclass(frozen=True)
+class UnmodelledEffects:
+    """What a compiled plant simulates that the T-S model of eq. (43) does not have.
+
+    Attributes
+    ----------
+    motor_frictionloss, link_frictionloss : float
+        Coulomb friction (MuJoCo ``frictionloss``, N m) of the motor and the link dof.
+    spring_damping : float
+        Damping of the tendon ``spring`` on the deflection ``thm - thl`` (N m s/rad:
+        the tendon damping times ``c^2``).
+    spring_frictionloss : float
+        Friction loss of the tendon ``spring`` (N m: the tendon's times ``|c|``).
+    ctrl_range : tuple of float or None
+        ``(low, high)`` of the actuator ``motor`` when its control is limited (V; the
+        plant then clips ``u + fa``), else ``None``.
+    """
+
+    motor_frictionloss: float = 0.0
+    link_frictionloss: float = 0.0
+    spring_damping: float = 0.0
+    spring_frictionloss: float = 0.0
+    ctrl_range: tuple[float, float] | None = None
+
+    @property
+    def none(self) -> bool:
+        """No unmodelled effect at all."""
+        return self == UnmodelledEffects()
+
+    def to_dict(self) -> dict:
+        """Plain ``dict`` (JSON-serialisable; ``ctrl_range`` a list or ``None``)."""
+        out = {key: float(value) for key, value in asdict(self).items() if key != "ctrl_range"}
+        out["ctrl_range"] = None if self.ctrl_range is None else [float(v) for v in self.ctrl_range]
+        return out
+
+
+def read_unmodelled_effects(model: mujoco.MjModel) -> UnmodelledEffects:
+    """The :class:`UnmodelledEffects` of a compiled model with the robot's named elements.
+
+    Raises
+    ------
+    testbed.errors.PlantModelError
+        A named element is missing.
+    """
+    ids = RobotElements.find(model)
+    c_m = _spring_coefficients(model, ids).get(ids.motor_joint, 0.0)
+    act = ids.actuator
+    limited = bool(model.actuator_ctrllimited[act])
+    return UnmodelledEffects(
+        motor_frictionloss=float(model.dof_frictionloss[ids.dof(model, "motor")]),
+        link_frictionloss=float(model.dof_frictionloss[ids.dof(model, "link")]),
+        spring_damping=float(model.tendon_damping[ids.spring]) * c_m * c_m,
+        spring_frictionloss=float(model.tendon_frictionloss[ids.spring]) * abs(c_m),
+        ctrl_range=(tuple(float(v) for v in model.actuator_ctrlrange[act]) if limited
+                    else None),
+    )
+
+
+def check_model_form(model: mujoco.MjModel, *, source: object = None) -> None:
+    """Check that a compiled model is of the form the T-S model assumes (method.md section 8).
+
+    The observer's nominal model must pass this; a plant need not.  Checked: both joints
+    hinges without joint springs or nonlinear damping, no unmodelled effect
+    (:func:`read_unmodelled_effects`: friction, spring damping, a control range); one axis
+    for both joints, perpendicular to gravity, the link's centre of mass hanging below it
+    at ``qpos0`` and the rotor's on it; a linear spring ``k (thm - thl)``; a plain motor
+    actuator on joint ``motor``; MuJoCo's joint-space mass matrix (``mj_fullM``) equal to
+    ``diag(J_m, J_l)``.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    source : str or Path, optional
+        Where the model came from; when given the message reads ``"<source>: <element>: ..."``.
+
+    Raises
+    ------
+    testbed.errors.PlantModelError
+        The first failed check, one line starting with the element, e.g.
+        ``joint 'link': friction loss is not in the T-S model (frictionloss = 0.1 N m)``.
+    """
+    try:
+        ids = RobotElements.find(model)
+        _check_joints(model, ids)
+        _refuse_unmodelled(read_unmodelled_effects(model))
+        _check_geometry(model, ids, *_hinge_geometries(model, ids))
+        _check_spring(model, ids)
+        _check_actuator(model, ids)
+        _check_mass_matrix(model, ids, read_robot_parameters(model))
+    except PlantModelError as exc:
+        if source is None:
+            raise
+        raise PlantModelError(f"{source}: {exc}") from None
+
+
+def _check_joints(model: mujoco.MjModel, ids: RobotElements) -> None:
+    for name, j in (("motor", ids.motor_joint), ("link", ids.link_joint)):
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+            raise PlantModelError(f"joint {name!r}: must be a hinge")
+        if model.jnt_stiffness[j] != 0.0 or np.any(model.jnt_stiffnesspoly[j] != 0.0):
+            raise PlantModelError(f"joint {name!r}: has a joint spring; the spring must be the "
+                                  "tendon 'spring'")
+        if np.any(model.dof_dampingpoly[model.jnt_dofadr[j]] != 0.0):
+            raise PlantModelError(f"joint {name!r}: nonlinear damping is not in the T-S model")
+
+
+def _refuse_unmodelled(effects: UnmodelledEffects) -> None:
+    for name in ("motor", "link"):
+        value = getattr(effects, f"{name}_frictionloss")
+        if value != 0.0:
+            raise PlantModelError(f"joint {name!r}: friction loss is not in the T-S model "
+                                  f"(frictionloss = {value:g} N m)")
+    if effects.spring_damping != 0.0 or effects.spring_frictionloss != 0.0:
+        raise PlantModelError("tendon 'spring': damping or friction loss is not in the T-S "
+                              "model (a plain linear spring is)")
+    if effects.ctrl_range is not None:
+        raise PlantModelError(f"actuator 'motor': a control range {list(effects.ctrl_range)} "
+                              "(saturation) is not in the T-S model")
+
+
+def _check_geometry(model: mujoco.MjModel, ids: RobotElements, motor: HingeGeometry,
+                    link: HingeGeometry) -> None:
+    """One axis, same sense; perpendicular to gravity; COM below it; the rotor's on it."""
+    # Same axis, same sense: then thm - thl is the spring's deflection.
+    if motor.axis @ link.axis < 1.0 - _STRUCT_RTOL or np.linalg.norm(
+        np.cross(link.axis, motor.anchor - link.anchor)
+    ) > 1e-12:
+        raise PlantModelError("joint 'link': must share joint 'motor''s axis, in the same sense")
+    gvec = np.asarray(model.opt.gravity, dtype=float)
+    g = float(np.linalg.norm(gvec))
+    if g == 0.0:
+        return
+    h, d = link.com_distance, link.com_offset
+    link_body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY,
+                                  model.jnt_bodyid[ids.link_joint])
+    if abs(link.axis @ gvec) > _STRUCT_RTOL * g:
+        raise PlantModelError("joint 'link': the axis must be perpendicular to gravity")
+    if h > 0.0 and np.linalg.norm(np.cross(d, gvec)) > 1e-9 * g * max(h, 1.0):
+        raise PlantModelError(f"body {link_body!r}: at qpos0 the centre of mass must hang "
+                              "straight below the axis (torque -m g h sin(thl))")
+    if h > 0.0 and d @ gvec < 0.0:
+        raise PlantModelError(f"body {link_body!r}: at qpos0 the centre of mass is above the "
+                              "axis")
+    if motor.mass > 0.0 and motor.com_distance > 1e-12:
+        rotor_body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY,
+                                       model.jnt_bodyid[ids.motor_joint])
+        raise PlantModelError(f"body {rotor_body!r}: the rotor's centre of mass must lie on "
+                              "the axis (no gravity torque on the motor)")
+
+
+def _check_spring(model: mujoco.MjModel, ids: RobotElements) -> None:
+    """Fixed tendon ``L = c (thm - thl)``, rest length 0, no polynomial terms or armature."""
+    ten = ids.spring
+    adr, num = int(model.tendon_adr[ten]), int(model.tendon_num[ten])
+    if any(model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT for w in range(adr, adr + num)):
+        raise PlantModelError("tendon 'spring': must be a fixed (joint) tendon")
+    coef = _spring_coefficients(model, ids)
+    c_m, c_l = coef.get(ids.motor_joint, 0.0), coef.get(ids.link_joint, 0.0)
+    if set(coef) != {ids.motor_joint, ids.link_joint} or c_m == 0.0 or c_m != -c_l:
+        raise PlantModelError("tendon 'spring': must couple exactly joints 'motor' and 'link' "
+                              "with opposite coefficients (length c (thm - thl))")
+    if np.any(model.tendon_lengthspring[ten] != 0.0):
+        raise PlantModelError("tendon 'spring': must have springlength 0 (relaxed at thm = thl)")
+    if (np.any(model.tendon_stiffnesspoly[ten] != 0.0)
+            or np.any(model.tendon_dampingpoly[ten] != 0.0)
+            or model.tendon_armature[ten] != 0.0):
+        raise PlantModelError("tendon 'spring': must be a plain linear spring (no armature or "
+                              "polynomial terms)")
+
+
+def _check_actuator(model: mujoco.MjModel, ids: RobotElements) -> None:
+    """Torque ``gear * gain * ctrl`` on joint ``motor``, nothing else."""
+    act = ids.actuator
+    if (model.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_JOINT
+            or model.actuator_trnid[act, 0] != ids.motor_joint):
+        raise PlantModelError("actuator 'motor': must drive joint 'motor'")
+    if (model.actuator_gaintype[act] != mujoco.mjtGain.mjGAIN_FIXED
+            or model.actuator_biastype[act] != mujoco.mjtBias.mjBIAS_NONE
+            or model.actuator_dyntype[act] != mujoco.mjtDyn.mjDYN_NONE
+            or model.actuator_damping[act] != 0.0
+            or model.actuator_armature[act] != 0.0):
+        raise PlantModelError("actuator 'motor': must be a plain <motor> (fixed gain, no bias, "
+                              "no dynamics, damping or armature)")
+
+
+def _check_mass_matrix(model: mujoco.MjModel, ids: RobotElements,
+                       params: RobotParameters) -> None:
+    """MuJoCo's own joint-space inertia must be ``diag(J_m, J_l)`` (independent bodies)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    dofs = [ids.dof(model, "motor"), ids.dof(model, "link")]
+    sub = _full_mass_matrix(model, data)[np.ix_(dofs, dofs)]
+    j_m, j_l = params.motor_inertia, params.link_inertia
+    if (not math.isclose(sub[0, 0], j_m, rel_tol=_STRUCT_RTOL)
+            or not math.isclose(sub[1, 1], j_l, rel_tol=_STRUCT_RTOL)
+            or abs(sub[0, 1]) > _STRUCT_RTOL * max(j_m, j_l)):
+        raise PlantModelError(
+            "body 'link': the joint-space mass matrix is not diag(J_m, J_l): the link and the "
+            f"rotor must be independent bodies (mj_fullM gives {sub.tolist()}, expected "
+            f"diag({j_m}, {j_l}))"
+        )
 
 
 def _full_mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
