@@ -26,6 +26,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from testbed.robot_model import element_id
+
 __all__ = ["DEFAULT_MJCF", "INTEGRATORS", "FlexibleJointPlant"]
 
 #: The robot file, ``<repo>/mjcf/flexible_joint_robot.xml``.
@@ -41,13 +43,6 @@ INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {
 
 _JOINTS = ("motor", "link")
 _SENSORS = ("motor_angle", "link_angle", "motor_velocity", "link_velocity", "spring_deflection")
-
-
-def _lookup(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
-    idx = mujoco.mj_name2id(model, obj, name)
-    if idx < 0:
-        raise ValueError(f"the MuJoCo model has no {kind} named {name!r}")
-    return idx
 
 
 class FlexibleJointPlant:
@@ -105,13 +100,13 @@ class FlexibleJointPlant:
         self.data: mujoco.MjData = mujoco.MjData(self.model)
 
         m = self.model
-        joint_ids = {n: _lookup(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in _JOINTS}
+        joint_ids = {n: element_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in _JOINTS}
         self._qpos_m = int(m.jnt_qposadr[joint_ids["motor"]])
         self._qpos_l = int(m.jnt_qposadr[joint_ids["link"]])
         self._dof_m = int(m.jnt_dofadr[joint_ids["motor"]])
         self._dof_l = int(m.jnt_dofadr[joint_ids["link"]])
-        _lookup(m, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
-        act = _lookup(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
+        element_id(m, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
+        act = element_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
         self._ctrl = int(m.actuator_ctrladr[act]) if hasattr(m, "actuator_ctrladr") else act
         self._sensor_adr: dict[str, int] = {}
         for name in _SENSORS:
@@ -122,7 +117,7 @@ class FlexibleJointPlant:
 
     # ---------------------------------------------------------------- helpers
     def _sensor_address(self, name: str) -> int:
-        sid = _lookup(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
+        sid = element_id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
         if self.model.sensor_dim[sid] != 1:
             raise ValueError(f"sensor {name!r} is not scalar (dim {self.model.sensor_dim[sid]})")
         return int(self.model.sensor_adr[sid])

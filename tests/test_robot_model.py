@@ -11,13 +11,18 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from observer.model import DescriptorTSModel
+from testbed.errors import PlantModelError
 from testbed.plant import DEFAULT_MJCF
 from testbed.robot_model import (
     STATE_NAMES,
     STATE_UNITS,
     RobotParameters,
+    UnmodelledEffects,
+    check_model_form,
     continuous_dynamics,
     premise_from_estimate,
+    read_robot_parameters,
+    read_unmodelled_effects,
     robot_ts_model,
     sector_ok,
     sector_weights,
@@ -38,9 +43,14 @@ REFERENCE = {
 T = 0.012
 
 
+def model_of_file() -> mujoco.MjModel:
+    """A fresh compiled model of the robot file (tests may change it)."""
+    return mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+
+
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+    return model_of_file()
 
 
 @pytest.fixture(scope="module")
@@ -131,13 +141,8 @@ def test_link_damping_is_read_and_used(params):
 def test_model_outside_the_class_is_refused():
     m = mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
     m.jnt_stiffness[m.joint("link").id] = 1.0
-    with pytest.raises(ValueError, match="joint spring"):
+    with pytest.raises(PlantModelError, match=r"^joint 'link': has a joint spring"):
         RobotParameters.from_mujoco(m)
-    bare = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><body><joint name="motor"/><geom size="0.1"/></body>'
-        "</worldbody></mujoco>")
-    with pytest.raises(ValueError, match="'link'"):
-        RobotParameters.from_mujoco(bare)
 
 
 def test_link_as_child_of_rotor_is_refused(tmp_path):
@@ -149,8 +154,73 @@ def test_link_as_child_of_rotor_is_refused(tmp_path):
     path.write_text(text)
     nested = mujoco.MjModel.from_xml_path(str(path))
     assert nested.body_parentid[nested.body("link").id] == nested.body("rotor").id
-    with pytest.raises(ValueError, match="mass matrix"):
+    with pytest.raises(PlantModelError, match="mass matrix"):
         RobotParameters.from_mujoco(nested)
+
+
+def test_lenient_reader_reads_a_plant_the_form_check_refuses(params):
+    # A plant with friction, spring damping and a control range: the reader gives the
+    # nominal parameters (none of those fields enters them), the effects come out
+    # separately, and the strict check refuses it.
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+    m.dof_frictionloss[m.joint("link").dofadr[0]] = 0.02
+    m.dof_frictionloss[m.joint("motor").dofadr[0]] = 0.01
+    m.tendon_damping[m.tendon("spring").id] = 0.003
+    m.actuator_ctrllimited[m.actuator("motor").id] = 1
+    m.actuator_ctrlrange[m.actuator("motor").id] = (-2.0, 2.5)
+    assert read_robot_parameters(m) == params
+    effects = read_unmodelled_effects(m)
+    assert effects == UnmodelledEffects(motor_frictionloss=0.01, link_frictionloss=0.02,
+                                        spring_damping=0.003, ctrl_range=(-2.0, 2.5))
+    assert not effects.none and read_unmodelled_effects(model_of_file()).none
+    assert effects.to_dict() == {"motor_frictionloss": 0.01, "link_frictionloss": 0.02,
+                                 "spring_damping": 0.003, "spring_frictionloss": 0.0,
+                                 "ctrl_range": [-2.0, 2.5]}
+    with pytest.raises(PlantModelError) as err:
+        RobotParameters.from_mujoco(m)
+    assert str(err.value) == ("joint 'motor': friction loss is not in the T-S model "
+                              "(frictionloss = 0.01 N m)")
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda m: m.dof_frictionloss.__setitem__(m.joint("link").dofadr[0], 0.1),
+     "joint 'link': friction loss is not in the T-S model (frictionloss = 0.1 N m)"),
+    (lambda m: m.tendon_damping.__setitem__(m.tendon("spring").id, 0.1),
+     "tendon 'spring': damping or friction loss is not in the T-S model"),
+    (lambda m: (m.actuator_ctrllimited.__setitem__(0, 1),
+                m.actuator_ctrlrange.__setitem__(0, (-1.0, 1.0))),
+     "actuator 'motor': a control range [-1.0, 1.0] (saturation) is not in the T-S model"),
+    (lambda m: m.opt.gravity.__setitem__(slice(None), (0.0, -9.81, 0.0)),
+     "joint 'link': the axis must be perpendicular to gravity"),
+    (lambda m: (m.body_ipos.__setitem__(m.body("rotor").id, (0.0, 0.0, 0.01)),
+                # the compiler marked the rotor's inertial frame as its body frame
+                m.body_sameframe.__setitem__(m.body("rotor").id, 0)),
+     "body 'rotor': the rotor's centre of mass must lie on the axis"),
+    (lambda m: m.body_ipos.__setitem__(m.body("link").id, (0.0, 0.0, 0.155)),
+     "body 'link': at qpos0 the centre of mass is above the axis"),
+    (lambda m: m.tendon_lengthspring.__setitem__(m.tendon("spring").id, (0.1, 0.1)),
+     "tendon 'spring': must have springlength 0"),
+])
+def test_form_check_names_the_element_first_and_takes_a_source(change, message):
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+    change(m)
+    read_robot_parameters(m)  # the lenient reader never refuses a model with the names
+    with pytest.raises(PlantModelError) as err:
+        check_model_form(m)
+    assert str(err.value).startswith(message)
+    with pytest.raises(PlantModelError) as err:
+        RobotParameters.from_mujoco(m, source="robot.xml")
+    assert str(err.value).startswith(f"robot.xml: {message}")
+    assert "\n" not in str(err.value)
+
+
+def test_missing_element_is_named_by_reader_and_check():
+    bare = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint name="motor"/><geom size="0.1"/></body>'
+        "</worldbody></mujoco>")
+    for call in (read_robot_parameters, read_unmodelled_effects, check_model_form):
+        with pytest.raises(PlantModelError, match=r"^joint 'link': not in the MuJoCo model$"):
+            call(bare)
 
 
 # ------------------------------------------------------------- Euler matrices
@@ -252,6 +322,83 @@ def test_euler_and_zoh_agree_to_second_order(params):
         assert np.linalg.norm(q_z - q_e, 2) <= math.exp(x) - 1 - x
     # Halving T divides the gap by ~4 (second order); 3.5-4.5 allows the O(T^3) term.
     assert 3.5 < gap(T) / gap(T / 2) < 4.5
+
+
+def _mujoco_continuous_jacobian(thl: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo's own linearisation at rest at ``thl``, as continuous ``(A_c, B_c)`` on Z1.
+
+    ``mjd_transitionFD`` does not support RK4, so the model is stepped with MuJoCo's
+    semi-implicit Euler with implicit damping off (``mjDSBL_EULERDAMP``): then one step of
+    length ``h`` is ``v+ = v + h a(q, v, u)``, ``q+ = q + h v+`` exactly, so the velocity
+    rows of the transition matrix are ``[0 I] + h [da/dq da/dv]`` and ``B = h da/du``: the
+    continuous Jacobian comes out without any O(h) discretisation error.  MuJoCo's state
+    ``[dq, v]`` is ordered by dof address; it is mapped to ``Z1 = [thm, thl, wm, wl]`` by
+    the joints' names.
+    """
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF))
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    data = mujoco.MjData(m)
+    data.qpos[m.joint("link").qposadr[0]] = thl
+    data.qpos[m.joint("motor").qposadr[0]] = thl  # spring relaxed
+    mujoco.mj_forward(m, data)
+    nx = 2 * m.nv + m.na
+    a_fd, b_fd = np.zeros((nx, nx)), np.zeros((nx, m.nu))
+    mujoco.mjd_transitionFD(m, data, 1e-6, True, a_fd, b_fd, None, None)
+    dofs = [m.joint("motor").dofadr[0], m.joint("link").dofadr[0]]
+    order = dofs + [m.nv + i for i in dofs]  # MuJoCo [dq, v] -> Z1
+    a_d, b_d = a_fd[np.ix_(order, order)], b_fd[order, :]
+    h = m.opt.timestep
+    shift = np.hstack([np.zeros((2, 2)), np.eye(2)])  # [0 I]
+    jac = (a_d[2:] - shift) / h  # [da/dq, da/dv]
+    # The position rows confirm the semi-implicit form the mapping relies on:
+    # q+ = q + h v+, i.e. [I, h I] + h^2 [da/dq, da/dv] (rounding of entries ~1e-3 only).
+    np.testing.assert_allclose(a_d[:2], np.hstack([np.eye(2), h * np.eye(2)]) + h * h * jac,
+                               rtol=0, atol=1e-15)
+    a_c = np.vstack([shift, jac])
+    b_c = np.vstack([np.zeros((2, 1)), b_d[2:] / h])
+    return a_c, b_c
+
+
+def test_zoh_rule_2_is_mujocos_own_linearisation_at_rest(zoh):
+    # Rule 2 (rho = 1) is the Jacobian of sin at thl = 0, so there the ZOH model of rule 2
+    # must be MuJoCo's linearisation discretised the same way: ZOH over T of the continuous
+    # Jacobian, expm([[A_c, B_c], [0, 0]] T).  Rule 1 (rho = 0, no gravity stiffness) is
+    # not, which shows that the comparison can fail.
+    a_c, b_c = _mujoco_continuous_jacobian()
+    aug = np.zeros((5, 5))
+    aug[:4, :4], aug[:4, 4:] = a_c, b_c
+    phi = scipy.linalg.expm(aug * T)
+    # Centered differences with eps = 1e-6: truncation ~eps^2 |sin'''| / 6 ~ 2e-13 and
+    # rounding ~1e-16 / eps relative on the h-scaled entries, divided by h = 1e-3: ~1e-10
+    # on A_c, ~1e-12 after expm over T; 1e-9 leaves a margin yet is far below the rule gap.
+    np.testing.assert_allclose(zoh.A[1, :4, :4], phi[:4, :4], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(zoh.B[1, :4], phi[:4, 4:], rtol=0, atol=1e-9)
+    # The algebraic rows 5-6 hold the Jacobian itself (times T), in both discretisations.
+    np.testing.assert_allclose(zoh.A[1, 4:, :4], T * a_c[2:], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(zoh.B[1, 4:], T * b_c[2:], rtol=0, atol=1e-9)
+    assert np.abs(zoh.A[0, :4, :4] - phi[:4, :4]).max() > 1e-2
+
+
+def test_zoh_rule_2_predicts_the_plant_for_small_deviations(zoh):
+    # The simulated plant (RK4, 1 ms, 12 steps per sample, input held) from a small
+    # deviation of rest: sin(x) - x ~ x^3/6 makes the plant differ from rule 2 by ~x^2/6
+    # ~ 2e-7 relative at |x| = 1e-3 rad; RK4's error is ~1e-10 relative.  So the one-sample
+    # prediction must agree to 1e-6 of the deviation, and rule 1's must not.
+    from testbed.plant import FlexibleJointPlant
+
+    plant = FlexibleJointPlant()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        x0, u = 1e-3 * rng.uniform(-1, 1, 4), 1e-3 * rng.uniform(-1, 1)
+        plant.reset(*x0)
+        plant.set_input(u)
+        plant.advance(12)
+        z1 = plant.descriptor_state()[:4]
+        scale = np.abs(x0).max()
+        pred = [zoh.step(np.eye(2)[i], np.r_[x0, 0, 0], np.array([u]))[1] for i in range(2)]
+        np.testing.assert_allclose(pred[1], z1, rtol=0, atol=1e-6 * scale)
+        assert np.abs(pred[0] - z1).max() > 1e-3 * scale
 
 
 # ------------------------------------------------------------ sector and step
