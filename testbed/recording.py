@@ -31,6 +31,7 @@ import json
 import os
 import uuid
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -95,44 +96,98 @@ def _matrix(record: RunRecord, field: str, names: Sequence[str]) -> np.ndarray:
     return arr
 
 
-def _send_series(
-    rec: rr.RecordingStream,
-    path: str,
-    values: np.ndarray,
-    indexes: list[rr.TimeColumn],
-    *,
-    label: str,
-    colour: tuple[int, int, int],
-    width: float,
-) -> None:
+@dataclass(frozen=True)
+class _Series:
+    """One scalar time series to send: its entity path, samples and static style."""
+
+    path: str
+    values: np.ndarray
+    label: str
+    colour: tuple[int, int, int]
+    width: float
+
+
+def _send_series(rec: rr.RecordingStream, series: _Series, indexes: list[rr.TimeColumn]) -> None:
     """Log one scalar series: its style once as static, its samples as one column.
 
     Non-finite samples are sent as empty rows: a gap in the plotted line.
     """
     rec.log(
-        path,
-        rr.SeriesLines(names=[label], colors=[colour], widths=[width]),
+        series.path,
+        rr.SeriesLines(names=[series.label], colors=[series.colour], widths=[series.width]),
         static=True,
         strict=True,
     )
-    values = np.asarray(values, dtype=float)
+    values = np.asarray(series.values, dtype=float)
     finite = np.isfinite(values)
     columns = rr.Scalars.columns(scalars=values[finite])
     if not finite.all():
         columns = columns.partition(finite.astype(np.int64))
-    rec.send_columns(path, indexes=indexes, columns=columns, strict=True)
+    rec.send_columns(series.path, indexes=indexes, columns=columns, strict=True)
 
 
-def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.TimeColumn]) -> None:
-    """Log every time series of the record (states, faults, outputs, weights, input)."""
-    n_state = len(record.state_names)
-    z_true = _matrix(record, "z_true", record.state_names)
-    z_est = _matrix(record, "z_est", record.state_names)
-    f_true = _matrix(record, "f_true", record.fault_names)
-    f_est = _matrix(record, "f_est", record.fault_names)
-    y = _matrix(record, "y", record.output_names)
-    y_est = _matrix(record, "y_est", record.output_names)
-    u = _matrix(record, "u", record.input_names)
+def _true_and_estimate(path_true: str, path_est: str, true: np.ndarray, est: np.ndarray,
+                       label_true: str, label_est: str, hue: tuple[int, int, int]
+                       ) -> list[_Series]:
+    """A true signal (full hue, thick) and its estimate (lighter hue, thin)."""
+    return [_Series(path_true, true, label_true, hue, _TRUE_WIDTH),
+            _Series(path_est, est, label_est, _lighten(hue), _EST_WIDTH)]
+
+
+def _series_specs(record: RunRecord) -> list[_Series]:
+    """Every time series of the record, in the order it is sent.
+
+    Per state and per fault: true (or injected), estimate, error; per output: measured,
+    estimate, residual; per rule: weight from the true state and from the estimate; per
+    input: the applied value.
+    """
+    m = _signal_matrices(record)
+    specs: list[_Series] = []
+    for names, units, true, est, true_path, tag, kind in (
+        (record.state_names, record.state_units, m["z_true"], m["z_est"], ("plant", "state"),
+         "true", "state"),
+        (record.fault_names, record.fault_units, m["f_true"], m["f_est"], ("fault", "injected"),
+         "injected", "fault"),
+    ):
+        units = tuple(units) + (None,) * len(names)
+        for i, name in enumerate(names):
+            specs += _true_and_estimate(
+                entity_path(*true_path, name), entity_path("observer", kind, name),
+                true[:, i], est[:, i], _label(name, units[i], tag), _label(name, units[i], "est"),
+                _colour(i))
+            specs.append(_Series(entity_path("error", kind, name), est[:, i] - true[:, i],
+                                 _label(f"e_{name}", units[i]), _colour(i), _EST_WIDTH))
+    y, y_est = m["y"], m["y_est"]
+    for i, name in enumerate(record.output_names):
+        # outputs are measured states: they carry the state's unit
+        unit = (record.state_units[record.state_names.index(name)]
+                if name in record.state_names else None)
+        specs += _true_and_estimate(
+            entity_path("plant", "output", name), entity_path("observer", "output", name),
+            y[:, i], y_est[:, i], _label(name, unit, "measured"), _label(name, unit, "est"),
+            _colour(i))
+        # NaN in y (a dropped sample) propagates to the residual: logged as a gap.
+        specs.append(_Series(entity_path("residual", name), y_est[:, i] - y[:, i],
+                             f"r_{name} = {name}_est - {name}", _colour(i), _EST_WIDTH))
+    for i in range(m["mu_true"].shape[1]):
+        rule = f"rule_{i + 1}"
+        specs += _true_and_estimate(
+            entity_path("weights", "true", rule), entity_path("weights", "estimate", rule),
+            m["mu_true"][:, i], m["mu_est"][:, i], f"mu_{i + 1}(true state)",
+            f"mu_{i + 1}(estimate)", _colour(i))
+    specs += [_Series(entity_path("input", name), m["u"][:, i], _label(name, "V"), _colour(i),
+                      _TRUE_WIDTH) for i, name in enumerate(record.input_names)]
+    return specs
+
+
+def _signal_matrices(record: RunRecord) -> dict[str, np.ndarray]:
+    """The record's signals as float ``(N, channels)`` arrays, shapes checked."""
+    m = {field: _matrix(record, field, names) for field, names in (
+        ("z_true", record.state_names), ("z_est", record.state_names),
+        ("f_true", record.fault_names), ("f_est", record.fault_names),
+        ("y", record.output_names), ("y_est", record.output_names),
+        ("u", record.input_names),
+    )}
     mu_true = np.asarray(record.mu_true, dtype=float)
     mu_est = np.asarray(record.mu_est, dtype=float)
     if mu_true.shape != mu_est.shape or mu_true.shape[0] != record.n_samples:
@@ -140,94 +195,13 @@ def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.Ti
             f"RunRecord.mu_true {mu_true.shape} and mu_est {mu_est.shape} must both be "
             f"({record.n_samples}, q)"
         )
-    state_units = tuple(record.state_units) + (None,) * n_state
-    fault_units = tuple(record.fault_units) + (None,) * len(record.fault_names)
+    return {**m, "mu_true": mu_true, "mu_est": mu_est}
 
-    # (true path, tag), estimate path, error path: one triple per state and per fault
-    groups = [
-        (record.state_names, state_units, z_true, z_est, ("plant", "state"), "true", "state"),
-        (record.fault_names, fault_units, f_true, f_est, ("fault", "injected"), "injected",
-         "fault"),
-    ]
-    for names, units, true, est, true_path, tag, kind in groups:
-        for i, name in enumerate(names):
-            unit, hue = units[i], _colour(i)
-            for path, values, label, colour, width in (
-                (entity_path(*true_path, name), true[:, i], _label(name, unit, tag), hue,
-                 _TRUE_WIDTH),
-                (entity_path("observer", kind, name), est[:, i], _label(name, unit, "est"),
-                 _lighten(hue), _EST_WIDTH),
-                (entity_path("error", kind, name), est[:, i] - true[:, i],
-                 _label(f"e_{name}", unit), hue, _EST_WIDTH),
-            ):
-                _send_series(rec, path, values, indexes, label=label, colour=colour,
-                             width=width)
 
-    for i, name in enumerate(record.output_names):
-        hue = _colour(i)
-        # outputs are measured states: they carry the state's unit
-        out_unit = (record.state_units[record.state_names.index(name)]
-                    if name in record.state_names else None)
-        _send_series(
-            rec,
-            entity_path("plant", "output", name),
-            y[:, i],
-            indexes,
-            label=_label(name, out_unit, "measured"),
-            colour=hue,
-            width=_TRUE_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("observer", "output", name),
-            y_est[:, i],
-            indexes,
-            label=_label(name, out_unit, "est"),
-            colour=_lighten(hue),
-            width=_EST_WIDTH,
-        )
-        # NaN in y (a dropped sample) propagates to the residual: logged as a gap.
-        _send_series(
-            rec,
-            entity_path("residual", name),
-            y_est[:, i] - y[:, i],
-            indexes,
-            label=f"r_{name} = {name}_est - {name}",
-            colour=hue,
-            width=_EST_WIDTH,
-        )
-
-    for i in range(mu_true.shape[1]):
-        rule, hue = f"rule_{i + 1}", _colour(i)
-        _send_series(
-            rec,
-            entity_path("weights", "true", rule),
-            mu_true[:, i],
-            indexes,
-            label=f"mu_{i + 1}(true state)",
-            colour=hue,
-            width=_TRUE_WIDTH,
-        )
-        _send_series(
-            rec,
-            entity_path("weights", "estimate", rule),
-            mu_est[:, i],
-            indexes,
-            label=f"mu_{i + 1}(estimate)",
-            colour=_lighten(hue),
-            width=_EST_WIDTH,
-        )
-
-    for i, name in enumerate(record.input_names):
-        _send_series(
-            rec,
-            entity_path("input", name),
-            u[:, i],
-            indexes,
-            label=_label(name, "V"),
-            colour=_colour(i),
-            width=_TRUE_WIDTH,
-        )
+def _log_signals(rec: rr.RecordingStream, record: RunRecord, indexes: list[rr.TimeColumn]) -> None:
+    """Log every time series of the record (:func:`_series_specs`)."""
+    for series in _series_specs(record):
+        _send_series(rec, series, indexes)
 
 
 def _nanoseconds(seconds: np.ndarray) -> np.ndarray:
@@ -282,7 +256,7 @@ def _fmt_meta(value: object) -> str:
 def _meta_markdown(record: RunRecord) -> str:
     """Markdown summary of ``record.meta``, the labels and the fault windows."""
     meta = dict(record.meta)
-    title = meta.get("scenario") or meta.get("scenario_name") or "run"
+    title = meta.get("scenario") or "run"
     lines = [f"# {title}", ""]
     big = {k: v for k, v in meta.items() if isinstance(v, (dict, list)) and len(json.dumps(v)) > 80}
     lines += ["| key | value |", "| --- | --- |"]
@@ -323,7 +297,7 @@ def _log_meta(rec: rr.RecordingStream, record: RunRecord) -> None:
     )
     meta = dict(record.meta)
     name_parts = [
-        str(meta[k]) for k in ("scenario", "method", "synthesis_method") if meta.get(k) is not None
+        str(meta[k]) for k in ("scenario", "method") if meta.get(k) is not None
     ]
     if name_parts:
         rec.send_recording_name(" / ".join(name_parts))
