@@ -12,7 +12,7 @@ at ``t_k``; :meth:`descriptor_state` then returns
 from ``t_k`` on, as in the algebraic rows 5-6 of the descriptor model (method.md
 section 8).  Call :meth:`set_input` before :meth:`descriptor_state` for a consistent ``z_k``.
 
-MuJoCo facts this module relies on (mujoco 4.0): after ``mj_step`` the arrays computed by
+MuJoCo facts this module relies on: after ``mj_step`` the arrays computed by
 the forward pass (``sensordata``, ``qacc``, ``ten_length``) belong to the state *before*
 the step, so every reader of such a quantity runs ``mj_forward`` first; ``qpos``, ``qvel``
 and ``time`` are current.
@@ -22,11 +22,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
+from testbed.perturb import apply_perturbation
 from testbed.robot_model import element_id
+
+if TYPE_CHECKING:
+    from testbed.scenario import PerturbConfig
 
 __all__ = ["DEFAULT_MJCF", "INTEGRATORS", "FlexibleJointPlant"]
 
@@ -56,6 +61,11 @@ class FlexibleJointPlant:
         Override the file's integrator (matched case-insensitively); ``None`` keeps it.
     timestep : float or None
         Override the file's physics step in seconds; ``None`` keeps it.
+    perturbation : testbed.scenario.PerturbConfig or None
+        Changes to the compiled model (:func:`testbed.perturb.apply_perturbation`), applied
+        after compiling and before the integrator and timestep overrides; ``None`` (or a
+        nominal one) simulates the file as it is.  The plant may then hold friction,
+        damping or saturation that the observer's model does not.
 
     Attributes
     ----------
@@ -68,7 +78,9 @@ class FlexibleJointPlant:
         ``mjcf_path`` does not exist.
     ValueError
         Unknown integrator name, invalid timestep, or a required named element (joints
-        ``motor``/``link``, actuator ``motor``, tendon ``spring``) is missing.
+        ``motor``/``link``, actuator ``motor``, tendon ``spring``) is missing
+        (:class:`~testbed.errors.PlantModelError`), or a perturbation factor is refused
+        (:class:`~testbed.errors.BadInputError`).
     """
 
     def __init__(
@@ -77,11 +89,13 @@ class FlexibleJointPlant:
         *,
         integrator: str | None = None,
         timestep: float | None = None,
+        perturbation: PerturbConfig | None = None,
     ) -> None:
         path = Path(mjcf_path)
         if not path.is_file():
             raise FileNotFoundError(f"MJCF file not found: {path}")
         self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(str(path))
+        apply_perturbation(self.model, perturbation)
         if integrator is not None:
             by_lower = {key.lower(): value for key, value in INTEGRATORS.items()}
             if not isinstance(integrator, str) or integrator.lower() not in by_lower:
