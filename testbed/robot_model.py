@@ -274,8 +274,8 @@ def read_robot_parameters(model: mujoco.MjModel) -> RobotParameters:
     Lenient: nothing about the model's form is checked beyond the names (joints ``motor``
     and ``link``, tendon ``spring``, actuator ``motor``), so a plant with friction, link
     damping, spring damping or a control range is read as well (its extra effects are
-    :func:`read_unmodelled_effects`).  ``J_m`` is the motor armature plus the rotor's axis
-    inertia, ``J_l = I_com,axis + m h^2 +`` link armature (at ``qpos0``), ``k`` the tendon
+    :func:`read_unmodelled_effects`).  ``J_m`` is the motor armature plus the rotor's inertia
+    about the axis, ``J_l = I_com,axis + m h^2 +`` link armature (at ``qpos0``), ``k`` the tendon
     stiffness times ``c^2`` (``c`` the motor joint's tendon coefficient), ``K_tau`` gear times
     fixed gain, ``B_v`` and ``B_l`` the dof dampings, ``g = |gravity|``.
 
@@ -291,7 +291,8 @@ def read_robot_parameters(model: mujoco.MjModel) -> RobotParameters:
     h = link.com_distance
     act = ids.actuator
     return RobotParameters(
-        motor_inertia=float(model.dof_armature[dof_m]) + motor.inertia_com_axis,
+        motor_inertia=(float(model.dof_armature[dof_m]) + motor.inertia_com_axis
+                       + motor.mass * motor.com_distance**2),  # + 0.0 for a rotor on the axis
         link_inertia=link.inertia_com_axis + link.mass * h * h + float(model.dof_armature[dof_l]),
         stiffness=float(model.tendon_stiffness[ids.spring]) * c_m * c_m,
         damping=float(model.dof_damping[dof_m]),

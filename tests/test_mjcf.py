@@ -92,3 +92,11 @@ def test_home_keyframe_is_an_equilibrium(path):
     # Hanging down, spring relaxed, no input: every force is exactly zero (sin(0) = 0,
     # k * 0 = 0), so the accelerations are zero to rounding.
     np.testing.assert_allclose(data.qacc, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("path", MJCF_FILES, ids=_ids(MJCF_FILES))
+def test_passes_the_form_check_of_the_observer_s_model(path):
+    # Every shipped file may serve as the observer's nominal model ([model] mjcf).
+    from testbed.robot_model import check_model_form
+
+    check_model_form(mujoco.MjModel.from_xml_path(str(path)), source=path.name)

@@ -192,3 +192,23 @@ def test_plant_parameters_and_relative_mismatch():
     others = {k: v for k, v in mismatch.items() if k not in ("mass", "link_damping")}
     assert max(abs(v) for v in others.values()) < 1e-12
     assert relative_mismatch(NOMINAL, NOMINAL) == dict.fromkeys(NOMINAL.to_dict(), 0.0)
+
+
+def test_strong_physical_perturbation_raises_no_warning_under_random_control(tmp_path,
+                                                                              monkeypatch):
+    # As tests/test_mjcf.py does for the files: 3000 steps of ctrl uniform in [-12, 12] V,
+    # on a plant far from the file (every factor at 0.5 or 1.5-2, friction, saturation).
+    monkeypatch.chdir(tmp_path)
+    perturb = PerturbConfig(
+        scale={"link_mass": 1.5, "link_inertia": 1.2, "com_distance": 0.8,
+               "spring_stiffness": 0.5, "motor_inertia": 0.5, "motor_damping": 2.0,
+               "torque_constant": 2.0},
+        motor_frictionloss_nm=0.05, link_frictionloss_nm=0.02, link_damping_nms=0.01,
+        ctrl_limit_v=6.0)
+    plant = FlexibleJointPlant(perturbation=perturb)
+    rng = np.random.default_rng(20240601)
+    for _ in range(3000):
+        plant.set_input(rng.uniform(-12.0, 12.0))
+        plant.advance(1)
+    assert plant.check_warnings() == []
+    assert np.all(np.isfinite(plant.descriptor_state()))
