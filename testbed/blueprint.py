@@ -152,7 +152,28 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
         The blueprint, ready for ``RecordingStream.send_blueprint``.
     """
     end = float(record.t[-1]) if record.n_samples else None
-    fault_tab = [
+    tabs = rrb.Tabs(
+        rrb.Grid(*_fault_tab(record, end), grid_columns=2, name="Faults & errors"),
+        rrb.Grid(*_state_tab(record, end), grid_columns=2, name="States"),
+        rrb.Vertical(*_io_tab(record, end), name="Input & outputs"),
+        active_tab=0,
+    )
+    row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            tabs,
+            rrb.Vertical(*_side_views(has_3d), row_shares=row_shares),
+            column_shares=[3.0, 1.0],
+        ),
+        rrb.TimePanel(timeline=SIM_TIMELINE),
+        rrb.SelectionPanel(expanded=False),
+        collapse_panels=False,
+    )
+
+
+def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """Faults injected vs estimated, their errors, the rule weights, the output residuals."""
+    return [
         _series_view(
             "Faults: injected vs estimate",
             [entity_path("fault", "injected", f) for f in record.fault_names]
@@ -176,6 +197,9 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
         ),
     ]
 
+
+def _state_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """One view per kind of state (true vs estimate), then the state errors."""
     state_tab = []
     for group, idx in state_groups(record).items():
         names = [record.state_names[i] for i in idx]
@@ -194,8 +218,12 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
             end,
         )
     )
+    return state_tab
 
-    io_tab = [
+
+def _io_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """The applied input and the measured vs estimated outputs."""
+    return [
         _series_view("Input", [entity_path("input", u) for u in record.input_names], end),
         _series_view(
             "Outputs: measured vs estimate",
@@ -205,13 +233,9 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
         ),
     ]
 
-    tabs = rrb.Tabs(
-        rrb.Grid(*fault_tab, grid_columns=2, name="Faults & errors"),
-        rrb.Grid(*state_tab, grid_columns=2, name="States"),
-        rrb.Vertical(*io_tab, name="Input & outputs"),
-        active_tab=0,
-    )
 
+def _side_views(has_3d: bool) -> list[rrb.View]:
+    """The robot in 3D (when there is geometry), the metadata and the fault events."""
     side: list[rrb.View] = []
     if has_3d:
         # Look along the hinge axis (world y, from +y: the housing and mount sit at -y and
@@ -228,15 +252,4 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
         )
     side.append(rrb.TextDocumentView(origin=META_PATH, name="Run metadata"))
     side.append(rrb.TextLogView(origin=EVENTS_PATH, name="Fault events"))
-    row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]
-
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            tabs,
-            rrb.Vertical(*side, row_shares=row_shares),
-            column_shares=[3.0, 1.0],
-        ),
-        rrb.TimePanel(timeline=SIM_TIMELINE),
-        rrb.SelectionPanel(expanded=False),
-        collapse_panels=False,
-    )
+    return side

@@ -630,20 +630,7 @@ def robot_ts_model(
     if discretisation not in _DISCRETISATIONS:
         raise ValueError(f"discretisation must be one of {_DISCRETISATIONS}, got "
                          f"{discretisation!r}")
-    if isinstance(outputs, str):
-        outputs = (outputs,)
-    outputs = tuple(outputs)
-    if not outputs:
-        raise ValueError("outputs must name at least one state")
-    for name in outputs:
-        if name not in STATE_NAMES:
-            raise ValueError(f"outputs: unknown output name {name!r}; expected one of "
-                             f"{STATE_NAMES}")
-    if len(set(outputs)) != len(outputs):
-        raise ValueError(f"outputs: repeated output name in {outputs}")
-    if sensor_fault_output is not None and sensor_fault_output not in outputs:
-        raise ValueError(f"sensor_fault_output: {sensor_fault_output!r} is not one of the "
-                         f"outputs {outputs}")
+    outputs = _checked_outputs(outputs, sensor_fault_output)
 
     p = params
     n, r = 6, 4
@@ -686,6 +673,26 @@ def robot_ts_model(
         fault_names=fault_names,
         sample_time=T,
     )
+
+
+def _checked_outputs(outputs: Sequence[str] | str, sensor_fault_output: str | None
+                     ) -> tuple[str, ...]:
+    """The output names as a tuple: known state names, no repeats, the faulty one among them."""
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    outputs = tuple(outputs)
+    if not outputs:
+        raise ValueError("outputs must name at least one state")
+    for name in outputs:
+        if name not in STATE_NAMES:
+            raise ValueError(f"outputs: unknown output name {name!r}; expected one of "
+                             f"{STATE_NAMES}")
+    if len(set(outputs)) != len(outputs):
+        raise ValueError(f"outputs: repeated output name in {outputs}")
+    if sensor_fault_output is not None and sensor_fault_output not in outputs:
+        raise ValueError(f"sensor_fault_output: {sensor_fault_output!r} is not one of the "
+                         f"outputs {outputs}")
+    return outputs
 
 
 def sector_weights(link_angle) -> np.ndarray:
