@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -262,6 +263,25 @@ class RobotParameters:
         """
         check_model_form(model, source=source)
         return read_robot_parameters(model)
+
+    @classmethod
+    def from_mjcf(cls, path: str | Path) -> RobotParameters:
+        """Compile an MJCF file and read the observer's nominal parameters from it.
+
+        :meth:`from_mujoco` on a freshly compiled model, with the file as the message's
+        source: e.g. ``robot.xml: joint 'link': friction loss is not in the T-S model ...``.
+
+        Raises
+        ------
+        testbed.errors.PlantModelError
+            MuJoCo cannot compile the file (its message, one line), or the model is refused.
+        """
+        try:
+            model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as exc:  # MuJoCo's parser and compiler errors
+            detail = " ".join(str(exc).split())
+            raise PlantModelError(f"{path}: {detail}") from None
+        return cls.from_mujoco(model, source=path)
 
     def to_dict(self) -> dict:
         """Parameters as a plain ``dict`` of floats (JSON-serialisable)."""

@@ -486,3 +486,21 @@ def test_premise_mismatch_lipschitz_bounds_the_mismatch():
         zoh = augmented_model(robot_ts_model(RobotParameters.from_mujoco(mj),
                                              discretisation="zoh"))
         premise_mismatch_lipschitz(zoh, bound)
+
+
+def test_from_mjcf_names_the_file(tmp_path):
+    assert RobotParameters.from_mjcf(DEFAULT_MJCF) == RobotParameters.from_mujoco(model_of_file())
+    text = DEFAULT_MJCF.read_text().replace('<joint name="link"/>',
+                                            '<joint name="link" frictionloss="0.1"/>')
+    assert 'frictionloss="0.1"' in text
+    path = tmp_path / "friction.xml"
+    path.write_text(text)
+    with pytest.raises(PlantModelError) as err:
+        RobotParameters.from_mjcf(path)
+    assert str(err.value) == (f"{path}: joint 'link': friction loss is not in the T-S model "
+                              "(frictionloss = 0.1 N m)")
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody>")
+    with pytest.raises(PlantModelError, match=f"^{broken}: ") as err:
+        RobotParameters.from_mjcf(broken)
+    assert "\n" not in str(err.value)
