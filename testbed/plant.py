@@ -12,7 +12,7 @@ at ``t_k``; :meth:`descriptor_state` then returns
 from ``t_k`` on, as in the algebraic rows 5-6 of the descriptor model (method.md
 section 8).  Call :meth:`set_input` before :meth:`descriptor_state` for a consistent ``z_k``.
 
-MuJoCo facts this module relies on (mujoco 4.0): after ``mj_step`` the arrays computed by
+MuJoCo facts this module relies on: after ``mj_step`` the arrays computed by
 the forward pass (``sensordata``, ``qacc``, ``ten_length``) belong to the state *before*
 the step, so every reader of such a quantity runs ``mj_forward`` first; ``qpos``, ``qvel``
 and ``time`` are current.
@@ -22,9 +22,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+from testbed.perturb import apply_perturbation
+from testbed.robot_model import element_id
+
+if TYPE_CHECKING:
+    from testbed.scenario import PerturbConfig
 
 __all__ = ["DEFAULT_MJCF", "INTEGRATORS", "FlexibleJointPlant"]
 
@@ -43,13 +50,6 @@ _JOINTS = ("motor", "link")
 _SENSORS = ("motor_angle", "link_angle", "motor_velocity", "link_velocity", "spring_deflection")
 
 
-def _lookup(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
-    idx = mujoco.mj_name2id(model, obj, name)
-    if idx < 0:
-        raise ValueError(f"the MuJoCo model has no {kind} named {name!r}")
-    return idx
-
-
 class FlexibleJointPlant:
     """MuJoCo simulation of the single-link flexible joint robot.
 
@@ -61,6 +61,11 @@ class FlexibleJointPlant:
         Override the file's integrator (matched case-insensitively); ``None`` keeps it.
     timestep : float or None
         Override the file's physics step in seconds; ``None`` keeps it.
+    perturbation : testbed.scenario.PerturbConfig or None
+        Changes to the compiled model (:func:`testbed.perturb.apply_perturbation`), applied
+        after compiling and before the integrator and timestep overrides; ``None`` (or a
+        nominal one) simulates the file as it is.  The plant may then hold friction,
+        damping or saturation that the observer's model does not.
 
     Attributes
     ----------
@@ -73,7 +78,9 @@ class FlexibleJointPlant:
         ``mjcf_path`` does not exist.
     ValueError
         Unknown integrator name, invalid timestep, or a required named element (joints
-        ``motor``/``link``, actuator ``motor``, tendon ``spring``) is missing.
+        ``motor``/``link``, actuator ``motor``, tendon ``spring``) is missing
+        (:class:`~testbed.errors.PlantModelError`), or a perturbation factor is refused
+        (:class:`~testbed.errors.BadInputError`).
     """
 
     def __init__(
@@ -82,11 +89,13 @@ class FlexibleJointPlant:
         *,
         integrator: str | None = None,
         timestep: float | None = None,
+        perturbation: PerturbConfig | None = None,
     ) -> None:
         path = Path(mjcf_path)
         if not path.is_file():
             raise FileNotFoundError(f"MJCF file not found: {path}")
         self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(str(path))
+        apply_perturbation(self.model, perturbation)
         if integrator is not None:
             by_lower = {key.lower(): value for key, value in INTEGRATORS.items()}
             if not isinstance(integrator, str) or integrator.lower() not in by_lower:
@@ -105,13 +114,13 @@ class FlexibleJointPlant:
         self.data: mujoco.MjData = mujoco.MjData(self.model)
 
         m = self.model
-        joint_ids = {n: _lookup(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in _JOINTS}
+        joint_ids = {n: element_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in _JOINTS}
         self._qpos_m = int(m.jnt_qposadr[joint_ids["motor"]])
         self._qpos_l = int(m.jnt_qposadr[joint_ids["link"]])
         self._dof_m = int(m.jnt_dofadr[joint_ids["motor"]])
         self._dof_l = int(m.jnt_dofadr[joint_ids["link"]])
-        _lookup(m, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
-        act = _lookup(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
+        element_id(m, mujoco.mjtObj.mjOBJ_TENDON, "spring", "tendon")
+        act = element_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor", "actuator")
         self._ctrl = int(m.actuator_ctrladr[act]) if hasattr(m, "actuator_ctrladr") else act
         self._sensor_adr: dict[str, int] = {}
         for name in _SENSORS:
@@ -122,7 +131,7 @@ class FlexibleJointPlant:
 
     # ---------------------------------------------------------------- helpers
     def _sensor_address(self, name: str) -> int:
-        sid = _lookup(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
+        sid = element_id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
         if self.model.sensor_dim[sid] != 1:
             raise ValueError(f"sensor {name!r} is not scalar (dim {self.model.sensor_dim[sid]})")
         return int(self.model.sensor_adr[sid])
