@@ -7,11 +7,28 @@ so the numbers in ``summary.json``, the ``.rrd`` and the figures are the same nu
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import zipfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["FaultWindow", "RunRecord"]
+from testbed.errors import BadInputError
+from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
+
+__all__ = ["ARRAY_NAMES", "LEGACY_FAULT_CHANNELS", "FaultWindow", "RunRecord"]
+
+FaultChannel = Literal["actuator", "sensor"]
+
+ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu_true",
+               "mu_est", "qpos")
+"""The arrays of a ``record.npz``, besides its ``labels``."""
+
+LEGACY_FAULT_CHANNELS: dict[str, FaultChannel] = {"fa": "actuator", "fs": "sensor"}
+"""The channel of each fault name in records written before windows stored their channel
+(the runner has always named the actuator fault ``fa`` and the sensor fault ``fs``)."""
 
 
 @dataclass(frozen=True)
@@ -21,13 +38,15 @@ class FaultWindow:
     Attributes
     ----------
     name : str
-        Fault channel name, e.g. ``"fa"`` (actuator) or ``"fs"`` (sensor).
+        Name of the estimated fault it shows in, e.g. ``"fa"`` or ``"fs"``.
     kind : str
         ``"step"``, ``"ramp"`` or ``"stuck"``.
     onset_s, end_s : float
         Start and end of the episode, seconds of simulation time.
     magnitude : float
         Step height (step), final value (ramp) or 0 (stuck: value frozen at onset).
+    channel : {"actuator", "sensor"} or None
+        Where the fault enters the plant; None when whoever built the window did not say.
     """
 
     name: str
@@ -35,6 +54,7 @@ class FaultWindow:
     onset_s: float
     end_s: float
     magnitude: float
+    channel: FaultChannel | None = None
 
 
 @dataclass
@@ -65,6 +85,10 @@ class RunRecord:
     meta : dict
         JSON-serialisable: scenario name and path, mjcf path, synthesis method, beta,
         gains, pass/fail, seed.
+    fault_channels : tuple of str
+        The channel (``"actuator"``, ``"sensor"``) of each column of ``f_true``/``f_est``,
+        aligned with ``fault_names``; empty when the builder did not give them (then
+        :meth:`fault_channel` reads the windows).
     """
 
     t: np.ndarray
@@ -86,59 +110,162 @@ class RunRecord:
     input_names: tuple[str, ...]
     windows: list[FaultWindow] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    fault_channels: tuple[str, ...] = ()
 
     @property
     def n_samples(self) -> int:
         """Number of samples ``N``."""
         return int(self.t.shape[0])
 
+    def fault_channel(self, name: str) -> str | None:
+        """The channel of fault ``name``: from :attr:`fault_channels`, else from a window of
+        that name that states it; None when neither says."""
+        if name in self.fault_names and len(self.fault_channels) == len(self.fault_names):
+            return self.fault_channels[self.fault_names.index(name)]
+        for w in self.windows:
+            if w.name == name and w.channel is not None:
+                return w.channel
+        return None
+
     def save_npz(self, path) -> None:
         """Write the arrays and labels to ``path`` (``.npz``), for the report and tests."""
-        import json
-
-        np.savez_compressed(
-            path,
-            t=self.t,
-            u=self.u,
-            z_true=self.z_true,
-            z_est=self.z_est,
-            f_true=self.f_true,
-            f_est=self.f_est,
-            y=self.y,
-            y_est=self.y_est,
-            mu_true=self.mu_true,
-            mu_est=self.mu_est,
-            qpos=self.qpos,
-            labels=json.dumps(
-                {
-                    "state_names": self.state_names,
-                    "state_units": self.state_units,
-                    "fault_names": self.fault_names,
-                    "fault_units": self.fault_units,
-                    "output_names": self.output_names,
-                    "input_names": self.input_names,
-                    "windows": [w.__dict__ for w in self.windows],
-                    "meta": self.meta,
-                }
-            ),
+        labels = _Labels(
+            state_names=list(self.state_names),
+            state_units=list(self.state_units),
+            fault_names=list(self.fault_names),
+            fault_units=list(self.fault_units),
+            output_names=list(self.output_names),
+            input_names=list(self.input_names),
+            windows=[_WindowLabel(**w.__dict__) for w in self.windows],
+            meta=self.meta,
+            fault_channels=list(self.fault_channels) or None,
         )
+        arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
+        np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
     def load_npz(cls, path) -> RunRecord:
-        """Read a record written by :meth:`save_npz`."""
-        import json
+        """Read a record written by :meth:`save_npz`, checking what it holds.
 
-        with np.load(path, allow_pickle=False) as data:
-            labels = json.loads(str(data["labels"]))
-            arrays = {k: data[k] for k in data.files if k != "labels"}
-        return cls(
+        Raises
+        ------
+        BadInputError
+            One line naming the file: not an ``.npz``, an array missing, not numeric or of
+            the wrong shape, labels that are not the expected JSON.
+        """
+        path = Path(path)
+        arrays, labels_text = _read_npz(path)
+        try:
+            raw = json.loads(labels_text)
+        except json.JSONDecodeError as exc:
+            raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
+        labels = _Labels.from_dict(raw, source=f"{path}: labels")
+        windows = [FaultWindow(**w.__dict__) for w in labels.windows]
+        channels = tuple(labels.fault_channels or ())
+        if _legacy_labels(raw):  # written before windows stated their channel
+            windows = [replace(w, channel=LEGACY_FAULT_CHANNELS.get(w.name)) for w in windows]
+            if all(name in LEGACY_FAULT_CHANNELS for name in labels.fault_names):
+                channels = tuple(LEGACY_FAULT_CHANNELS[name] for name in labels.fault_names)
+        record = cls(
             **arrays,
-            state_names=tuple(labels["state_names"]),
-            state_units=tuple(labels["state_units"]),
-            fault_names=tuple(labels["fault_names"]),
-            fault_units=tuple(labels["fault_units"]),
-            output_names=tuple(labels["output_names"]),
-            input_names=tuple(labels["input_names"]),
-            windows=[FaultWindow(**w) for w in labels["windows"]],
-            meta=labels["meta"],
+            state_names=tuple(labels.state_names),
+            state_units=tuple(labels.state_units),
+            fault_names=tuple(labels.fault_names),
+            fault_units=tuple(labels.fault_units),
+            output_names=tuple(labels.output_names),
+            input_names=tuple(labels.input_names),
+            windows=windows,
+            meta=labels.meta,
+            fault_channels=channels,
         )
+        _check_shapes(record, path)
+        return record
+
+
+@dataclass
+class _WindowLabel(JsonSection):
+    """A :class:`FaultWindow` as stored in the labels (``channel`` absent in old records)."""
+
+    name: str
+    kind: Literal["step", "ramp", "stuck"]
+    onset_s: float
+    end_s: float
+    magnitude: float
+    channel: FaultChannel | None = field(default=None, metadata=ABSENT_IS_NONE)
+
+
+@dataclass
+class _Labels(JsonSection):
+    """The ``labels`` entry of a ``record.npz``: names, units, windows and meta."""
+
+    state_names: list[str]
+    state_units: list[str]
+    fault_names: list[str]
+    fault_units: list[str]
+    output_names: list[str]
+    input_names: list[str]
+    windows: list[_WindowLabel]
+    meta: dict[str, Any]
+    fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
+
+
+def _legacy_labels(raw: dict[str, Any]) -> bool:
+    """Labels of a record written before channels were stored: no window names one."""
+    return "fault_channels" not in raw and not any("channel" in w for w in raw["windows"])
+
+
+def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
+    """The numeric arrays and the labels text of a ``record.npz``."""
+    try:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise BadInputError(f"{path}: not an .npz archive (a single array)")
+        with data:
+            for name in (*ARRAY_NAMES, "labels"):
+                if name not in data.files:
+                    raise BadInputError(f"{path}: lacks the array {name!r}")
+            arrays = {name: data[name] for name in ARRAY_NAMES}
+            labels = data["labels"]
+    except BadInputError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise BadInputError(f"{path}: not a readable record.npz: {' '.join(str(exc).split())}") \
+            from None
+    for name, a in arrays.items():
+        if a.dtype.kind not in "fiu":
+            raise BadInputError(f"{path}: {name}: expected a numeric array, got dtype {a.dtype}")
+    if labels.dtype.kind != "U" or labels.ndim != 0:
+        raise BadInputError(f"{path}: labels: expected one string, got dtype {labels.dtype} "
+                            f"shape {labels.shape}")
+    return arrays, str(labels)
+
+
+def _check_shapes(record: RunRecord, path: Path) -> None:
+    """Every array has one row per sample and one column per label."""
+    n = record.t.shape[0] if record.t.ndim == 1 else -1
+    if n < 1:
+        raise BadInputError(f"{path}: t: expected a non-empty 1-D array, got shape "
+                            f"{record.t.shape}")
+    columns = {"u": len(record.input_names), "z_true": len(record.state_names),
+               "z_est": len(record.state_names), "f_true": len(record.fault_names),
+               "f_est": len(record.fault_names), "y": len(record.output_names),
+               "y_est": len(record.output_names), "mu_true": None, "mu_est": None,
+               "qpos": None}
+    for name, width in columns.items():
+        a = getattr(record, name)
+        if a.ndim != 2 or a.shape[0] != n or (width is not None and a.shape[1] != width):
+            want = f"({n}, {width if width is not None else 'any'})"
+            raise BadInputError(f"{path}: {name}: expected shape {want}, got {a.shape}")
+    if record.mu_true.shape != record.mu_est.shape:
+        raise BadInputError(f"{path}: mu_est: expected shape {record.mu_true.shape} (as "
+                            f"mu_true), got {record.mu_est.shape}")
+    for label in ("state_units", "fault_units"):
+        names = "state_names" if label == "state_units" else "fault_names"
+        if len(getattr(record, label)) != len(getattr(record, names)):
+            raise BadInputError(f"{path}: labels: {label}: expected one per {names}")
+    if record.fault_channels and len(record.fault_channels) != len(record.fault_names):
+        raise BadInputError(f"{path}: labels: fault_channels: expected one per fault_names")
+    for w in record.windows:
+        if w.name not in record.fault_names:
+            raise BadInputError(f"{path}: labels: windows: fault {w.name!r} is not one of "
+                                f"fault_names {list(record.fault_names)}")

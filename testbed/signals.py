@@ -96,7 +96,7 @@ class FaultSchedule:
             else:
                 fs[mask] = values[mask]
             windows.append(FaultWindow(name, f.kind, float(f.start_s), float(f.end_s),
-                                       float(f.magnitude)))
+                                       float(f.magnitude), channel=f.channel))
         return cls(actuator=fa, sensor=fs, stuck=stuck, stuck_onset=onset_idx, windows=windows)
 
 
