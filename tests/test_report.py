@@ -6,8 +6,10 @@ import re
 
 import numpy as np
 import pytest
-from conftest_helpers import make_record, make_summary, slim, write_run_dir
+from conftest_helpers import make_record, slim
+from summary_factory import make_run_summary, replace_event, with_channels, write_typed_run_dir
 
+from testbed.errors import BadInputError
 from testbed.report import write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -17,18 +19,17 @@ N_SAMPLES = 300
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict:
     root = tmp_path_factory.mktemp("runs")
-    decay = make_record(N_SAMPLES, seed=1, method="decay")
+    decay = with_channels(make_record(N_SAMPLES, seed=1, method="decay"))
     # The second run cut to one state and one fault: fewer figures to draw.
-    l2 = slim(make_record(N_SAMPLES, seed=2, method="l2"))
-    l2_summary = make_summary(l2, method="l2", beta=0.8)
+    l2 = with_channels(slim(make_record(N_SAMPLES, seed=2, method="l2")))
+    l2_summary = make_run_summary(l2, method="l2", beta=0.8)
     # Values a real run may lack: a fault that never settled, a missing condition number.
-    l2_summary["faults"][1]["settle_time_s"] = None
-    l2_summary["faults"][1]["pass"] = False
-    l2_summary["synthesis"]["condition_number"] = None
-    l2_summary["pass"] = False
+    l2_summary = replace_event(l2_summary, 1, settle_time_s=None, passed=False)
+    l2_summary.synthesis.condition_number = None
+    l2_summary.passed = False
     dirs = [
-        write_run_dir(root / "paper_decay", decay, make_summary(decay, method="decay")),
-        write_run_dir(root / "paper_l2", l2, l2_summary),
+        write_typed_run_dir(root / "paper_decay", decay, make_run_summary(decay, method="decay")),
+        write_typed_run_dir(root / "paper_l2", l2, l2_summary),
     ]
     report = write_report(dirs)
     return {"dirs": dirs, "report": report, "records": [decay, l2]}
@@ -107,11 +108,11 @@ def test_tables_and_missing_values(runs):
 
 
 def test_out_dir_created_and_labels_unique(tmp_path):
-    record = slim(make_record(60))
-    summary = make_summary(record)
-    summary["faults"] = summary["faults"][:1]
-    a = write_run_dir(tmp_path / "a" / "run", record, summary)
-    b = write_run_dir(tmp_path / "b" / "run", record, summary)
+    record = with_channels(slim(make_record(60)))
+    summary = make_run_summary(record)
+    summary.faults = summary.faults[:1]
+    a = write_typed_run_dir(tmp_path / "a" / "run", record, summary)
+    b = write_typed_run_dir(tmp_path / "b" / "run", record, summary)
     out = tmp_path / "out"
     report = write_report([a, b], out_dir=out)
     assert report == out / "report.md"
@@ -123,25 +124,22 @@ def test_out_dir_created_and_labels_unique(tmp_path):
 
 
 @pytest.mark.parametrize("missing", ["summary.json", "record.npz"])
-def test_missing_file_is_a_value_error_naming_dir(tmp_path, missing):
+def test_missing_file_is_a_bad_input_naming_dir(tmp_path, missing):
     record = make_record(40)
-    run = write_run_dir(tmp_path / "broken_run", record, make_summary(record))
+    run = write_typed_run_dir(tmp_path / "broken_run", record, make_run_summary(record))
     (run / missing).unlink()
-    with pytest.raises(ValueError, match=re.escape(str(run)) + ".*" + re.escape(missing)):
+    with pytest.raises(BadInputError, match=re.escape(str(run)) + ".*" + re.escape(missing)):
         write_report([run])
 
 
-def test_no_run_dirs_is_a_value_error():
-    with pytest.raises(ValueError, match="at least one"):
+def test_no_run_dirs_is_a_bad_input():
+    with pytest.raises(BadInputError, match="at least one"):
         write_report([])
 
 
-def test_report_survives_sparse_summary(tmp_path):
-    run = write_run_dir(tmp_path / "sparse", slim(make_record(40)), {"scenario": "bare"})
+def test_unknown_channel_is_not_guessed_from_the_name(tmp_path):
+    record = slim(make_record(40))  # windows and columns without a channel
+    run = write_typed_run_dir(tmp_path / "run", record, make_run_summary(record))
     text = write_report([run]).read_text()
-    assert "No fault onsets in this run." in text
-    assert "No signal metrics in summary.json." in text
-    claims = _claims(text)
-    assert [row[0] for row in claims] == ["1", "2", "3"]
-    assert all(row[4] == "n/a" for row in claims)
-    assert (run / "main.png").is_file()
+    assert "Fig. 1 analogue: fault fa and its estimate" in text
+    assert "actuator" not in text.split("## Run", 1)[1].split("### Figures", 1)[1]

@@ -1,0 +1,73 @@
+"""The reproduction report: the paper's figures re-drawn from runs, and its claims checked.
+
+:func:`write_report` reads run directories written by the runner (``summary.json`` and
+``record.npz``), draws PNG analogues of the seed paper's figures next to ``report.md``
+(Fig. 1 actuator fault, Fig. 2 sensor fault, Figs. 3-8 the six states, each with its
+estimate), a zoom on every fault event against its settling band, and one overview
+figure ``main.png`` for the README. ``report.md`` then sets each claim of the paper
+beside what the runs measured.
+
+Every number shown comes from ``summary.json`` (metrics, synthesis) or from the
+:class:`~testbed.record.RunRecord` (curves, weight mismatch); a missing value is written
+``n/a`` rather than guessed.
+
+Modules: :mod:`~testbed.report.runs` loads and checks the inputs,
+:mod:`~testbed.report.claims` turns typed summaries into verdicts (pure),
+:mod:`~testbed.report.figures` draws (matplotlib), :mod:`~testbed.report.markdown` writes
+the text (pure), :mod:`~testbed.report.text` formats numbers and tables.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND, claim_rows
+from testbed.report.markdown import report_markdown
+from testbed.report.runs import load_runs
+
+__all__ = ["CLAIMED_SETTLE_S", "SETTLE_BAND", "write_report"]
+
+
+def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
+    """Write ``report.md`` and its PNG figures for one or more runs.
+
+    Parameters
+    ----------
+    run_dirs : list of Path
+        Run directories, each holding ``summary.json`` and ``record.npz`` (as written by
+        the runner); typically one per synthesis method on the same scenario.
+    out_dir : Path, optional
+        Where ``report.md`` and the figures go (created); default the first run directory.
+
+    Returns
+    -------
+    Path
+        The path of ``report.md``.
+
+    Raises
+    ------
+    BadInputError
+        If no run directory is given, or one does not exist, lacks ``summary.json`` or
+        ``record.npz``, or holds a malformed one (the message names the file and field).
+        Every input is checked before anything is created or written.
+
+    Notes
+    -----
+    Figures per run, prefixed with the run directory's name: ``fig1``/``fig2`` the
+    faults (actuator, sensor), ``fig3``-``fig8`` the states, each against its estimate
+    with the fault windows shaded (the analogues of the paper's Figs. 1-8), and
+    ``zoomNN`` one per fault event listed in ``summary.json``. ``main.png`` overlays
+    every run's fault estimates and errors. The claims are those of
+    :mod:`testbed.report.claims`.
+    """
+    from testbed.report.figures import main_figure, run_figures
+
+    runs = load_runs([Path(d) for d in run_dirs])
+    out = Path(out_dir) if out_dir is not None else runs[0].directory
+    out.mkdir(parents=True, exist_ok=True)
+    for run in runs:
+        run.figures = run_figures(run, out)
+    main_figure(runs, out / "main.png")
+    report = out / "report.md"
+    report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))
+    return report

@@ -1,0 +1,342 @@
+"""The report's matplotlib figures: the paper's Figs. 1-8 analogues, zooms, ``main.png``.
+
+Each function draws one figure into a file with the Agg canvas (no pyplot, no global
+state); matplotlib is imported only when a figure is drawn.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from testbed.record import FaultWindow
+from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND
+from testbed.report.runs import ReportRun
+from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
+from testbed.summary import FaultEvent
+
+__all__ = ["main_figure", "run_figures"]
+
+_DPI = 110
+_FAULT_COLOURS = ("tab:red", "tab:purple", "tab:olive", "tab:cyan")
+_RUN_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:gray")
+
+
+
+def _new_figure(
+    figsize: tuple[float, float],
+    nrows: int = 1,
+    ncols: int = 1,
+    *,
+    margins: dict[str, float] | None = None,
+    **kw: Any,
+):
+    """A figure drawn by the Agg canvas, outside pyplot (no global state).
+
+    With ``margins`` (``subplots_adjust`` fractions) the layout is fixed, about 1.5 x
+    faster to render than matplotlib's constrained layout, which is kept for the one
+    figure whose content varies most (``main.png``).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout=None if margins else "constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    if margins:
+        fig.subplots_adjust(**margins)
+    return fig, axes
+
+
+def _shade(ax, windows: list[FaultWindow], fault_names: tuple[str, ...], only: str | None = None):
+    """Shade each fault window, one colour per fault channel, labelled once per channel."""
+    seen: set[str] = set()
+    for w in windows:
+        if only is not None and w.name != only:
+            continue
+        j = fault_names.index(w.name) if w.name in fault_names else len(fault_names)
+        ax.axvspan(
+            w.onset_s,
+            w.end_s,
+            color=_FAULT_COLOURS[j % len(_FAULT_COLOURS)],
+            alpha=0.10,
+            lw=0,
+            label=None if w.name in seen else f"{w.name} active",
+        )
+        seen.add(w.name)
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, dpi=_DPI)
+
+
+def _figure_legend(fig, axes, ncols: int = 4, *, fixed: bool = False) -> None:
+    """One legend for the whole figure, below the axes: it never hides a curve.
+
+    (``loc="best"`` inside the axes would also cost seconds on long runs.)
+    """
+    handles, labels = [], []
+    for ax in np.ravel(axes):
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if not handles:
+        return
+    ncols = min(ncols, len(labels))
+    if fixed:
+        fig.legend(
+            handles,
+            labels,
+            loc="lower center",
+            bbox_to_anchor=(0.5, 0.0),
+            ncols=ncols,
+            fontsize=8,
+            frameon=False,
+        )
+    else:
+        fig.legend(
+            handles, labels, loc="outside lower center", ncols=ncols, fontsize=8, frameon=False
+        )
+
+
+def _signal_figure(
+    path: Path,
+    t: np.ndarray,
+    true: np.ndarray,
+    est: np.ndarray,
+    *,
+    title: str,
+    ylabel: str,
+    true_label: str,
+    windows: list[FaultWindow],
+    fault_names: tuple[str, ...],
+    only: str | None = None,
+) -> None:
+    fig, axes = _new_figure(
+        (9.0, 3.6), margins={"left": 0.085, "right": 0.985, "top": 0.9, "bottom": 0.26}
+    )
+    ax = axes[0, 0]
+    _shade(ax, windows, fault_names, only)
+    ax.plot(t, true, color="black", lw=1.6, label=true_label)
+    ax.plot(t, est, color="tab:blue", lw=1.1, ls="--", label="observer estimate")
+    ax.set(xlabel="time [s]", ylabel=ylabel, xlim=(t[0], t[-1]))
+    ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=11, y=0.985)
+    _figure_legend(fig, axes, fixed=True)
+    _save(fig, path)
+
+
+def _zoom_span(event: FaultEvent) -> float:
+    """Seconds shown after the event: twice the bound (or the claim), 1.5 x the settling."""
+    bound, settle = event.settle_bound_s, event.settle_time_s
+    span = max(0.6, 2.0 * (bound if not missing(bound) else CLAIMED_SETTLE_S))
+    if not missing(settle):
+        span = max(span, 1.5 * settle)
+    return span
+
+
+def _zoom_band(event: FaultEvent, t: np.ndarray, f_true: np.ndarray) -> float:
+    """Half-width of the band drawn around the injected fault."""
+    magnitude = event.magnitude
+    if missing(magnitude) or magnitude == 0:
+        onset = event.time_s
+        before = f_true[max(np.searchsorted(t, onset) - 1, 0)]
+        after = f_true[min(np.searchsorted(t, onset + 1e-9), len(t) - 1)]
+        magnitude = after - before
+    return SETTLE_BAND * abs(float(magnitude))
+
+
+def _zoom_markers(axes, event: FaultEvent) -> None:
+    """The event, the bound and the settling instant as vertical lines on both axes."""
+    onset, bound, settle = event.time_s, event.settle_bound_s, event.settle_time_s
+    for ax in axes:
+        ax.axvline(onset, color="gray", lw=1.0, ls=":", label="onset")
+        if not missing(bound):
+            ax.axvline(
+                onset + bound, color="tab:red", lw=1.0, ls="-.", label=f"bound {bound:.3g} s"
+            )
+        if not missing(settle):
+            ax.axvline(
+                onset + settle, color="tab:green", lw=1.4, label=f"settled after {settle:.3g} s"
+            )
+        ax.grid(alpha=0.3)
+
+
+def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
+    """Settling of one fault event against its band; False if it cannot be drawn."""
+    rec, name, onset = run.record, event.name, event.time_s
+    if name not in rec.fault_names or missing(onset):
+        return False
+    j = rec.fault_names.index(name)
+    t = np.asarray(rec.t, dtype=float)
+    span = _zoom_span(event)
+    sel = (t >= onset - 0.2 * span) & (t <= onset + span)
+    if sel.sum() < 2:
+        return False
+    ts, ft, fe = t[sel], rec.f_true[sel, j], rec.f_est[sel, j]
+    band = _zoom_band(event, t, rec.f_true[:, j])
+    unit = unit_text(rec.fault_units, j)
+    band_label = f"±{SETTLE_BAND:.0%} of the step ({band:.3g} {unit})".replace(" )", ")")
+
+    fig, axes = _new_figure(
+        (8.0, 5.4),
+        2,
+        1,
+        sharex=True,
+        height_ratios=[2, 1],
+        margins={"left": 0.1, "right": 0.98, "top": 0.93, "bottom": 0.2, "hspace": 0.08},
+    )
+    top, bottom = axes[0, 0], axes[1, 0]
+    _shade(top, rec.windows, rec.fault_names, only=name)
+    if band > 0:
+        top.fill_between(ts, ft - band, ft + band, color="tab:green", alpha=0.18, label=band_label)
+        bottom.axhspan(-band, band, color="tab:green", alpha=0.18, label=band_label)
+    top.plot(ts, ft, color="black", lw=1.6, label=f"injected {name}")
+    top.plot(ts, fe, color="tab:blue", lw=1.2, ls="--", label="estimate")
+    bottom.plot(ts, fe - ft, color="tab:blue", lw=1.2, label="estimate - injected")
+    _zoom_markers((top, bottom), event)
+    settle = event.settle_time_s
+    settled = f"settled in {settle:.3g} s" if not missing(settle) else "never settled"
+    fig.suptitle(
+        f"{run.label}: {name} change at t = {onset:.4g} s, {settled} "
+        f"(bound {fmt(event.settle_bound_s, unit='s')}, {verdict(event.passed)})",
+        fontsize=11,
+        y=0.985,
+    )
+    top.set(ylabel=f"{name} [{unit}]" if unit else name)
+    bottom.set(
+        xlabel="time [s]", ylabel=f"error [{unit}]" if unit else "error", xlim=(ts[0], ts[-1])
+    )
+    _figure_legend(fig, axes, ncols=4, fixed=True)
+    _save(fig, path)
+    return True
+
+
+def _fault_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """Figs. 1-2 analogues: each fault against its estimate."""
+    rec, figures = run.record, []
+    for j, name in enumerate(rec.fault_names):
+        unit = unit_text(rec.fault_units, j)
+        file = f"{run.label}_fig{j + 1}_{slug(name)}.png"
+        caption = (f"Fig. {j + 1} analogue: {fault_kind(rec.fault_channel(name))} {name} "
+                   "and its estimate")
+        _signal_figure(
+            out_dir / file,
+            np.asarray(rec.t, dtype=float),
+            rec.f_true[:, j],
+            rec.f_est[:, j],
+            title=f"{caption} ({run.tag})",
+            ylabel=f"{name} [{unit}]" if unit else name,
+            true_label=f"injected {name}",
+            windows=rec.windows,
+            fault_names=rec.fault_names,
+            only=name,
+        )
+        figures.append((caption, file))
+    return figures
+
+
+def _state_figures(run: ReportRun, out_dir: Path, first_number: int) -> list[tuple[str, str]]:
+    """Figs. 3-8 analogues: each descriptor state against its estimate."""
+    rec, figures = run.record, []
+    for i, name in enumerate(rec.state_names):
+        number = first_number + i
+        unit = unit_text(rec.state_units, i)
+        file = f"{run.label}_fig{number}_{slug(name)}.png"
+        caption = f"Fig. {number} analogue: {pretty(name)} and its estimate"
+        _signal_figure(
+            out_dir / file,
+            np.asarray(rec.t, dtype=float),
+            rec.z_true[:, i],
+            rec.z_est[:, i],
+            title=f"{caption} ({run.tag})",
+            ylabel=f"{pretty(name)} [{unit}]" if unit else pretty(name),
+            true_label=f"{pretty(name)} (MuJoCo)",
+            windows=rec.windows,
+            fault_names=rec.fault_names,
+        )
+        figures.append((caption, file))
+    return figures
+
+
+def _zoom_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """One zoom per fault event of the summary that falls inside the record."""
+    figures = []
+    for k, event in enumerate(run.summary.faults):
+        file = f"{run.label}_zoom{k + 1:02d}_{slug(event.name)}.png"
+        if _zoom_figure(out_dir / file, run, event):
+            caption = (f"Zoom {k + 1}: {event.name} change at {fmt(event.time_s)} s "
+                       f"against the {SETTLE_BAND:.0%} band")
+            figures.append((caption, file))
+    return figures
+
+
+def run_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """Draw every figure of one run into ``out_dir``; ``(caption, file name)`` of each."""
+    figures = _fault_figures(run, out_dir)
+    figures += _state_figures(run, out_dir, first_number=len(figures) + 1)
+    return figures + _zoom_figures(run, out_dir)
+
+
+def _clip_to_fault_scale(top, bottom, f_true: np.ndarray, estimates: list[np.ndarray],
+                         unit: str) -> None:
+    """Clip the axes to the fault's scale when transient peaks dwarf it, and say so.
+
+    (Peaks right after an onset can be 20 x the step; the settled behaviour is what
+    the figure is for.)
+    """
+    scale = float(np.nanmax(np.abs(f_true))) or 1.0
+    peak = max(float(np.nanmax(np.abs(e))) for e in estimates) if estimates else 0.0
+    if np.isfinite(peak) and peak > 2.0 * scale:
+        top.set_ylim(-1.0 * scale, 2.0 * scale)
+        bottom.set_ylim(-0.5 * scale, 0.5 * scale)
+        top.text(0.01, 0.97, f"axes clipped: transient peaks reach {peak:.3g} {unit}",
+                 transform=top.transAxes, fontsize=8, va="top", color="0.3")
+
+
+def _main_column(top, bottom, runs: list[ReportRun], j: int, name: str) -> None:
+    """One fault of ``main.png``: injected and estimates on top, errors below."""
+    first = runs[0].record
+    unit = unit_text(first.fault_units, j) if first.fault_names else ""
+    kind = fault_kind(first.fault_channel(name))
+    for ax in (top, bottom):
+        _shade(ax, first.windows, first.fault_names, only=name)
+        ax.grid(alpha=0.3)
+    if first.fault_names:
+        top.plot(first.t, first.f_true[:, j], color="black", lw=1.8, label="injected fault")
+    estimates = []
+    for r, run in enumerate(runs):
+        rec = run.record
+        if name not in rec.fault_names:
+            continue
+        jj = rec.fault_names.index(name)
+        colour = _RUN_COLOURS[r % len(_RUN_COLOURS)]
+        top.plot(rec.t, rec.f_est[:, jj], color=colour, lw=1.1, ls="--",
+                 label=f"estimate, {run.tag}")
+        bottom.plot(rec.t, rec.f_est[:, jj] - rec.f_true[:, jj], color=colour, lw=1.0)
+        estimates.append(rec.f_est[:, jj])
+    if first.fault_names:
+        _clip_to_fault_scale(top, bottom, first.f_true[:, j], estimates, unit)
+    top.set(title=f"{kind.capitalize()} {name}: injected vs estimated",
+            ylabel=f"{name} [{unit}]" if unit else name)
+    bottom.set(
+        title=f"{kind.capitalize()} estimation error (estimate - injected)",
+        xlabel="time [s]",
+        ylabel=f"error [{unit}]" if unit else "error",
+    )
+
+
+def main_figure(runs: list[ReportRun], path: Path) -> None:
+    """``main.png``: faults (injected vs each run's estimate) over their estimation errors."""
+    names = runs[0].record.fault_names or ("(no fault)",)
+    fig, axes = _new_figure((11.0, 6.4), 2, len(names), sharex="col")
+    for j, name in enumerate(names):
+        _main_column(axes[0, j], axes[1, j], runs, j, name)
+    fig.suptitle(
+        "T-S descriptor observer on the MuJoCo flexible-joint robot: fault estimation", fontsize=12
+    )
+    _figure_legend(fig, axes, ncols=3)
+    _save(fig, path)

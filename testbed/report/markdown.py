@@ -1,0 +1,134 @@
+"""The text of ``report.md``: the claims table and one section per run.
+
+Pure: it formats loaded runs (:class:`~testbed.report.runs.ReportRun`, their figures
+already drawn) and claim rows into lines; writing the file is the caller's job.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from testbed.report.claims import (
+    ABOUT_FACTOR,
+    CLAIMED_SETTLE_S,
+    SETTLE_BAND,
+    ClaimRow,
+    max_weight_mismatch,
+)
+from testbed.report.runs import ReportRun
+from testbed.report.text import cell, fmt, method_text, table, verdict
+from testbed.summary import RunSummary, SynthesisSummary
+
+__all__ = ["report_markdown", "run_section"]
+
+_SYNTHESIS_ROWS = (
+    ("method", "method", ""),
+    ("beta", "β", ""),
+    ("feasible", "feasible", ""),
+    ("status", "solver status", ""),
+    ("reason", "reason", ""),
+    ("achieved_decay", "achieved decay rate", ""),
+    ("max_block_eigenvalue", "max eigenvalue of the assembled blocks", ""),
+    ("condition_number", "condition number of P", ""),
+    ("solve_time_s", "solve time", "s"),
+    ("solver", "solver", ""),
+)
+
+
+def _synthesis_rows(s: SynthesisSummary | None) -> list[list[str]]:
+    return [[label, fmt(None if s is None else getattr(s, key), unit=unit)]
+            for key, label, unit in _SYNTHESIS_ROWS]
+
+
+def _overview_rows(run: ReportRun, out_dir: Path) -> list[list[str]]:
+    s, rec = run.summary, run.record
+    return [
+        ["directory", f"`{os.path.relpath(run.directory, out_dir)}`"],
+        ["scenario", fmt(s.scenario)],
+        ["scenario file", f"`{s.scenario_file}`" if s.scenario_file else "n/a"],
+        ["overall result", verdict(s.passed)],
+        ["sector |θ_l| ≤ π held", fmt(s.sector_ok)],
+        ["samples", str(rec.n_samples)],
+        ["horizon", fmt(float(rec.t[-1]) if rec.n_samples else None, unit="s")],
+        ["max |μ_true - μ_est|", fmt(max_weight_mismatch(rec.mu_true, rec.mu_est))],
+        ["wall time", fmt(s.timing.wall_s, unit="s")],
+        ["simulation time", fmt(s.timing.simulate_s, unit="s")],
+        ["synthesis time", fmt(s.timing.synthesis_s, unit="s")],
+    ]
+
+
+def _synthesis_lines(s: RunSummary) -> list[str]:
+    lines = ["### Observer synthesis", ""]
+    lines += table(["quantity", "value"], _synthesis_rows(s.synthesis))
+    if s.synthesis.gains is not None:
+        lines += ["<details><summary>Gains</summary>", "", "```text",
+                  json.dumps(s.synthesis.gains), "```", "", "</details>", ""]
+    lines += ["### The paper's Theorem (31)", ""]
+    return lines + table(["quantity", "value"], _synthesis_rows(s.paper_theorem))
+
+
+def _fault_lines(s: RunSummary) -> list[str]:
+    lines = ["### Fault onsets and settling", ""]
+    rows = [[fmt(f.name), fmt(f.time_s, ".4g", unit="s"), fmt(f.magnitude),
+             fmt(f.settle_time_s, unit="s"), fmt(f.settle_bound_s, unit="s"), verdict(f.passed)]
+            for f in s.faults]
+    if not rows:
+        return lines + ["No fault onsets in this run.", ""]
+    header = ["fault", "onset", "magnitude", "settle time (5 % band)", "bound", "result"]
+    return lines + table(header, rows)
+
+
+def _signal_lines(s: RunSummary) -> list[str]:
+    lines = ["### Signal metrics", ""]
+    if not s.signals:
+        return lines + ["No signal metrics in summary.json.", ""]
+    rows = [[f"`{name}`", fmt(m.rmse), fmt(m.max_abs_error_after_settling), fmt(m.bound),
+             verdict(m.passed)] for name, m in s.signals.items()]
+    return lines + table(["signal", "RMSE", "max |error| after settling", "bound", "result"], rows)
+
+
+def run_section(run: ReportRun, out_dir: Path) -> list[str]:
+    """The ``## Run`` section of one run: overview, synthesis, faults, signals, figures."""
+    lines = [f"## Run `{run.label}`", ""]
+    lines += table(["item", "value"], _overview_rows(run, out_dir))
+    if run.recording is not None:
+        rel = os.path.relpath(run.recording, out_dir)
+        lines += [f"Rerun recording: [`{rel}`]({rel}) (open with `rerun {rel}`).", ""]
+    lines += _synthesis_lines(run.summary)
+    lines += _fault_lines(run.summary)
+    lines += _signal_lines(run.summary)
+    lines += ["### Figures", ""]
+    for caption, file in run.figures:
+        lines += [f"**{cell(caption)}**", "", f"![{cell(caption)}]({file})", ""]
+    return lines
+
+
+def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path) -> str:
+    """The whole of ``report.md``."""
+    scenarios = sorted({fmt(r.summary.scenario) for r in runs})
+    lines = [
+        "# Reproduction report",
+        "",
+        f"Scenario(s): {', '.join(scenarios)}. Runs: "
+        + ", ".join(f"`{r.label}` ({method_text(r.summary.synthesis)}, "
+                    f"{verdict(r.summary.passed)})" for r in runs)
+        + ".",
+        "",
+        "![Fault estimation overview](main.png)",
+        "",
+        "## Claims of the paper and what this project measured",
+        "",
+        f"Claim 2 counts as consistent when the slowest settling (to within "
+        f"{SETTLE_BAND:.0%} of the step) is at most {ABOUT_FACTOR:g} x {CLAIMED_SETTLE_S:g} s. "
+        "Claim 3 concerns the observer weighting its rules with μ(estimate) because the "
+        "premise (the link angle) is not measured; the mismatch column is the largest "
+        "|μ_i(true state) - μ_i(estimate)| over the run.",
+        "",
+    ]
+    lines += table(["#", "paper's claim", "run (method)", "measured here", "verdict"],
+                   [row.cells() for row in claims])
+    for run in runs:
+        lines += run_section(run, out_dir)
+    return "\n".join(lines)
