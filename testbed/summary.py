@@ -1,0 +1,231 @@
+"""The run summary (``summary.json``) as typed dataclasses, defined in one place.
+
+:class:`RunSummary` is what the runner builds at the end of a run, what ``testbed run``
+prints and writes, and what ``testbed report`` reads back. Every section is a small
+dataclass; the field order is the key order of the JSON file (the codec is
+:mod:`testbed.typed_json`).
+
+* :meth:`RunSummary.to_dict` gives the JSON object (plain ``dict``/``list``/``float``/
+  ``str``/``None``), key for key and in the order ``summary.json`` has always had.
+* :meth:`RunSummary.from_dict` checks every field's type and raises
+  :class:`~testbed.errors.BadInputError` naming the file and the field
+  (``runs/paper/summary.json: faults[3].settle_time_s: expected a number or null, got
+  a string``) for a missing field, a field of the wrong type, or a field it does not know.
+  ``from_dict(d).to_dict() == d`` for every valid ``d``.
+
+Adding a section
+----------------
+Write a dataclass for it, add it to the parent with a default of ``None`` and the
+metadata :data:`~testbed.typed_json.OPTIONAL` (``field(default=None, metadata=OPTIONAL)``):
+it is then absent from the JSON when ``None``, so older summaries still load and today's
+keys are unchanged.
+Python keywords and other awkward keys are mapped with ``metadata={"key": "pass"}``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from testbed.errors import BadInputError
+from testbed.typed_json import OPTIONAL, JsonSection
+
+__all__ = [
+    "FaultEvent",
+    "ObserverSettings",
+    "PlantSummary",
+    "RunSummary",
+    "SignalMetrics",
+    "SynthesisSummary",
+    "Timing",
+    "load_summary",
+]
+
+
+# --------------------------------------------------------------------------- sections
+
+
+@dataclass
+class SynthesisSummary(JsonSection):
+    """One LMI synthesis (:class:`observer.SynthesisResult` without the Lyapunov matrices).
+
+    ``gains[j]`` is ``W_j`` (eq. 33), rows named by ``gain_rows`` (the augmented state
+    ``X1``), columns by ``gain_columns`` (the outputs).
+    """
+
+    method: str
+    beta: float
+    margin: float
+    relaxation: str
+    feasible: bool
+    status: str
+    solver: str
+    reason: str | None
+    gains: list[list[list[float]]] | None
+    achieved_decay: float | None
+    psi_radii: list[list[float]] | None
+    max_block_eigenvalue: float | None
+    worst_block: list[int] | None
+    condition_number: float | None
+    kappa: float | None
+    ultimate_bound_gain: float | None
+    lipschitz_constant: float | None
+    n_blocks: int
+    block_size: int
+    n_variables: int
+    build_time_s: float
+    compile_time_s: float
+    solve_time_s: float
+    findings: list[str]
+    gain_rows: list[str]
+    gain_columns: list[str]
+
+    @classmethod
+    def from_result(cls, result: Any, rows: list[str], columns: list[str]) -> SynthesisSummary:
+        """From a :class:`observer.SynthesisResult` and the gains' row and column names."""
+        data = {k: v for k, v in result.to_dict().items() if k != "lyapunov"}
+        data["gain_rows"] = list(rows)
+        data["gain_columns"] = list(columns)
+        return cls.from_dict(data, source="SynthesisResult")
+
+
+@dataclass
+class FaultEvent(JsonSection):
+    """The settling of one fault event (an onset or an end), see :mod:`testbed.metrics`.
+
+    ``onset_s`` is the time of the *event*: the window's end for ``event == "end"`` (the
+    JSON key keeps its historical name; :attr:`time_s` says what it is).
+    """
+
+    name: str
+    kind: Literal["step", "ramp", "stuck"]
+    event: Literal["onset", "end"]
+    onset_s: float
+    magnitude: float
+    band: float
+    settle_time_s: float | None
+    settle_bound_s: float | None
+    passed: bool = field(metadata={"key": "pass"})
+
+    @property
+    def time_s(self) -> float:
+        """When the event happens: the fault's onset or its end."""
+        return self.onset_s
+
+    @property
+    def settled(self) -> bool:
+        """True when the estimate entered the band and stayed there."""
+        return self.settle_time_s is not None and math.isfinite(self.settle_time_s)
+
+
+@dataclass
+class SignalMetrics(JsonSection):
+    """Error of one state or fault estimate over the run (see :mod:`testbed.metrics`)."""
+
+    rmse: float
+    max_abs_error_after_settling: float | None
+    bound: float | None
+    passed: bool = field(metadata={"key": "pass"})
+
+
+@dataclass
+class PlantSummary(JsonSection):
+    """The MuJoCo plant: model file, integrator, timestep, the parameters read from it."""
+
+    mjcf: str
+    integrator: str
+    timestep_s: float
+    parameters: dict[str, float]
+
+
+@dataclass
+class ObserverSettings(JsonSection):
+    """The scenario's ``[observer]`` table as the run used it."""
+
+    method: str
+    beta: float
+    link_angle_bound_rad: float
+    relaxation: str
+    margin: float
+    discretisation: str
+    premise: str
+    initial_estimate: list[float] | None
+
+
+@dataclass
+class Timing(JsonSection):
+    """Wall-clock seconds (not deterministic, unlike everything else in the summary)."""
+
+    wall_s: float
+    simulate_s: float
+    synthesis_s: float
+
+
+@dataclass
+class RunSummary(JsonSection):
+    """Everything ``summary.json`` holds about one run.
+
+    Attributes
+    ----------
+    passed : bool
+        The run's verdict (JSON key ``pass``).
+    paper_theorem : SynthesisSummary or None
+        Theorem (31) of the paper solved for this model; absent from the JSON when None.
+    certified_region_ok : bool or None
+        Method ``lipschitz`` only: the link angle stayed in the certificate's region.
+    max_premise_mismatch : float or None
+        ``max |mu_true - mu_est|``; None without an observer.
+    failure : str or None
+        Why the run failed before its bounds were checked; absent when None.
+    recording : str or None
+        The ``.rrd`` written beside the summary (added by ``testbed run``); absent when None.
+    """
+
+    scenario: str
+    scenario_file: str
+    description: str
+    expect: Literal["pass", "fail"]
+    passed: bool = field(metadata={"key": "pass"})
+    seed: int
+    synthesis: SynthesisSummary
+    paper_theorem: SynthesisSummary | None = field(metadata=OPTIONAL)
+    faults: list[FaultEvent]
+    signals: dict[str, SignalMetrics]
+    sector_ok: bool
+    max_abs_link_angle: float
+    certified_region_ok: bool | None
+    max_premise_mismatch: float | None
+    mujoco_warnings: list[str]
+    plant: PlantSummary
+    observer: ObserverSettings
+    samples: int
+    sample_time_s: float
+    timing: Timing
+    failure: str | None = field(default=None, metadata=OPTIONAL)
+    recording: str | None = field(default=None, metadata=OPTIONAL)
+
+    def to_json(self) -> str:
+        """The text of ``summary.json`` (two-space indent, trailing newline)."""
+        return json.dumps(self.to_dict(), indent=2) + "\n"
+
+
+def load_summary(path: str | Path) -> RunSummary:
+    """Read and check a ``summary.json``.
+
+    Raises
+    ------
+    BadInputError
+        The file cannot be read, is not JSON, or a field is missing, mistyped or unknown;
+        one line naming the file (and the field).
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise BadInputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise BadInputError(f"{path}: not valid JSON: {' '.join(str(exc).split())}") from None
+    return RunSummary.from_dict(data, source=path)
