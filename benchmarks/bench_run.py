@@ -42,7 +42,7 @@ def main() -> None:
         result = run_scenario(scenario)
         wall = time.perf_counter() - t0
         if best is None or wall < best[0]:
-            best = (wall, result.summary["timing"])
+            best = (wall, result.summary.timing.to_dict())
     wall, timing = best
     n_steps = scenario.n_samples * scenario.steps_per_sample
     print(f"bare MuJoCo loop, {n_steps} RK4 steps : {bare:.3f} s")

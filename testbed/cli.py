@@ -183,13 +183,12 @@ def _cmd_run(args) -> int:
 
             rrd = tmp / f"{scenario.name}.rrd"
             write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path())
-            result.summary["recording"] = str(out_dir / rrd.name)
+            result.summary.recording = str(out_dir / rrd.name)
         with open(tmp / "summary.json", "w") as fh:
-            json.dump(result.summary, fh, indent=2, default=_json_default)
-            fh.write("\n")
+            fh.write(result.summary.to_json())
     if not args.quiet:
-        _print_summary(result.summary, out_dir, sys.stdout)
-    return EXIT_OK if result.summary["pass"] else EXIT_FAIL
+        _print_summary(result.summary.to_dict(), out_dir, sys.stdout)
+    return EXIT_OK if result.summary.passed else EXIT_FAIL
 
 
 #: What ``testbed run`` writes (``testbed report`` reads these).

@@ -33,8 +33,9 @@ import numpy as np
 from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
-from testbed.errors import PlantModelError
+from testbed.errors import BadInputError, PlantModelError
 from testbed.metrics import evaluate
+from testbed.perturb import plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
 from testbed.robot_model import (
@@ -43,12 +44,23 @@ from testbed.robot_model import (
     RobotParameters,
     premise_from_estimate,
     premise_mismatch_lipschitz,
+    read_robot_parameters,
     robot_ts_model,
     sector_ok,
     sector_weights,
 )
 from testbed.scenario import REPO_ROOT, Scenario
 from testbed.signals import FaultSchedule, InputSignal, SensorSampler
+from testbed.summary import (
+    FaultEvent,
+    ModelSummary,
+    ObserverSettings,
+    PlantSummary,
+    RunSummary,
+    SignalMetrics,
+    SynthesisSummary,
+    Timing,
+)
 
 __all__ = [
     "Built",
@@ -73,7 +85,7 @@ class RunResult:
     """A finished run: the record, the summary (``summary.json``) and the synthesis."""
 
     record: RunRecord
-    summary: dict
+    summary: RunSummary
     synthesis: SynthesisResult
 
 
@@ -112,30 +124,45 @@ class PlantTrace:
 
 
 def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
+    """The MuJoCo plant of ``[plant]``, with its ``[plant.perturb]`` applied."""
     try:
         return FlexibleJointPlant(
             scenario.mjcf_path(),
             integrator=scenario.plant.integrator,
             timestep=scenario.plant.timestep_s,
+            perturbation=scenario.plant.perturb,
         )
-    except ValueError as exc:  # MuJoCo's XML parser or a missing named element
+    except BadInputError as exc:
+        if isinstance(exc, PlantModelError):
+            raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
+                                  f"{exc}") from None
+        raise BadInputError(f"{scenario.path}: plant.perturb: {exc}") from None
+    except ValueError as exc:  # MuJoCo's XML parser
         raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
             from None
 
 
 def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
-    """The plant and the observer's T-S model, derived from the compiled MJCF.
+    """The plant and the observer's T-S model, each from its own compiled MJCF.
+
+    The plant is ``[plant].mjcf`` with ``[plant.perturb]`` applied; the observer's nominal
+    model is derived from ``[model].mjcf`` (default: the plant's file, compiled afresh and
+    never perturbed), which must be of the form the T-S model assumes.
 
     Raises
     ------
     PlantModelError
-        The MJCF cannot be compiled or is not of the form the T-S model assumes.
+        An MJCF cannot be compiled, or the model's is not of the assumed form (one line
+        naming the scenario file, the field and the MJCF).
+    BadInputError
+        A perturbation the plant refuses.
     """
     plant = _open_plant(scenario) if plant is None else plant
+    field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
     try:
-        params = RobotParameters.from_mujoco(plant.model)
-    except ValueError as exc:
-        raise PlantModelError(f"{scenario.mjcf_path()}: {exc}") from None
+        params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+    except PlantModelError as exc:
+        raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
     model = robot_ts_model(
         params,
         scenario.sampling.sample_time_s,
@@ -396,15 +423,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     record = _record(scenario, aug, trace, *estimate(scenario, aug, synthesis, trace))
     metrics = evaluate(record, scenario.bounds)
     result = verdict(scenario, synthesis, metrics, record, trace.warnings)
+    timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
+                    synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
-                       trace.warnings)
-    summary["timing"] = {
-        "wall_s": time.perf_counter() - wall0,
-        "simulate_s": trace.simulate_s,
-        "synthesis_s": synthesis_s,
-    }
-    if result.failure is not None:
-        summary["failure"] = result.failure
+                       trace.warnings, timing)
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -420,42 +442,62 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
              paper_theorem: SynthesisResult | None, metrics: dict, record: RunRecord,
-             result: Verdict, warnings: list[str]) -> dict:
-    """The ``summary.json`` of a run (without ``timing`` and ``failure``)."""
+             result: Verdict, warnings: list[str], timing: Timing) -> RunSummary:
+    """The run's :class:`~testbed.summary.RunSummary` (``summary.json``)."""
     rows, outputs = x1_names(built.model), list(scenario.sampling.outputs)
-    summary = {
-        "scenario": scenario.name,
-        "scenario_file": _display_path(scenario.path),
-        "description": scenario.description,
-        "expect": scenario.expect,
-        "pass": result.passed,
-        "seed": scenario.seed,
-        "synthesis": _synthesis_summary(synthesis, rows, outputs),
-    }
-    if paper_theorem is not None:
-        summary["paper_theorem"] = _synthesis_summary(paper_theorem, rows, outputs)
     feasible = synthesis.feasible
-    summary |= {
-        "faults": metrics["faults"],
-        "signals": metrics["signals"],
-        "sector_ok": result.in_sector,
-        "max_abs_link_angle": float(np.max(np.abs(record.z_true[:, 1]))),
+    return RunSummary(
+        scenario=scenario.name,
+        scenario_file=_display_path(scenario.path),
+        description=scenario.description,
+        expect=scenario.expect,
+        passed=result.passed,
+        seed=scenario.seed,
+        synthesis=SynthesisSummary.from_result(synthesis, rows, outputs),
+        paper_theorem=None if paper_theorem is None
+        else SynthesisSummary.from_result(paper_theorem, rows, outputs),
+        faults=[FaultEvent.from_dict(f) for f in metrics["faults"]],
+        signals={k: SignalMetrics.from_dict(v) for k, v in metrics["signals"].items()},
+        sector_ok=result.in_sector,
+        max_abs_link_angle=float(np.max(np.abs(record.z_true[:, 1]))),
         # For method 'lipschitz': did the plant stay in the certificate's region?
-        "certified_region_ok": result.in_region if synthesis.method == "lipschitz" else None,
-        "max_premise_mismatch": float(np.nanmax(np.abs(record.mu_true - record.mu_est)))
+        certified_region_ok=result.in_region if synthesis.method == "lipschitz" else None,
+        max_premise_mismatch=float(np.nanmax(np.abs(record.mu_true - record.mu_est)))
         if feasible else None,
-        "mujoco_warnings": warnings,
-        "plant": {
-            "mjcf": _display_path(scenario.mjcf_path()),
-            "integrator": scenario.plant.integrator,
-            "timestep_s": scenario.plant.timestep_s,
-            "parameters": built.params.to_dict(),
-        },
-        "observer": scenario.observer.model_dump(),
-        "samples": scenario.n_samples,
-        "sample_time_s": scenario.sampling.sample_time_s,
-    }
-    return summary
+        mujoco_warnings=warnings,
+        plant=_plant_summary(scenario, built),
+        model=_model_summary(scenario, built),
+        observer=ObserverSettings.from_dict(scenario.observer.model_dump()),
+        samples=scenario.n_samples,
+        sample_time_s=scenario.sampling.sample_time_s,
+        timing=timing,
+        failure=result.failure,
+    )
+
+
+def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:
+    """What MuJoCo simulates, read back from the compiled (perturbed) plant."""
+    read_back = plant_parameters(built.plant.model)
+    perturb = scenario.plant.perturb
+    return PlantSummary(
+        mjcf=_display_path(scenario.mjcf_path()),
+        integrator=scenario.plant.integrator,
+        timestep_s=scenario.plant.timestep_s,
+        parameters=read_back["parameters"],
+        unmodelled=read_back["unmodelled"],
+        perturb=None if perturb.is_nominal else perturb.model_dump(),
+    )
+
+
+def _model_summary(scenario: Scenario, built: Built) -> ModelSummary:
+    """What the observer was designed on, and how far the plant is from it."""
+    plant = read_robot_parameters(built.plant.model)
+    return ModelSummary(
+        mjcf=_display_path(scenario.model_mjcf_path()),
+        discretisation=scenario.observer.discretisation,
+        parameters=built.params.to_dict(),
+        mismatch=relative_mismatch(plant, built.params),
+    )
 
 
 def _display_path(path) -> str:
@@ -470,11 +512,3 @@ def _display_path(path) -> str:
 def x1_names(model: DescriptorTSModel) -> list[str]:
     """Names of the augmented state ``X1 = [z1..z_r, faults]`` (the gains' row order)."""
     return [*model.state_names[: model.r], *model.fault_names]
-
-
-def _synthesis_summary(res: SynthesisResult, rows: list[str], outputs: list[str]) -> dict:
-    d = res.to_dict()
-    d["gain_rows"] = rows
-    d["gain_columns"] = list(outputs)
-    d.pop("lyapunov", None)
-    return d

@@ -35,6 +35,7 @@ from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
     "FaultEvent",
+    "ModelSummary",
     "ObserverSettings",
     "PlantSummary",
     "RunSummary",
@@ -133,12 +134,34 @@ class SignalMetrics(JsonSection):
 
 @dataclass
 class PlantSummary(JsonSection):
-    """The MuJoCo plant: model file, integrator, timestep, the parameters read from it."""
+    """The MuJoCo plant: model file, integrator, timestep, the parameters read from it.
+
+    ``parameters`` are read back from the compiled plant *after* its perturbation (what
+    MuJoCo simulates); ``unmodelled`` lists the effects it has that the T-S model has not
+    (friction, extra damping, a control range); ``perturb`` is the scenario's
+    ``[plant.perturb]`` table, including the delays.
+    """
 
     mjcf: str
     integrator: str
     timestep_s: float
     parameters: dict[str, float]
+    unmodelled: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+    perturb: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+
+
+@dataclass
+class ModelSummary(JsonSection):
+    """The observer's nominal model: the MJCF it was derived from and its parameters.
+
+    ``mismatch`` is ``(plant - model) / |model|`` per parameter (None where the model's
+    value is zero and the plant's is not).
+    """
+
+    mjcf: str
+    discretisation: str
+    parameters: dict[str, float]
+    mismatch: dict[str, float | None]
 
 
 @dataclass
@@ -200,6 +223,7 @@ class RunSummary(JsonSection):
     max_premise_mismatch: float | None
     mujoco_warnings: list[str]
     plant: PlantSummary
+    model: ModelSummary | None = field(metadata=OPTIONAL)
     observer: ObserverSettings
     samples: int
     sample_time_s: float

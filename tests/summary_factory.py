@@ -82,6 +82,7 @@ def make_run_summary(record: RunRecord, *, method: str = "decay", beta: float = 
         mujoco_warnings=[],
         plant=PlantSummary(mjcf="mjcf/flexible_joint_robot.xml", integrator="RK4",
                            timestep_s=0.001, parameters={"stiffness": 0.18}),
+        model=None,
         observer=ObserverSettings(method=method, beta=beta, link_angle_bound_rad=0.02,
                                   relaxation="none", margin=1e-4, discretisation="euler",
                                   premise="estimate", initial_estimate=None),

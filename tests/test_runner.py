@@ -23,7 +23,7 @@ def _strip_wall_clock(summary: dict) -> dict:
 
 def test_paper_claim_holds_on_the_mujoco_plant(paper_run):
     """Every fault estimate settles within 5 % of its step in <= 0.3 s (paper, section 4)."""
-    s = paper_run.summary
+    s = paper_run.summary.to_dict()
     assert s["pass"] and s["sector_ok"]
     assert len(s["faults"]) == 8
     for f in s["faults"]:
@@ -68,7 +68,7 @@ def test_same_scenario_same_summary_bit_for_bit():
     s = load_scenario("noisy_sensors", horizon_s=70.0)
     a = run_scenario(s)
     b = run_scenario(s)
-    assert _strip_wall_clock(a.summary) == _strip_wall_clock(b.summary)
+    assert _strip_wall_clock(a.summary.to_dict()) == _strip_wall_clock(b.summary.to_dict())
     np.testing.assert_array_equal(a.record.y, b.record.y)
     c = run_scenario(load_scenario("noisy_sensors", horizon_s=70.0, seed=8))
     assert not np.array_equal(a.record.y, c.record.y)
@@ -94,14 +94,15 @@ def test_stuck_sensor_freezes_the_reading():
 
 def test_leaving_the_sector_is_reported():
     res = run_scenario(load_scenario("sector_exit", horizon_s=25.0))
-    assert res.summary["sector_ok"] is False and res.summary["pass"] is False
-    assert "left the sector" in res.summary["failure"]
+    assert res.summary.sector_ok is False and res.summary.passed is False
+    assert "left the sector" in res.summary.failure
 
 
 def test_the_paper_theorem_is_not_solved_by_every_run(paper_run):
     """Theorem (31) does not depend on the run: a sweep member does not pay for it; the CLI
     asks for it once and hands it in (tests/test_cli.py checks it is in summary.json)."""
-    assert "paper_theorem" not in paper_run.summary
+    assert paper_run.summary.paper_theorem is None
+    assert "paper_theorem" not in paper_run.summary.to_dict()
 
 
 def test_observer_offline_equals_the_interleaved_loop(paper_run):

@@ -12,8 +12,10 @@ from testbed.errors import BadInputError
 from testbed.scenario import load_scenario
 from testbed.summary import FaultEvent, RunSummary, SynthesisSummary, load_summary
 
-BASELINE = Path("/work/baseline")
-BASELINE_SUMMARIES = sorted(BASELINE.glob("*/summary.json"))
+#: summary.json files written by `testbed run` before the typed summary existed (kept as
+#: data: they must still load, and round-trip exactly).
+DATA = Path(__file__).resolve().parent / "data" / "summaries"
+BASELINE_SUMMARIES = sorted(DATA.glob("*.json"))
 
 
 def _json_default(x):
@@ -36,17 +38,14 @@ def fresh_summary() -> dict:
         {"channel": "sensor", "kind": "ramp", "start_s": 6.0, "end_s": 12.0, "magnitude": 0.05},
     ]
     scenario = load_scenario("paper", horizon_s=15.0, faults=faults)
-    summary = run_scenario(scenario).summary
-    return json.loads(json.dumps(summary, default=_json_default))
+    return json.loads(run_scenario(scenario).summary.to_json())
 
 
 def _paper_example() -> dict:
-    if BASELINE_SUMMARIES:
-        return json.loads((BASELINE / "paper" / "summary.json").read_text())
-    pytest.skip("no baseline summaries on this machine")
+    return json.loads((DATA / "paper.json").read_text())
 
 
-@pytest.mark.parametrize("path", BASELINE_SUMMARIES, ids=lambda p: p.parent.name)
+@pytest.mark.parametrize("path", BASELINE_SUMMARIES, ids=lambda p: p.stem)
 def test_baseline_summaries_round_trip_exactly(path):
     data = json.loads(path.read_text())
     summary = load_summary(path)
