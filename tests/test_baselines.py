@@ -1,0 +1,163 @@
+"""testbed.baselines: the robot's EKF and Kalman filter (issue 8).
+
+* the EKF's transition (RK4, 4 substeps) against an adaptive reference, and its Jacobian
+  against central differences;
+* the EKF on its own model (simulated with the same equations) converges to the true faults;
+* the Kalman filter's matrices are the exact ZOH of the linearisation, its gain the DARE's;
+* on the MuJoCo plant (paper scenario, first two windows, 36 s) the EKF estimates both faults.
+"""
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+from testbed.baselines import (
+    RobotFilterSetup,
+    kalman_matrices,
+    rk4_step,
+    robot_kalman,
+    run_baselines,
+)
+from testbed.robot_model import RobotParameters, continuous_dynamics, robot_ts_model
+
+# The reference robot of method.md section 8.
+PARAMS = RobotParameters(motor_inertia=3.7e-3, link_inertia=9.3e-3, stiffness=0.18,
+                         damping=4.6e-2, gear=0.08, mass=0.21, com_distance=0.155,
+                         gravity=9.81)
+T = 0.012
+OUTPUTS = ("motor_angle", "link_angle", "motor_velocity")
+
+
+def _setup(noise=(0.0, 0.0, 0.0)):
+    return RobotFilterSetup(T, OUTPUTS, "link_angle", np.asarray(noise), np.zeros(3))
+
+
+def test_rk4_step_matches_an_adaptive_reference():
+    x = np.array([0.4, -1.2, 2.0, -3.0])
+    u, fa = 0.7, 0.3
+    ref = scipy.integrate.solve_ivp(lambda _t, s: continuous_dynamics(PARAMS, s, u, fa),
+                                    (0.0, T), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    got, _ = rk4_step(PARAMS, x, u, fa, T)
+    # RK4 local error ~ (|lambda| h)^5 / 120 with |lambda| h ~ 0.04 at h = 3 ms: ~1e-9
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
+def test_rk4_jacobian_is_the_derivative_of_the_step():
+    x = np.array([0.4, -1.2, 2.0, -3.0])
+    u, fa = 0.7, 0.3
+    _, jac = rk4_step(PARAMS, x, u, fa, T)
+    eps = 1e-6
+    fd = np.empty((4, 5))
+    for j in range(5):
+        d = np.zeros(5)
+        d[j] = eps
+        hi = rk4_step(PARAMS, x + d[:4], u, fa + d[4], T)[0]
+        lo = rk4_step(PARAMS, x - d[:4], u, fa - d[4], T)[0]
+        fd[:, j] = (hi - lo) / (2 * eps)
+    # central differences: truncation ~ eps^2 |f'''| ~ 1e-12, rounding ~ 1e-16 / eps ~ 1e-10
+    np.testing.assert_allclose(jac, fd, rtol=1e-7, atol=1e-8)
+
+
+def _simulate_own_model(n=3300, noise=(0.0, 0.0, 0.0), seed=0):
+    """The EKF's own equations (same RK4) with fa and fs steps; y = thm, thl + fs, wm."""
+    t = np.arange(n) * T
+    u = (0.5 * np.sin(0.5 * t) + 0.2 * np.sin(1.3 * t))[:, None]
+    fa = np.where((t >= 5) & (t < 20), 0.3, 0.0)
+    fs = np.where(t >= 10, 0.05, 0.0)
+    rng = np.random.default_rng(seed)
+    x = np.zeros(4)
+    y = np.empty((n, 3))
+    for k in range(n):
+        y[k] = [x[0], x[1] + fs[k], x[2]] + rng.standard_normal(3) * np.asarray(noise)
+        x, _ = rk4_step(PARAMS, x, u[k, 0], fa[k], T)
+    return t, u, y, np.stack([fa, fs], axis=1)
+
+
+def _run(name, t, u, y, noise=(0.0, 0.0, 0.0)):
+    return run_baselines([name], t, u, y, PARAMS, outputs=OUTPUTS,
+                         sensor_fault_output="link_angle", noise_std=noise,
+                         quantisation=(0.0, 0.0, 0.0), sample_time=T)[name]
+
+
+def test_ekf_on_its_own_model_converges_to_the_true_faults():
+    t, u, y, f_true = _simulate_own_model()
+    trace = _run("ekf", t, u, y)
+    err = np.abs(trace.f_est - f_true)
+    # no noise and the exact model: the error decays exponentially to zero (time constant
+    # ~1.2 s, set by the fault random walk against the torque noise of the noise rule);
+    # 15 s after the last change (t = 20 s) it is below 1e-7, 2e-6 of the fs step
+    late = t > 35.0
+    assert err[late].max() <= 1e-7
+    # and before that, from 3 s after each onset (5 s: fa, 10 s: fs), inside the 5 % band
+    for onset, nxt, col, step in ((5.0, 10.0, 0, 0.3), (10.0, 20.0, 1, 0.05)):
+        seg = (t > onset + 3.0) & (t < nxt)
+        assert err[seg, col].max() <= 0.05 * step
+
+
+def test_estimate_at_k_has_not_used_y_k():
+    t, u, y, _ = _simulate_own_model(n=200)
+    base = _run("ekf", t, u, y)
+    y2 = y.copy()
+    y2[100] += 0.1
+    other = _run("ekf", t, u, y2)
+    np.testing.assert_array_equal(base.z_est[:101], other.z_est[:101])
+    np.testing.assert_array_equal(base.f_est[:101], other.f_est[:101])
+    assert np.abs(other.f_est[101] - base.f_est[101]).max() > 0
+
+
+def test_kalman_matrices_are_the_exact_zoh_of_the_linearisation():
+    A, B, C, D = kalman_matrices(PARAMS, _setup())
+    # the ZOH model's first rule row block (rho = 1) from robot_ts_model is the same Phi
+    zoh = robot_ts_model(PARAMS, T, outputs=OUTPUTS, discretisation="zoh")
+    np.testing.assert_allclose(A[:4, :4], zoh.A[1][:4, :4], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(B[:4], zoh.B[1][:4], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(A[:4, 4], B[:4, 0], rtol=0, atol=0)  # fa enters as u
+    np.testing.assert_array_equal(A[4:, 4:], np.eye(2))  # random-walk faults
+    np.testing.assert_array_equal(C[:, 5], [0.0, 1.0, 0.0])  # Fs on the link angle
+    np.testing.assert_array_equal(D, np.zeros((3, 1)))
+
+
+def test_kalman_gain_is_the_dare_solution():
+    kf = robot_kalman(PARAMS, _setup(noise=(2e-4, 2e-4, 2e-3)))
+    # relative residual at rounding level (P spans ~1e-10 .. 1e-2: cond ~1e8)
+    assert kf.riccati_residual() <= 1e-9 * np.max(np.abs(kf.P))
+    S = kf.C @ kf.P @ kf.C.T + kf.R
+    np.testing.assert_allclose(kf.gain, kf.P @ kf.C.T @ np.linalg.inv(S), rtol=1e-8,
+                               atol=1e-12)
+    assert np.max(np.abs(np.linalg.eigvals(kf.A @ (np.eye(6) - kf.gain @ kf.C)))) < 1.0
+
+
+def test_unknown_baseline_is_rejected():
+    with pytest.raises(ValueError, match="unknown"):
+        _run("ukf", np.zeros(3), np.zeros((3, 1)), np.zeros((3, 3)))
+
+
+@pytest.fixture(scope="module")
+def paper_record():
+    from testbed.runner import build_model, run_scenario
+    from testbed.scenario import load_scenario, read_scenario_data, resolve_scenario_path
+
+    # the first actuator and sensor windows only ([15, 30) and [20, 35)), 36 s
+    data = read_scenario_data(resolve_scenario_path("paper"))
+    scenario = load_scenario("paper", horizon_s=36.0,
+                             faults=[data["faults"][0], data["faults"][2]])
+    built = build_model(scenario)
+    return scenario, built[1], run_scenario(scenario, built=built).record
+
+
+def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
+    scenario, params, rec = paper_record
+    traces = run_baselines(["ekf", "kalman"], rec.t, rec.u, rec.y, params,
+                           outputs=scenario.sampling.outputs,
+                           sensor_fault_output="link_angle", noise_std=np.zeros(3),
+                           quantisation=np.zeros(3), sample_time=T)
+    t = rec.t
+    err = np.abs(traces["ekf"].f_est - rec.f_true)
+    # fa 0.3 V on [15, 30), fs 0.05 rad on [20, 35): from 2 s after each change to the
+    # next one the error is inside the paper scenario's 5 % band (0.015 V, 2.5e-3 rad)
+    for onset, nxt in ((15.0, 20.0), (20.0, 30.0), (30.0, 35.0)):
+        seg = (t > onset + 2.0) & (t < nxt)
+        assert err[seg, 0].max() <= 0.015
+        assert err[seg, 1].max() <= 2.5e-3
+    assert np.all(np.isfinite(traces["kalman"].f_est))
+    assert traces["ekf"].cost_per_sample_us > 0
