@@ -92,3 +92,89 @@ def test_error_after_settling_excludes_transients_only():
     sig = evaluate(rec, BoundsConfig(transient_s=0.2, fault_error={"fa": 0.02}))["signals"]
     assert np.isclose(sig["fa"]["max_abs_error_after_settling"], 0.03)
     assert not sig["fa"]["pass"]
+
+
+def _two_fault_case():
+    """fa steps 0.2 at 0.5 s (ends 1.5 s), fs steps 0.1 at 1.0 s; hand-made estimates."""
+    from testbed.record import FaultWindow
+
+    fa = np.where((t >= 0.5) & (t < 1.5), 0.2, 0.0)
+    fs = np.where(t >= 1.0, 0.1, 0.0)
+    fa_est, fs_est = fa.copy(), fs.copy()
+    fa_est[:10] = 0.05       # initial estimate off: converged (band 0.01) from t = 0.10 s
+    fa_est[50:53] = 0.0      # fa onset: 3 samples late -> settle 0.03 s, peak 0.2
+    fa_est[53] = 0.26        # overshoot 0.06: outside the band, settle 0.04 s
+    fs_est[55] = -0.02       # cross-coupling into fs after the fa onset: peak 0.02
+    fs_est[100:102] = 0.0    # fs onset: 2 samples late -> settle 0.02 s, peak 0.1
+    fa_est[101] = 0.2 + 0.07  # cross-coupling into fa after the fs onset: 0.07
+    fa_est[150] = 0.2        # fa end: one sample late -> settle 0.01 s, peak 0.2
+    windows = [FaultWindow("fa", "step", 0.5, 1.5, 0.2),
+               FaultWindow("fs", "step", 1.0, 3.0, 0.1)]
+    return np.stack([fa, fs], 1), np.stack([fa_est, fs_est], 1), windows
+
+
+def test_estimator_metrics_hand_computed_peaks_settles_and_convergence():
+    from testbed.metrics import estimator_metrics
+    from testbed.scenario import BoundsConfig
+
+    f_true, f_est, windows = _two_fault_case()
+    z = np.zeros((t.size, 1))
+    z_est = z.copy()
+    z_est[120] = 0.5  # one state error outside every transient (0.2 s windows)
+    out = estimator_metrics(t, f_true, f_est, z, z_est, windows,
+                            BoundsConfig(band_rel=0.05, transient_s=0.2),
+                            fault_names=("fa", "fs"), state_names=("x",),
+                            cost_per_sample_us=12.5)
+    ev = {(e["name"], e["event"]): e for e in out["events"]}
+    assert set(ev) == {("fa", "onset"), ("fa", "end"), ("fs", "onset")}  # fs ends at 3 s
+    on = ev["fa", "onset"]
+    assert np.isclose(on["settle_time_s"], 0.04) and np.isclose(on["band"], 0.01)
+    assert np.isclose(on["peak_error"]["fa"], 0.2)       # the step itself, at 0.50 s
+    assert np.isclose(on["peak_error"]["fs"], 0.02)      # cross-coupling, at 0.55 s
+    fs_on = ev["fs", "onset"]
+    assert np.isclose(fs_on["settle_time_s"], 0.02) and np.isclose(fs_on["band"], 0.005)
+    assert np.isclose(fs_on["peak_error"]["fs"], 0.1)
+    assert np.isclose(fs_on["peak_error"]["fa"], 0.07)   # cross-coupling, at 1.01 s
+    end = ev["fa", "end"]
+    assert np.isclose(end["settle_time_s"], 0.01) and np.isclose(end["peak_error"]["fa"], 0.2)
+    assert np.isclose(end["peak_error"]["fs"], 0.0)
+    assert np.isclose(out["peak_transient_error"]["fa"], 0.2)
+    assert np.isclose(out["peak_transient_error"]["fs"], 0.1)
+    assert np.isclose(out["slowest_settle_s"], 0.04)
+    conv = out["convergence"]
+    assert np.isclose(conv["per_fault"]["fa"], 0.10) and conv["per_fault"]["fs"] == 0.0
+    assert np.isclose(conv["all"], 0.10) and np.isclose(conv["until_s"], 0.5)
+    # transients [0, 0.2), [0.5, 0.7), [1.0, 1.2), [1.5, 1.7): every fault error above
+    # lies inside one, the state error at 1.20 s does not
+    assert out["signals"]["fa"]["max_abs_error_after_settling"] == 0.0
+    assert np.isclose(out["signals"]["x"]["max_abs_error_after_settling"], 0.5)
+    assert np.isclose(out["signals"]["x"]["rmse"], np.sqrt(0.25 / t.size))
+    assert out["cost_per_sample_us"] == 12.5
+
+
+def test_peak_window_stops_at_the_next_event():
+    from testbed.metrics import estimator_metrics
+    from testbed.scenario import BoundsConfig
+
+    f_true, f_est, windows = _two_fault_case()
+    z = np.zeros((t.size, 1))
+    # transient 0.8 s: the fa-onset window [0.5, 1.3) is cut at the fs onset (1.0 s), so the
+    # 0.1 fs step at 1.0 s is not counted as cross-coupling of the fa onset
+    out = estimator_metrics(t, f_true, f_est, z, z, windows, BoundsConfig(transient_s=0.8),
+                            fault_names=("fa", "fs"), state_names=("x",))
+    on = next(e for e in out["events"] if e["name"] == "fa" and e["event"] == "onset")
+    assert np.isclose(on["peak_error"]["fs"], 0.02)
+    assert out["cost_per_sample_us"] is None
+
+
+def test_never_converging_start_is_none():
+    from testbed.metrics import estimator_metrics
+    from testbed.record import FaultWindow
+    from testbed.scenario import BoundsConfig
+
+    f_true = np.where(t >= 1.0, 0.2, 0.0)[:, None]
+    f_est = f_true + 0.5 * (t < 1.0)[:, None]  # wrong until the event
+    z = np.zeros((t.size, 1))
+    out = estimator_metrics(t, f_true, f_est, z, z, [FaultWindow("fa", "step", 1.0, 5.0, 0.2)],
+                            BoundsConfig(), fault_names=("fa",), state_names=("x",))
+    assert out["convergence"]["per_fault"]["fa"] is None and out["convergence"]["all"] is None
