@@ -115,6 +115,7 @@ class ExtendedKalmanFilter:
         _check_square("process_cov", self.Q, n)
         _check_square("measurement_cov", self.R, p)
         self.n, self.p, self.m = n, p, int(n_inputs)
+        self._eye = np.eye(n)
 
     def update(self, x, P, u, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measurement update with ``y_k`` (NaN channels skipped).
@@ -128,12 +129,16 @@ class ExtendedKalmanFilter:
         sampled = np.isfinite(y)
         if not sampled.any():
             return x, P, y_pred
-        Hs = H[sampled]
-        S = Hs @ P @ Hs.T + self.R[np.ix_(sampled, sampled)]
-        K = scipy.linalg.solve(S, Hs @ P, assume_a="pos").T
-        x_post = x + K @ (y[sampled] - y_pred[sampled])
-        IKH = np.eye(self.n) - K @ Hs
-        P_post = IKH @ P @ IKH.T + K @ self.R[np.ix_(sampled, sampled)] @ K.T
+        if sampled.all():
+            Hs, Rs, innovation = H, self.R, y - y_pred
+        else:
+            Hs, Rs = H[sampled], self.R[np.ix_(sampled, sampled)]
+            innovation = y[sampled] - y_pred[sampled]
+        S = Hs @ P @ Hs.T + Rs
+        K = np.linalg.solve(S, Hs @ P).T  # S and P symmetric: (S^-1 H P)' = P H' S^-1
+        x_post = x + K @ innovation
+        IKH = self._eye - K @ Hs
+        P_post = IKH @ P @ IKH.T + K @ Rs @ K.T
         return x_post, P_post, y_pred
 
     def predict(self, x, P, u) -> tuple[np.ndarray, np.ndarray]:
@@ -224,7 +229,7 @@ class SteadyStateKalmanFilter:
     def _subset_gain(self, sampled: np.ndarray) -> np.ndarray:
         Cs = self.C[sampled]
         S = Cs @ self.P @ Cs.T + self.R[np.ix_(sampled, sampled)]
-        return scipy.linalg.solve(S, Cs @ self.P, assume_a="pos").T
+        return np.linalg.solve(S, Cs @ self.P).T
 
     def riccati_residual(self) -> float:
         """Largest entry of ``|A P A' - A P C'(C P C' + R)^-1 C P A' + Q - P|``."""

@@ -42,6 +42,7 @@ Noise rule (one rule for every scenario, never tuned per scenario)
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -142,6 +143,19 @@ def _mech_jacobian(params: RobotParameters, x: np.ndarray) -> np.ndarray:
     ])
 
 
+def _rhs(params: RobotParameters, s: np.ndarray, v: float) -> np.ndarray:
+    """``continuous_dynamics(params, s, v)`` for one state, in scalars (the RK4 inner loop;
+    the tests check both agree)."""
+    p = params
+    spring = p.stiffness * (s[0] - s[1])
+    return np.array([
+        s[2],
+        s[3],
+        (-spring - p.damping * s[2] + p.gear * v) / p.motor_inertia,
+        (spring - p.link_damping * s[3] - p.mgh * math.sin(s[1])) / p.link_inertia,
+    ])
+
+
 def rk4_step(params: RobotParameters, x, u: float, fa: float, sample_time: float,
              substeps: int = RK4_SUBSTEPS) -> tuple[np.ndarray, np.ndarray]:
     """Step the robot's ODE over ``T`` with ``u + fa`` held, and the step's Jacobian.
@@ -164,22 +178,30 @@ def rk4_step(params: RobotParameters, x, u: float, fa: float, sample_time: float
         derivatives by the chain rule).
     """
     h = sample_time / substeps
-    s = np.asarray(x, dtype=float).copy()
-    phi = np.eye(5)[:_N_MECH]  # d s / d [x0, fa]
-    dfa = np.eye(5)[_N_MECH]  # d fa / d [x0, fa]
+    v = float(u) + float(fa)
+    jac = np.zeros((5, 5))  # d [f(x, fa); 0] / d [x, fa]; only the gravity entry varies
+    jac[:4] = _mech_jacobian(params, np.zeros(4))
+    gravity = params.mgh / params.link_inertia
+    base = jac[3, 1] + gravity  # -k / J_l
+    # One (5, 6) array [s; fa | d[s; fa]/d[x0; fa]] carries the state and its derivative,
+    # so each RK4 stage is one array update for both.
+    state = np.zeros((5, 6))
+    state[:4, 0] = np.asarray(x, dtype=float)
+    state[4, 0] = fa
+    state[:, 1:] = np.eye(5)
+    slope = np.zeros((5, 6))
     for _ in range(substeps):
-        ks, dks = [], []
-        stage, dstage = s, phi
-        for c in (0.5, 0.5, 1.0, None):
-            k = continuous_dynamics(params, stage, u, fa)
-            dk = _mech_jacobian(params, stage) @ np.vstack([dstage, dfa])
-            ks.append(k)
-            dks.append(dk)
+        total = np.zeros((5, 6))
+        stage = state
+        for c, w in ((0.5, 1.0), (0.5, 2.0), (1.0, 2.0), (None, 1.0)):
+            jac[3, 1] = base - gravity * math.cos(stage[1, 0])
+            slope[:4, 0] = _rhs(params, stage[:4, 0], v)
+            slope[:, 1:] = jac @ stage[:, 1:]
+            total += w * slope
             if c is not None:
-                stage, dstage = s + c * h * k, phi + c * h * dk
-        s = s + h / 6.0 * (ks[0] + 2.0 * ks[1] + 2.0 * ks[2] + ks[3])
-        phi = phi + h / 6.0 * (dks[0] + 2.0 * dks[1] + 2.0 * dks[2] + dks[3])
-    return s, phi
+                stage = state + (c * h) * slope
+        state = state + (h / 6.0) * total
+    return state[:4, 0].copy(), state[:4, 1:].copy()
 
 
 def _linear_continuous(params: RobotParameters) -> tuple[np.ndarray, np.ndarray]:
@@ -246,8 +268,14 @@ def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalma
         F[:_N_MECH, : _N_MECH + 1] = phi
         return np.concatenate([mech, x[_N_MECH:_N_MECH + nf]]), F
 
-    def output(x, u):
-        return _output_rows(params, setup, x, float(u[0]))
+    if any(o.endswith("acceleration") for o in setup.outputs):
+        def output(x, u):
+            return _output_rows(params, setup, x, float(u[0]))
+    else:  # y linear in x: one constant H
+        H = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
+
+        def output(x, u):
+            return H @ x, H
 
     return ExtendedKalmanFilter(transition, output, _process_cov(params, setup),
                                 _measurement_cov(setup), n_inputs=1)

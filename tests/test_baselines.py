@@ -161,3 +161,12 @@ def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
         assert err[seg, 1].max() <= 2.5e-3
     assert np.all(np.isfinite(traces["kalman"].f_est))
     assert traces["ekf"].cost_per_sample_us > 0
+
+
+def test_scalar_rhs_is_continuous_dynamics():
+    from testbed.baselines import _rhs
+
+    rng = np.random.default_rng(3)
+    for s in rng.normal(0.0, 2.0, (20, 4)):
+        np.testing.assert_allclose(_rhs(PARAMS, s, 0.4), continuous_dynamics(PARAMS, s, 0.4),
+                                   rtol=1e-14, atol=1e-14)  # same formula, same rounding
