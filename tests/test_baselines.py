@@ -142,11 +142,12 @@ def paper_record():
     scenario = load_scenario("paper", horizon_s=36.0,
                              faults=[data["faults"][0], data["faults"][2]])
     built = build_model(scenario)
-    return scenario, built[1], run_scenario(scenario, built=built).record
+    return scenario, built, run_scenario(scenario, built=built)
 
 
 def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
-    scenario, params, rec = paper_record
+    scenario, (_, params, _), result = paper_record
+    rec = result.record
     traces = run_baselines(["ekf", "kalman"], rec.t, rec.u, rec.y, params,
                            outputs=scenario.sampling.outputs,
                            sensor_fault_output="link_angle", noise_std=np.zeros(3),
@@ -170,3 +171,17 @@ def test_scalar_rhs_is_continuous_dynamics():
     for s in rng.normal(0.0, 2.0, (20, 4)):
         np.testing.assert_allclose(_rhs(PARAMS, s, 0.4), continuous_dynamics(PARAMS, s, 0.4),
                                    rtol=1e-14, atol=1e-14)  # same formula, same rounding
+
+
+def test_ts_trace_reproduces_the_closed_loop_estimates(paper_record):
+    from observer import FuzzyObserver, augmented_model
+    from testbed.baselines import ts_trace
+    from testbed.robot_model import premise_from_estimate
+
+    _, (_, _, model), result = paper_record
+    observer = FuzzyObserver(augmented_model(model), result.synthesis.gains,
+                             premise_from_estimate)
+    trace = ts_trace(observer, result.record.u, result.record.y)
+    np.testing.assert_array_equal(trace.z_est, result.record.z_est)  # same operations
+    np.testing.assert_array_equal(trace.f_est, result.record.f_est)
+    np.testing.assert_array_equal(trace.y_pred, result.record.y_est)
