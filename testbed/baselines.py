@@ -21,7 +21,11 @@ prediction ``x_{k|k-1}`` from the outputs ``y_0 .. y_{k-1}`` (the fuzzy observer
 ``kalman``
     Steady-state Kalman filter (:class:`observer.filters.SteadyStateKalmanFilter`) of the
     model linearised at ``thl = 0`` (``sin thl ~ thl``), discretised exactly (zero-order
-    hold, ``expm``), augmented with the faults; its gain from the DARE.
+    hold, ``expm``), augmented with the faults; its gain from the DARE.  Its predictor
+    ``A (I - K C)`` is Schur stable but far from normal (spectral radius 0.99, 2-norm ~24
+    on the robot), so switching it with the open-loop ``A`` on dropped samples can
+    diverge: on the robot's own model it stays stable with 10 % of the samples dropped
+    and diverges with 20 % (the EKF's time-varying covariance does not).
 
 Noise rule (one rule for every scenario, never tuned per scenario)
 ------------------------------------------------------------------

@@ -94,6 +94,16 @@ def test_ekf_on_its_own_model_converges_to_the_true_faults():
         assert err[seg, col].max() <= 0.05 * step
 
 
+def test_ekf_with_dropped_samples_still_converges():
+    t, u, y, f_true = _simulate_own_model()
+    y[np.random.default_rng(5).random(t.size) < 0.2] = np.nan  # 20 % of samples dropped
+    trace = _run("ekf", t, u, y)
+    assert np.all(np.isfinite(trace.z_est)) and np.all(np.isfinite(trace.f_est))
+    # the same exponential decay as without drops (time-varying covariance): below 1e-6
+    # 15 s after the last change
+    assert np.abs(trace.f_est - f_true)[t > 35.0].max() <= 1e-6
+
+
 def test_estimate_at_k_has_not_used_y_k():
     t, u, y, _ = _simulate_own_model(n=200)
     base = _run("ekf", t, u, y)
