@@ -24,7 +24,8 @@ peak error (of an event, for every fault estimate; :func:`estimator_metrics`)
     is at least the step.
 time to converge (from the initial estimate)
     The settle time from ``t = 0`` up to the first event, in the channel's band
-    ``max(band_rel * largest |step| of its windows, band_abs)``.
+    ``max(band_rel * largest |step| of its windows, band_abs)``; a channel with no band
+    (no windows, ``band_abs = 0``) has none.
 cost per sample
     Wall-clock time of the estimator over the record divided by the number of samples
     (measured by the caller; on a shared machine an upper figure).
@@ -176,8 +177,9 @@ def _convergence(t, f_err, windows, fault_names, bounds: BoundsConfig) -> dict:
     per = {name: (settle_time(t, f_err[:, c], bands[name], float(t[0]), first)
                   if bands[name] > 0 else None)
            for c, name in enumerate(fault_names)}
-    values = list(per.values())
-    overall = None if any(v is None for v in values) else max(values, default=0.0)
+    # channels without a band (no windows and band_abs = 0) have nothing to converge to
+    values = [per[name] for name in fault_names if bands[name] > 0]
+    overall = None if any(v is None for v in values) else max(values, default=None)
     return {"per_fault": per, "band": bands, "until_s": first, "all": overall}
 
 
@@ -215,7 +217,8 @@ def estimator_metrics(t, f_true, f_est, z_true, z_est, windows, bounds: BoundsCo
         (``per_fault``) and overall (``all``): the settle time of ``settle_time`` from
         ``t[0]`` up to the first event, in the channel's band ``max(band_rel * largest
         |step| of its windows, band_abs)`` (``None``: not converged before the first
-        event, or no band).
+        event, or the channel has no band: no windows and ``band_abs = 0``; ``all`` is
+        the largest over the channels with a band).
         ``signals``: per state and fault, ``rmse`` and ``max_abs_error_after_settling``
         (the definitions of the module docstring).
         ``cost_per_sample_us``.

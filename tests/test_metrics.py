@@ -178,3 +178,20 @@ def test_never_converging_start_is_none():
     out = estimator_metrics(t, f_true, f_est, z, z, [FaultWindow("fa", "step", 1.0, 5.0, 0.2)],
                             BoundsConfig(), fault_names=("fa",), state_names=("x",))
     assert out["convergence"]["per_fault"]["fa"] is None and out["convergence"]["all"] is None
+
+
+def test_channel_without_windows_has_no_convergence_time_and_is_left_out():
+    from testbed.metrics import estimator_metrics
+    from testbed.record import FaultWindow
+    from testbed.scenario import BoundsConfig
+
+    fs = np.where(t >= 1.0, 0.1, 0.0)
+    f_true = np.stack([np.zeros_like(t), fs], 1)  # fa: no window (sensor fault only)
+    f_est = f_true.copy()
+    f_est[:30, 1] = 0.02  # fs off by 0.02 > band 0.005 until 0.30 s
+    z = np.zeros((t.size, 1))
+    out = estimator_metrics(t, f_true, f_est, z, z, [FaultWindow("fs", "step", 1.0, 5.0, 0.1)],
+                            BoundsConfig(), fault_names=("fa", "fs"), state_names=("x",))
+    conv = out["convergence"]
+    assert conv["per_fault"]["fa"] is None and conv["band"]["fa"] == 0.0
+    assert np.isclose(conv["per_fault"]["fs"], 0.30) and np.isclose(conv["all"], 0.30)
