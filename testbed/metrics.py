@@ -38,7 +38,14 @@ import numpy as np
 from testbed.record import RunRecord
 from testbed.scenario import BoundsConfig
 
-__all__ = ["estimator_metrics", "evaluate", "event_times", "settle_time", "transient_mask"]
+__all__ = [
+    "estimator_metrics",
+    "estimators_metrics",
+    "evaluate",
+    "event_times",
+    "settle_time",
+    "transient_mask",
+]
 
 
 def event_times(record: RunRecord) -> np.ndarray:
@@ -253,3 +260,35 @@ def estimator_metrics(t, f_true, f_est, z_true, z_est, windows, bounds: BoundsCo
                     for n, (r, m) in stats.items()},
         "cost_per_sample_us": None if cost_per_sample_us is None else float(cost_per_sample_us),
     }
+
+
+def estimators_metrics(record: RunRecord, bounds: BoundsConfig, traces=None, *,
+                       ts_cost_per_sample_us: float | None = None) -> dict[str, dict]:
+    """:func:`estimator_metrics` for the record's T-S observer and every baseline.
+
+    Parameters
+    ----------
+    record : RunRecord
+        Its ``f_est``/``z_est`` are the T-S observer's.
+    bounds : BoundsConfig
+    traces : mapping of str to an estimator trace, optional
+        E.g. ``testbed.baselines.run_baselines(...)``: objects with ``f_est``, ``z_est``
+        and ``cost_per_sample_us``.
+    ts_cost_per_sample_us : float, optional
+        The T-S observer's cost (``testbed.baselines.ts_trace``).
+
+    Returns
+    -------
+    dict
+        ``{"ts": {...}, name: {...}, ...}``, the same keys for every estimator (the
+        ``estimators`` entry of ``summary.json``).
+    """
+    def one(f_est, z_est, cost):
+        return estimator_metrics(record.t, record.f_true, f_est, record.z_true, z_est,
+                                 record.windows, bounds, fault_names=record.fault_names,
+                                 state_names=record.state_names, cost_per_sample_us=cost)
+
+    out = {"ts": one(record.f_est, record.z_est, ts_cost_per_sample_us)}
+    for name, trace in (traces or {}).items():
+        out[name] = one(trace.f_est, trace.z_est, trace.cost_per_sample_us)
+    return out

@@ -195,3 +195,34 @@ def test_channel_without_windows_has_no_convergence_time_and_is_left_out():
     conv = out["convergence"]
     assert conv["per_fault"]["fa"] is None and conv["band"]["fa"] == 0.0
     assert np.isclose(conv["per_fault"]["fs"], 0.30) and np.isclose(conv["all"], 0.30)
+
+
+def test_estimator_metrics_agree_with_evaluate_on_the_shared_keys():
+    from types import SimpleNamespace
+
+    from testbed.metrics import estimators_metrics, evaluate
+    from testbed.record import FaultWindow
+    from testbed.scenario import BoundsConfig
+
+    f_true = np.where((t >= 0.5) & (t < 1.5), 0.2, 0.0)
+    f_est = f_true.copy()
+    f_est[50:55] = 0.0
+    f_est[150:160] = 0.2
+    rec = _record(f_est, [FaultWindow("fa", "step", 0.5, 1.5, 0.2)], f_true)
+    bounds = BoundsConfig(band_rel=0.05, transient_s=0.2)
+    other = SimpleNamespace(f_est=f_true[:, None] + 0.001, z_est=rec.z_true,
+                            cost_per_sample_us=3.0)
+    out = estimators_metrics(rec, bounds, {"ekf": other}, ts_cost_per_sample_us=1.0)
+    ref = evaluate(rec, bounds)
+    assert set(out) == {"ts", "ekf"} and out["ts"].keys() == out["ekf"].keys()
+    keys = ("name", "kind", "event", "onset_s", "magnitude", "band", "settle_time_s")
+    assert [{k: e[k] for k in keys} for e in out["ts"]["events"]] == \
+        [{k: f[k] for k in keys} for f in ref["faults"]]
+    for name, sig in ref["signals"].items():
+        assert out["ts"]["signals"][name]["rmse"] == sig["rmse"]
+        assert (out["ts"]["signals"][name]["max_abs_error_after_settling"]
+                == sig["max_abs_error_after_settling"])
+    # the other estimator: a constant 0.001 error, inside the 0.01 band from the start
+    assert all(e["settle_time_s"] == 0.0 for e in out["ekf"]["events"])
+    assert np.isclose(out["ekf"]["signals"]["fa"]["rmse"], 0.001)
+    assert out["ekf"]["cost_per_sample_us"] == 3.0 and out["ts"]["cost_per_sample_us"] == 1.0
