@@ -111,6 +111,9 @@ class RunRecord:
     windows: list[FaultWindow] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
     fault_channels: tuple[str, ...] = ()
+    #: Baseline estimators on the same samples: ``name -> (z_est, f_est)``, shaped like
+    #: ``z_est`` and ``f_est`` (testbed.baselines).
+    baselines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -139,8 +142,11 @@ class RunRecord:
             windows=[_WindowLabel(**w.__dict__) for w in self.windows],
             meta=self.meta,
             fault_channels=list(self.fault_channels) or None,
+            baselines=list(self.baselines) or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
+        for name, (z_est, f_est) in self.baselines.items():
+            arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
         np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
@@ -160,6 +166,7 @@ class RunRecord:
         except json.JSONDecodeError as exc:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
+        baselines = _read_baselines(path, labels.baselines or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
         if _legacy_labels(raw):  # written before windows stated their channel
@@ -177,8 +184,13 @@ class RunRecord:
             windows=windows,
             meta=labels.meta,
             fault_channels=channels,
+            baselines=baselines,
         )
         _check_shapes(record, path)
+        for name, (z_est, f_est) in baselines.items():
+            if z_est.shape != record.z_est.shape or f_est.shape != record.f_est.shape:
+                raise BadInputError(f"{path}: {name}_z_est, {name}_f_est: expected shapes "
+                                    f"{record.z_est.shape} and {record.f_est.shape}")
         return record
 
 
@@ -207,6 +219,23 @@ class _Labels(JsonSection):
     windows: list[_WindowLabel]
     meta: dict[str, Any]
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
+    baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
+
+
+def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The baselines' ``(z_est, f_est)`` arrays a record's labels announce."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        for name in names:
+            keys = (f"{name}_z_est", f"{name}_f_est")
+            missing = [k for k in keys if k not in data.files]
+            if missing:
+                raise BadInputError(f"{path}: lacks the array {missing[0]!r}")
+            z_est, f_est = (data[k] for k in keys)
+            if z_est.dtype.kind != "f" or f_est.dtype.kind != "f":
+                raise BadInputError(f"{path}: {keys[0]}: expected a float array")
+            out[name] = (z_est, f_est)
+    return out
 
 
 def _legacy_labels(raw: dict[str, Any]) -> bool:

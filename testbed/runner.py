@@ -33,8 +33,9 @@ import numpy as np
 from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
+from testbed.baselines import EstimatorTrace, run_baselines
 from testbed.errors import BadInputError, PlantModelError
-from testbed.metrics import evaluate
+from testbed.metrics import estimators_metrics, evaluate
 from testbed.perturb import plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
@@ -52,6 +53,7 @@ from testbed.robot_model import (
 from testbed.scenario import REPO_ROOT, Scenario
 from testbed.signals import FaultSchedule, InputSignal, SensorSampler
 from testbed.summary import (
+    EstimatorSummary,
     FaultEvent,
     ModelSummary,
     ObserverSettings,
@@ -121,6 +123,8 @@ class PlantTrace:
     faults: FaultSchedule
     warnings: list[str]
     simulate_s: float
+    noise_std: np.ndarray
+    quantisation: np.ndarray
 
 
 def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
@@ -297,18 +301,54 @@ def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = 
     # unmodelled. f_true stays the fault acting at t_k.
     return PlantTrace(t=t, u=u, z_true=z_true, y=_delayed(y, y_delay), f_true=f_true,
                       qpos=qpos, faults=faults, warnings=plant.check_warnings(),
-                      simulate_s=time.perf_counter() - sim0)
+                      simulate_s=time.perf_counter() - sim0, noise_std=sensors.noise_std,
+                      quantisation=sensors.quantisation)
 
 
-def estimate(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult,
-             trace: PlantTrace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Step 5 over the record: observer (17) on ``(u_k, y_k)``.
+@dataclass
+class Estimates:
+    """Step 5 over the record: what the T-S observer estimated, and the baselines.
 
-    Returns
-    -------
+    Attributes
+    ----------
     x1, x2, y_hat, weights : the estimate ``X1h_k`` used at sample k, ``X2h_k``, ``yh_k``
         and the rule weights; NaN throughout when the synthesis found no gains.
+    cost_per_sample_us : the observer's measured cost (None without an observer).
+    baselines : name -> :class:`testbed.baselines.EstimatorTrace`, on the same samples.
     """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    y_hat: np.ndarray
+    weights: np.ndarray
+    cost_per_sample_us: float | None
+    baselines: dict[str, EstimatorTrace]
+
+
+def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
+             synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
+    """Step 5 over the record: observer (17) on ``(u_k, y_k)``, then the baselines.
+
+    The baselines are built from the observer's nominal parameters (``[model]``), never
+    from the perturbed plant, and see exactly the observer's ``u`` and ``y``.
+    """
+    baselines = run_baselines(
+        scenario.baselines, trace.t, trace.u, trace.y, built.params,
+        outputs=scenario.sampling.outputs,
+        sensor_fault_output=scenario.sampling.sensor_fault_output,
+        noise_std=trace.noise_std, quantisation=trace.quantisation,
+        sample_time=scenario.sampling.sample_time_s,
+        initial_estimate=scenario.observer.initial_estimate,
+    ) if scenario.baselines else {}
+    t0 = time.perf_counter()
+    x1, x2, y_hat, mu = _observe(scenario, aug, synthesis, trace)
+    cost = (time.perf_counter() - t0) / trace.t.size * 1e6 if synthesis.feasible else None
+    return Estimates(x1, x2, y_hat, mu, cost, baselines)
+
+
+def _observe(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult,
+             trace: PlantTrace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Observer (17) over the record: ``X1h``, ``X2h``, ``yh`` and the weights."""
     N = trace.t.size
     if not synthesis.feasible:
         nan = np.full
@@ -420,13 +460,19 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
         synthesis = design_observer(scenario, built.model, aug=aug)
     synthesis_s = time.perf_counter() - wall0
     trace = simulate(scenario, built.plant, progress=progress)
-    record = _record(scenario, aug, trace, *estimate(scenario, aug, synthesis, trace))
+    est = estimate(scenario, built, aug, synthesis, trace)
+    record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     metrics = evaluate(record, scenario.bounds)
     result = verdict(scenario, synthesis, metrics, record, trace.warnings)
+    estimators = estimators_metrics(record, scenario.bounds, est.baselines,
+                                    ts_cost_per_sample_us=est.cost_per_sample_us)
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing)
+    summary.estimators = {name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
+                          for name, m in estimators.items()}
+    record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -470,6 +516,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         observer=ObserverSettings.from_dict(scenario.observer.model_dump()),
         samples=scenario.n_samples,
         sample_time_s=scenario.sampling.sample_time_s,
+        estimators=None,
         timing=timing,
         failure=result.failure,
     )

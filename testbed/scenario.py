@@ -286,6 +286,9 @@ class Scenario(_Strict):
     input: InputConfig = InputConfig()
     faults: list[FaultConfig] = []
     observer: ObserverConfig = ObserverConfig()
+    # Estimators run beside the T-S observer on the same samples (testbed.baselines);
+    # pass/fail stays the T-S observer's.
+    baselines: list[Literal["ekf", "kalman"]] = []
     bounds: BoundsConfig = BoundsConfig()
     path: str = ""
 
@@ -328,6 +331,8 @@ class Scenario(_Strict):
                                  "(sampling.sensor_fault_output is 'none')")
         if self.input.kind == "pd" and "motor_angle" not in self.sampling.outputs:
             raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
+        if len(set(self.baselines)) != len(self.baselines):
+            raise ValueError("baselines: a baseline is named twice")
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
         if ie is not None and len(ie) != n1:

@@ -124,6 +124,10 @@ class SensorSampler:
     rng : numpy.random.Generator
     state_names : sequence of str
         Names of the descriptor state's entries (the columns of ``z``).
+
+    Attributes
+    ----------
+    noise_std, quantisation : (p,) per output channel (0 where not set).
     """
 
     def __init__(self, scenario: Scenario, faults: FaultSchedule, rng: np.random.Generator,
@@ -140,6 +144,7 @@ class SensorSampler:
                               for o in outputs])
         quant = np.array([sampling.sensors[o].quantisation if o in sampling.sensors else 0.0
                           for o in outputs])
+        self.noise_std, self.quantisation = noise_std, quant
         self.noise = rng.standard_normal((n, len(outputs))) * noise_std
         self.dropped = rng.random(n) < sampling.drop_probability
         self._quant_mask = quant > 0

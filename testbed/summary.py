@@ -34,6 +34,8 @@ from testbed.errors import BadInputError
 from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
+    "EstimatorEvent",
+    "EstimatorSummary",
     "FaultEvent",
     "ModelSummary",
     "ObserverSettings",
@@ -179,6 +181,41 @@ class ObserverSettings(JsonSection):
 
 
 @dataclass
+class EstimatorEvent(JsonSection):
+    """One fault change as one estimator saw it (see ``testbed.metrics.estimator_metrics``).
+
+    ``peak_error[c]`` is ``max |fh_c - f_c|`` over the transient window after the event,
+    for *every* fault channel ``c``: the changed one, and the others (cross-coupling).
+    """
+
+    name: str
+    kind: Literal["step", "ramp", "stuck"]
+    event: Literal["onset", "end"]
+    onset_s: float
+    magnitude: float
+    band: float
+    settle_time_s: float | None
+    peak_error: dict[str, float | None]
+
+
+@dataclass
+class EstimatorSummary(JsonSection):
+    """The metrics of one estimator (the T-S observer or a baseline), the same for all.
+
+    ``convergence``: time to converge from the initial estimate, per fault channel
+    (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
+    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run.
+    """
+
+    events: list[EstimatorEvent]
+    peak_transient_error: dict[str, float | None]
+    slowest_settle_s: float | None
+    convergence: dict[str, Any]
+    signals: dict[str, dict[str, float | None]]
+    cost_per_sample_us: float | None
+
+
+@dataclass
 class Timing(JsonSection):
     """Wall-clock seconds (not deterministic, unlike everything else in the summary)."""
 
@@ -227,6 +264,7 @@ class RunSummary(JsonSection):
     observer: ObserverSettings
     samples: int
     sample_time_s: float
+    estimators: dict[str, EstimatorSummary] | None = field(metadata=OPTIONAL)
     timing: Timing
     failure: str | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)

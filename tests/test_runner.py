@@ -18,6 +18,8 @@ def _strip_wall_clock(summary: dict) -> dict:
     out = {k: v for k, v in summary.items() if k != "timing"}
     out["synthesis"] = {k: v for k, v in summary["synthesis"].items()
                         if not k.endswith("_time_s")}
+    out["estimators"] = {name: {k: v for k, v in e.items() if k != "cost_per_sample_us"}
+                         for name, e in summary["estimators"].items()}
     return out
 
 
