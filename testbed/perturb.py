@@ -38,7 +38,13 @@ from testbed.robot_model import (
 if TYPE_CHECKING:
     from testbed.scenario import PerturbConfig
 
-__all__ = ["SCALED_FIELD", "apply_perturbation", "plant_parameters", "relative_mismatch"]
+__all__ = [
+    "SCALED_FIELD",
+    "apply_perturbation",
+    "check_perturbation",
+    "plant_parameters",
+    "relative_mismatch",
+]
 
 #: ``[plant.perturb].scale`` keys and the :class:`RobotParameters` field each one scales.
 SCALED_FIELD = {
@@ -93,14 +99,8 @@ def apply_perturbation(model: mujoco.MjModel, perturb: PerturbConfig | None) -> 
     """
     if perturb is None or not _changes_physics(perturb):
         return
-    scale = _checked_factors(perturb.scale)
-    if perturb.ctrl_limit_v is not None and not (
-            math.isfinite(perturb.ctrl_limit_v) and perturb.ctrl_limit_v > 0.0):
-        raise BadInputError(f"{_FIELD}.ctrl_limit_v: must be a positive voltage, got "
-                            f"{perturb.ctrl_limit_v!r}")
+    scale, link = _checked(model, perturb)  # every check before any change
     ids = RobotElements.find(model)
-    nominal = read_robot_parameters(model)
-    link = _link_mass_properties(model, ids, nominal, scale)  # checks before any change
     _write_link(model, ids, link)
     _scale_motor_inertia(model, ids, scale.get("motor_inertia", 1.0))
     dof_m, dof_l = ids.dof(model, "motor"), ids.dof(model, "link")
@@ -109,6 +109,32 @@ def apply_perturbation(model: mujoco.MjModel, perturb: PerturbConfig | None) -> 
     model.actuator_gear[ids.actuator, 0] *= scale.get("torque_constant", 1.0)
     _add_unmodelled_effects(model, ids, perturb, dof_m, dof_l)
     mujoco.mj_setConst(model, mujoco.MjData(model))
+
+
+def check_perturbation(model: mujoco.MjModel, perturb: PerturbConfig | None) -> None:
+    """Raise what :func:`apply_perturbation` would raise, without changing ``model``.
+
+    For validating a scenario (or every member of a sweep) before anything is simulated.
+
+    Raises
+    ------
+    testbed.errors.BadInputError
+        As :func:`apply_perturbation`.
+    """
+    if perturb is not None and _changes_physics(perturb):
+        _checked(model, perturb)
+
+
+def _checked(model: mujoco.MjModel, perturb: PerturbConfig
+             ) -> tuple[dict[str, float], tuple[float, np.ndarray, float] | None]:
+    """The checked scale factors and the link's new mass properties (nothing written)."""
+    scale = _checked_factors(perturb.scale)
+    if perturb.ctrl_limit_v is not None and not (
+            math.isfinite(perturb.ctrl_limit_v) and perturb.ctrl_limit_v > 0.0):
+        raise BadInputError(f"{_FIELD}.ctrl_limit_v: must be a positive voltage, got "
+                            f"{perturb.ctrl_limit_v!r}")
+    ids = RobotElements.find(model)
+    return scale, _link_mass_properties(model, ids, read_robot_parameters(model), scale)
 
 
 def _changes_physics(perturb: PerturbConfig) -> bool:
@@ -155,7 +181,7 @@ def _link_mass_properties(model: mujoco.MjModel, ids: RobotElements, nominal: Ro
     if not i_new > 0.0:
         raise BadInputError(
             f"{_FIELD}.scale: {changed} makes the link's inertia about its centre of mass "
-            f"non-positive (J_l - m h^2 = {i_new:.6g} kg m^2): J_l must exceed m h^2")
+            f"non-positive (J_l - m h^2 - armature = {i_new:.6g} kg m^2): J_l must exceed m h^2")
     if not i_com > 0.0:
         raise BadInputError(f"{_FIELD}.scale: {changed}: the link has no inertia about its "
                             "centre of mass to change")

@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 
 from testbed.errors import BadInputError, PlantModelError
-from testbed.perturb import SCALED_FIELD, apply_perturbation, plant_parameters, relative_mismatch
+from testbed.perturb import (
+    SCALED_FIELD,
+    apply_perturbation,
+    check_perturbation,
+    plant_parameters,
+    relative_mismatch,
+)
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
 from testbed.robot_model import (
     RobotParameters,
@@ -97,9 +103,14 @@ def test_link_factors_combine_and_the_inertia_tensor_scales_uniformly():
 def test_non_physical_factor_is_refused_in_one_line_and_changes_nothing():
     # m = 2 * 0.21 with h = 0.155 held needs I_com = 9.3e-3 - 0.42 * 0.155^2 < 0.
     model, fresh = compiled(), compiled()
+    perturb = PerturbConfig(scale={"link_mass": 2.0})
     with pytest.raises(BadInputError) as err:
-        apply_perturbation(model, PerturbConfig(scale={"link_mass": 2.0}))
+        apply_perturbation(model, perturb)
     message = str(err.value)
+    with pytest.raises(BadInputError) as dry:
+        check_perturbation(model, perturb)  # the same refusal, for validating before a run
+    assert str(dry.value) == message
+    check_perturbation(model, PerturbConfig(scale={"link_mass": 1.5}))  # physical: silent
     assert message.startswith("plant.perturb.scale: link_mass = 2 makes the link's inertia "
                               "about its centre of mass non-positive")
     assert "\n" not in message
