@@ -13,6 +13,7 @@ import hashlib
 import mujoco
 import numpy as np
 import pytest
+from test_robot_model import REFERENCE
 
 from testbed.errors import BadInputError, PlantModelError
 from testbed.perturb import (
@@ -32,9 +33,7 @@ from testbed.robot_model import (
 from testbed.scenario import PERTURBABLE_PARAMETERS, PerturbConfig
 
 # Reference: method.md section 8 (the values written in mjcf/flexible_joint_robot.xml).
-NOMINAL = RobotParameters(motor_inertia=3.7e-3, link_inertia=9.3e-3, stiffness=0.18,
-                          damping=4.6e-2, gear=0.08, mass=0.21, com_distance=0.155,
-                          gravity=9.81, link_damping=0.0)
+NOMINAL = RobotParameters(**REFERENCE)
 # Read back after the compiler and the parallel-axis sum: a few float roundings (~1e-16
 # relative); 1e-12 allows them and catches any real change of a parameter.
 RTOL = 1e-12
