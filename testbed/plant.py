@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from testbed.errors import BadInputError, PlantModelError
 from testbed.perturb import apply_perturbation
 from testbed.robot_model import element_id
 
@@ -76,7 +77,7 @@ class FlexibleJointPlant:
     ------
     FileNotFoundError
         ``mjcf_path`` does not exist.
-    ValueError
+    testbed.errors.BadInputError
         Unknown integrator name, invalid timestep, or a required named element (joints
         ``motor``/``link``, actuator ``motor``, tendon ``spring``) is missing
         (:class:`~testbed.errors.PlantModelError`), or a perturbation factor is refused
@@ -99,8 +100,8 @@ class FlexibleJointPlant:
         if integrator is not None:
             by_lower = {key.lower(): value for key, value in INTEGRATORS.items()}
             if not isinstance(integrator, str) or integrator.lower() not in by_lower:
-                raise ValueError(f"integrator: unknown integrator {integrator!r}; expected one "
-                                 f"of {tuple(INTEGRATORS)}")
+                raise BadInputError(f"integrator: unknown integrator {integrator!r}; expected "
+                                    f"one of {tuple(INTEGRATORS)}")
             self.model.opt.integrator = by_lower[integrator.lower()]
         if timestep is not None:
             try:
@@ -108,8 +109,8 @@ class FlexibleJointPlant:
             except (TypeError, ValueError):
                 step = math.nan
             if not (math.isfinite(step) and step > 0):
-                raise ValueError(f"timestep: must be a positive number of seconds, got "
-                                 f"{timestep!r}")
+                raise BadInputError(f"timestep: must be a positive number of seconds, got "
+                                    f"{timestep!r}")
             self.model.opt.timestep = step
         self.data: mujoco.MjData = mujoco.MjData(self.model)
 
@@ -133,7 +134,8 @@ class FlexibleJointPlant:
     def _sensor_address(self, name: str) -> int:
         sid = element_id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
         if self.model.sensor_dim[sid] != 1:
-            raise ValueError(f"sensor {name!r} is not scalar (dim {self.model.sensor_dim[sid]})")
+            raise PlantModelError(f"sensor {name!r}: not scalar (dim "
+                                  f"{self.model.sensor_dim[sid]})")
         return int(self.model.sensor_adr[sid])
 
     def _forward(self) -> None:

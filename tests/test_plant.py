@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
 from testbed.robot_model import RobotParameters
 
@@ -226,9 +227,9 @@ def test_overrides_and_bad_arguments():
     assert FlexibleJointPlant(integrator="Euler").model.opt.integrator == (
         mujoco.mjtIntegrator.mjINT_EULER)
     assert FlexibleJointPlant().model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    with pytest.raises(ValueError, match="RK5"):
+    with pytest.raises(BadInputError, match=r"^integrator: unknown integrator 'RK5'"):
         FlexibleJointPlant(integrator="RK5")
-    with pytest.raises(ValueError, match=r"-0\.001"):
+    with pytest.raises(BadInputError, match=r"^timestep: .*-0\.001"):
         FlexibleJointPlant(timestep=-0.001)
     with pytest.raises(FileNotFoundError):
         FlexibleJointPlant("/nonexistent/robot.xml")
