@@ -140,7 +140,8 @@ def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
         if isinstance(exc, PlantModelError):
             raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
                                   f"{exc}") from None
-        raise BadInputError(f"{scenario.path}: plant.perturb: {exc}") from None
+        detail = str(exc) if str(exc).startswith("plant.perturb") else f"plant.perturb: {exc}"
+        raise BadInputError(f"{scenario.path}: {detail}") from None
     except ValueError as exc:  # MuJoCo's XML parser
         raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
             from None
