@@ -8,18 +8,23 @@ canonicalisation) and solve times apart, the number and size of the LMI blocks, 
 solver status and whether the certificate was verified.
 
 Targets (per synthesis, build + compile + solve, on a 2-core machine): q = 2 under
-0.5 s, q = 8 under 10 s.  For ``l2`` the solve time includes the bisection on kappa
-(up to 10 further solves of the same compiled problem).
+0.5 s, q = 8 under 10 s.  ``l2`` and ``noise`` minimise kappa^2 in one solve (plus one
+feasibility solve where that point misses the margin).
 
-Two families of models: ``--family near`` (default) takes one random model and lets its
-rules differ only in ``A21``, as the robot's rules differ only in the gravity entry, so
-decay and l2 are feasible and the timings are those of finding a certificate;
-``--family independent`` draws every rule on its own (``random_model``): the rules are
-far apart, decay and l2 are then mostly infeasible and the timings are those of proving
-infeasibility.  ``--relaxation tanaka-wang`` times the relaxed problems.
+Three families of models (``--family``, several allowed; default ``robot near``):
+``robot`` takes one random model and lets its rules differ only in one column of
+``A21`` with ``C2 = 0``, as the robot's rules differ only in the gravity entry: ``Tt``
+and ``U`` are common, so the ``(i, j, h)`` blocks collapse to ``(i, j)``.  ``near``
+lets the rules differ in all of ``A21`` with ``C2 != 0``: ``Tt`` differs between rules
+and nothing collapses (the hard case of issue 9).  Both keep the rules close, so decay
+and l2 are feasible and the timings are those of finding a certificate.
+``independent`` draws every rule on its own (``random_model``): decay and l2 are then
+mostly infeasible and the timings are those of proving infeasibility.
+``--relaxation tanaka-wang`` times the relaxed problems.
 
 Run: ``python benchmarks/bench_synthesis.py [--beta 0.95] [--relaxation none]
-[--rules 2 4 8] [--methods paper decay l2] [--repeats 1] [--seed 0]``.
+[--rules 2 4 8] [--methods paper decay l2 lipschitz noise] [--family robot near]
+[--repeats 1] [--seed 0]``.
 """
 
 from __future__ import annotations
@@ -39,42 +44,63 @@ from model_factory import random_model
 from observer import DescriptorTSModel, augmented_model, synthesize
 
 RULES = (2, 4, 8)
-METHODS = ("paper", "decay", "l2")
+METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
+FAMILIES = ("robot", "near", "independent")
+#: ell for ``lipschitz`` (a small constant, so the problem is feasible on these models)
+LIPSCHITZ_CONSTANT = 1e-3
 TARGETS_S = {2: 0.5, 8: 10.0}
 ROBOT_SIZE = {"r": 4, "n_alg": 2, "m": 1, "p": 3, "n_a": 1, "n_s": 1}
 
 
-def near_model(seed: int, q: int, spread: float = 0.05):
-    """Robot-like rules: one random model whose rules differ only in ``A21``.
+def near_model(seed: int, q: int, spread: float = 0.05, *, robot: bool = False):
+    """Close rules: one random model whose rules differ only in ``A21``.
 
-    As in the robot (whose two rules differ in the gravity entry of an algebraic row),
     ``A12``, ``A22``, ``C2`` are shared, so the rules are close and the decay LMI is
-    feasible: the timings are then those of finding and verifying a certificate.
+    feasible.  ``robot=True``: as in the robot (whose two rules differ in the gravity
+    entry of an algebraic row on the link angle), only one column of ``A21`` differs and
+    ``C2 = 0``, so ``Tt`` and ``U`` are common to all rules.
     """
     base = random_model(seed, q=1, **ROBOT_SIZE)
     rng = np.random.default_rng(seed + 1000)
     r = base.r
     A = np.repeat(base.A, q, axis=0)
-    A[:, r:, :r] += spread * rng.normal(size=(q, base.n - r, r))
-    return DescriptorTSModel.from_matrices(base.E, A, base.B[0], base.C[0], Fa=base.Fa[0],
+    C = base.C[0].copy()
+    if robot:
+        A[:, r:, 1] += spread * rng.normal(size=(q, base.n - r))
+        C[:, r:] = 0.0
+    else:
+        A[:, r:, :r] += spread * rng.normal(size=(q, base.n - r, r))
+    return DescriptorTSModel.from_matrices(base.E, A, base.B[0], C, Fa=base.Fa[0],
                                            Fs=base.Fs[0])
+
+
+def bench_model(family: str, seed: int, q: int) -> DescriptorTSModel:
+    """The model of one benchmark family (see the module docstring)."""
+    if family == "independent":
+        return random_model(seed, q=q, **ROBOT_SIZE)
+    return near_model(seed, q, robot=family == "robot")
 
 
 def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation: str,
           family: str = "near") -> dict:
     """Best of ``repeats`` (by total time) for one model size and method."""
-    model = near_model(seed, q) if family == "near" else random_model(seed, q=q, **ROBOT_SIZE)
-    aug = augmented_model(model)
+    aug = augmented_model(bench_model(family, seed, q))
+    ell = LIPSCHITZ_CONSTANT if method == "lipschitz" else None
+    if method == "lipschitz" and family != "robot":
+        return None  # lipschitz needs Tt and U common to all rules
     best = None
     for _ in range(repeats):
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate" notes
-            res = synthesize(aug, method, beta, relaxation=relaxation)
+            res = synthesize(aug, method, beta, relaxation=relaxation,
+                             lipschitz_constant=ell)
         wall = time.perf_counter() - start
         row = {
             "q": q,
+            "family": family,
             "method": method,
+            "kappa": res.kappa,
             "build": res.build_time_s,
             "compile": res.compile_time_s,
             "solve": res.solve_time_s,
@@ -100,8 +126,8 @@ def main() -> None:
     parser.add_argument("--relaxation", choices=("none", "tanaka-wang"), default="none")
     parser.add_argument("--rules", type=int, nargs="+", default=list(RULES))
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
-    parser.add_argument("--family", choices=("near", "independent"), default="near",
-                        help="near: robot-like rules differing in A21 (default); "
+    parser.add_argument("--family", choices=FAMILIES, nargs="+", default=["robot", "near"],
+                        help="robot: Tt common (collapses); near: Tt differs between rules; "
                         "independent: every rule drawn on its own (mostly infeasible)")
     args = parser.parse_args()
 
@@ -110,39 +136,44 @@ def main() -> None:
         warnings.simplefilter("ignore")
         synthesize(augmented_model(random_model(0, q=1, r=1, n_alg=1, p=1, n_a=0)), "decay")
 
-    print(f"synthesis timing: models {args.family}, beta = {args.beta:g}, "
+    print(f"synthesis timing: families {' '.join(args.family)}, beta = {args.beta:g}, "
           f"relaxation = {args.relaxation}, "
           f"seed = {args.seed}, repeats = {args.repeats}, cpus = {os.cpu_count()}")
-    header = (f"{'q':>2} {'method':<6} {'build s':>8} {'compile s':>9} {'solve s':>8} "
-              f"{'total s':>8} {'wall s':>7} {'blocks':>6} {'size':>4} {'vars':>5} "
-              f"{'status':<22} {'feasible':<8} {'solver':<8} target")
+    header = (f"{'family':<11} {'q':>2} {'method':<9} {'build s':>8} {'compile s':>9} "
+              f"{'solve s':>8} {'total s':>8} {'blocks':>6} {'size':>4} {'vars':>5} "
+              f"{'kappa':>9} {'status':<18} {'feasible':<8} {'solver':<8} target")
     print(header)
     print("-" * len(header))
     rows = []
-    for q in args.rules:
-        for method in args.methods:
-            row = bench(q, method, args.beta, args.seed, args.repeats, args.relaxation,
-                        args.family)
-            target = TARGETS_S.get(q)
-            if target is None:
-                verdict = "-"
-            else:
-                met = row["total"] <= target
-                verdict = f"{'met' if met else 'MISSED'} (< {target:g} s)"
-            row["verdict"] = verdict
-            rows.append(row)
-            print(f"{q:>2} {method:<6} {row['build']:>8.3f} {row['compile']:>9.3f} "
-                  f"{row['solve']:>8.3f} {row['total']:>8.3f} {row['wall']:>7.3f} "
-                  f"{row['blocks']:>6} {row['size']:>4} {row['vars']:>5} "
-                  f"{row['status']:<22} {row['feasible']!s:<8} {row['solver']:<8} "
-                  f"{verdict}", flush=True)
+    for family in args.family:
+        for q in args.rules:
+            for method in args.methods:
+                row = bench(q, method, args.beta, args.seed, args.repeats, args.relaxation,
+                            family)
+                if row is not None:
+                    rows.append(_print_row(row))
     missed = [r for r in rows if r["verdict"].startswith("MISSED")]
     print()
     if missed:
         print("targets missed: " + ", ".join(
-            f"q = {r['q']} {r['method']} ({r['total']:.2f} s)" for r in missed))
+            f"{r['family']} q = {r['q']} {r['method']} ({r['total']:.2f} s)" for r in missed))
     else:
         print("every target met")
+
+
+def _print_row(row: dict) -> dict:
+    target = TARGETS_S.get(row["q"])
+    if target is None:
+        row["verdict"] = "-"
+    else:
+        row["verdict"] = f"{'met' if row['total'] <= target else 'MISSED'} (< {target:g} s)"
+    kappa = "-" if row["kappa"] is None else f"{row['kappa']:.4g}"
+    print(f"{row['family']:<11} {row['q']:>2} {row['method']:<9} {row['build']:>8.3f} "
+          f"{row['compile']:>9.3f} {row['solve']:>8.3f} {row['total']:>8.3f} "
+          f"{row['blocks']:>6} {row['size']:>4} {row['vars']:>5} {kappa:>9} "
+          f"{row['status']:<18} {row['feasible']!s:<8} {row['solver']:<8} {row['verdict']}",
+          flush=True)
+    return row
 
 
 if __name__ == "__main__":

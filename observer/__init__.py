@@ -12,6 +12,7 @@ Typical use::
 """
 
 from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
+from observer.certify import Certificate, certified_decay, largest_certified_region
 from observer.decomposition import (
     AugmentedModel,
     ReducedModel,
@@ -36,6 +37,7 @@ __all__ = [
     "AssumptionError",
     "AssumptionReport",
     "AugmentedModel",
+    "Certificate",
     "DescriptorTSModel",
     "DimensionError",
     "FuzzyObserver",
@@ -49,8 +51,10 @@ __all__ = [
     "SynthesisResult",
     "augment",
     "augmented_model",
+    "certified_decay",
     "check_assumptions",
     "decompose",
+    "largest_certified_region",
     "lmi_blocks",
     "load_model",
     "save_model_npz",

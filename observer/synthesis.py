@@ -1,6 +1,6 @@
 """LMI synthesis of the observer gains ``W_j`` of eq. (17), with self-checked certificates.
 
-Five methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI family of
+Six methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI family of
 :mod:`observer.lmi` (its module docstring states the blocks):
 
 ``"paper"``
@@ -18,6 +18,11 @@ Five methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI fam
 ``"l2"``
     The decay LMI plus the premise-mismatch term ``w = [X1; u]`` as a disturbance, with
     minimal attenuation ``kappa``.
+``"meanvalue"``
+    The unmeasured premise through the differential mean value theorem: one ``P`` for
+    every vertex ``Qt(s_v)`` (stated by the caller) and every rule gain; decay rate ``b``
+    of the error with weights from the estimate while the trajectory stays in the
+    region the vertices cover (method.md section 9).
 
 :func:`synthesize` is a pipeline: build (the family's affine map and one cvxpy problem)
 -> solve (Clarabel, SCS if it raises) -> verify (:func:`observer.certificate.check_point`:
@@ -369,10 +374,23 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
 
 
 # ------------------------------------------------------------------------------ verify
+def _validate_vertices(aug: AugmentedModel, vertices: np.ndarray | None) -> None:
+    """``meanvalue`` needs the vertex matrices ``Qt(s_v)``, shape (nv, n1, n1)."""
+    shape = None if vertices is None else np.shape(vertices)
+    if shape is None or len(shape) != 3 or shape[0] < 1 or shape[1:] != (aug.n1, aug.n1):
+        raise ValueError(
+            f"vertices: method 'meanvalue' needs the matrices Qt(s_v) of the premise's "
+            f"vertices, shape (nv, {aug.n1}, {aug.n1}), got shape {shape}")
+    if not np.all(np.isfinite(vertices)):
+        raise ValueError("vertices: must be finite")
+
+
 def _validate(aug: AugmentedModel, method: str, beta: float, margin: float, relaxation: str,
-              lipschitz_constant: float | None) -> LmiFamily:
+              lipschitz_constant: float | None, vertices: np.ndarray | None) -> LmiFamily:
     """The family of ``method``; ``ValueError`` naming the field for a bad argument."""
     fam = family(method)
+    if method == "meanvalue":
+        _validate_vertices(aug, vertices)
     if not 0.0 < beta < 1.0:
         raise ValueError(f"beta: must lie in (0, 1), got {beta!r}")
     if not margin > 0.0:
@@ -465,6 +483,7 @@ def _reason(problems: list[str]) -> str:
 def _diagnosed_infeasible(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: float,
                           relaxation: str, obstructions: list[str]) -> SynthesisResult:
     """The answer of a problem that a necessary condition already refutes: no solve."""
+    t0 = time.perf_counter()
     zero = {v.name: np.zeros(v.shape) for v in fam.variables(aug, {})}
     K, s, _ = assemble(fam, aug, beta, zero, relaxation, {}).shape
     result = SynthesisResult(
@@ -474,6 +493,7 @@ def _diagnosed_infeasible(fam: LmiFamily, aug: AugmentedModel, beta: float, marg
         findings=[*obstructions, "answered from these necessary conditions, without a solve"],
     )
     result.reason = _reason(obstructions)
+    result.build_time_s = time.perf_counter() - t0  # the diagnosis (of the matrices)
     return result
 
 
@@ -487,6 +507,7 @@ def synthesize(
     relaxation: Relaxation = "none",
     solver: str = "CLARABEL",
     lipschitz_constant: float | None = None,
+    vertices: np.ndarray | None = None,
 ) -> SynthesisResult:
     """Compute observer gains ``W_j`` from an LMI and verify the certificate.
 
@@ -510,6 +531,10 @@ def synthesize(
     lipschitz_constant : float, optional
         ``ell`` with ``|Delta| <= ell |gamma1|`` on the region of interest; required for
         ``"lipschitz"`` (the caller derives it from its premise and region).
+    vertices : ndarray (nv, n1, n1), optional
+        ``Qt(s_v)`` at the vertices of the premise-dependent part's range on the region
+        of interest; required for ``"meanvalue"`` (method.md section 9; for the robot
+        :func:`testbed.robot_certificates.mean_value_vertices`).
 
     Returns
     -------
@@ -527,10 +552,12 @@ def synthesize(
     Theorem, eq. (31)-(42) of the paper; method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
-    fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant)
+    fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant, vertices)
     if method == "paper" and (obstructions := paper_obstructions(aug, beta, None)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
-    lp = build_problem(fam, aug, beta, margin, relaxation, {"ell": lipschitz_constant})
+    data = {"ell": lipschitz_constant,
+            "vertices": None if vertices is None else np.asarray(vertices, dtype=float)}
+    lp = build_problem(fam, aug, beta, margin, relaxation, data)
     outcome = solve_problem(lp, solver)
     K, s, _ = lp.shape
     result = SynthesisResult(

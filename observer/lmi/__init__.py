@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi import decay, l2, lipschitz, noise, paper
+from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper
 from observer.lmi.core import LmiFamily, assemble, index_grid
 from observer.vocabulary import METHODS
 
@@ -21,7 +21,7 @@ __all__ = ["FAMILIES", "family", "lmi_blocks"]
 
 #: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
 FAMILIES: dict[str, LmiFamily] = {
-    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, lipschitz, noise)
+    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, lipschitz, noise, meanvalue)
 }
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
@@ -43,6 +43,7 @@ def lmi_blocks(
     values: Mapping[str, np.ndarray],
     relaxation: str = "none",
     lipschitz_constant: float | None = None,
+    vertices: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Assemble every LMI block of ``method`` at given decision matrices.
 
@@ -57,26 +58,29 @@ def lmi_blocks(
     values : dict
         ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
         ``l2``, ``noise``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``,
-        ``tau`` (1, 1).
+        ``tau`` (1, 1); ``meanvalue``: ``P``, ``L``.
     relaxation : {"none", "tanaka-wang"}
         ``"none"``: one block per (i, j, h) (paper, l2) or (j, h) (the others);
         ``"tanaka-wang"``: ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
     lipschitz_constant : float, optional
         ``ell`` of the ``lipschitz`` family.
+    vertices : ndarray (nv, n1, n1), optional
+        ``Qt(s_v)`` of the ``meanvalue`` family (method.md section 9).
 
     Returns
     -------
     blocks : ndarray, shape (K, s, s)
         Symmetric blocks; the LMI holds when each is negative definite.
     index : ndarray, shape (K, 3)
-        The rule indices ``(i, j, h)`` (0-based) of each block (``i = 0`` for pairs).
+        The rule indices ``(i, j, h)`` (0-based) of each block (``i = 0`` for pairs; the
+        vertex for ``meanvalue``).
 
     References
     ----------
     Eq. (28)-(31) and (38)-(42) of the paper; method.md sections 6-7.
     """
     fam = family(method)
-    data = {"ell": lipschitz_constant}
+    data = {"ell": lipschitz_constant, "vertices": vertices}
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
     blocks = assemble(fam, aug, beta, values, relaxation, data, index)
     return blocks, np.stack(index, axis=1)

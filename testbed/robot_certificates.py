@@ -1,0 +1,134 @@
+"""The robot's mean-value (DMVT) vertices as a function of the region, and its certificates.
+
+Structure assumed (method.md section 9), and checked by :func:`check_mean_value_structure`
+on the model actually built (from the MJCF), never taken as constants:
+
+* two rules, the sector values ``rho = 0`` and ``rho = 1`` of ``sin(thl) = rho thl``
+  (:data:`testbed.robot_model.RHO`);
+* ``Rt``, ``Tt``, ``U`` the same in both rules, and ``Qt_2 - Qt_1`` non-zero only in the
+  link angle's column (so ``Qt(rho) = Qt_1 + rho (Qt_2 - Qt_1)`` is affine in ``rho`` and
+  the rules reproduce ``sin`` exactly: true for the Euler discretisation, not for ZOH).
+
+Then observer (17) with weights from the estimate has the error
+``e+ = (Qt(s) - sum_j mu_j(thl_hat) W_j Tt) e`` with ``s = cos(xi)``, ``xi`` between
+``thl`` and ``thl_hat``; on ``|thl|, |thl_hat| <= theta_max`` (``theta_max <= pi``)
+``s`` lies in ``[cos theta_max, 1]``, whose vertices give
+``Qt(cos theta_max)`` and ``Qt(1) = Qt_2``: :func:`mean_value_vertices`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from observer import AugmentedModel
+from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
+from testbed.errors import BadInputError
+from testbed.robot_model import RHO, STATE_NAMES
+
+__all__ = [
+    "DEFAULT_REGION_RAD",
+    "MAX_REGION_RAD",
+    "certificate_summary",
+    "check_mean_value_structure",
+    "mean_value_vertices",
+    "method_data",
+    "region_check",
+]
+
+#: The issue's default region: ``|thl| <= pi / 2``.
+DEFAULT_REGION_RAD = math.pi / 2
+#: Beyond ``pi`` the sector description of the rules fails (method.md section 8).
+MAX_REGION_RAD = math.pi
+_LINK = STATE_NAMES.index("link_angle")
+#: Entries of matrices built from the same numbers agree to rounding (~1e-16 relative).
+_RTOL = 1e-12
+
+
+def check_mean_value_structure(aug: AugmentedModel) -> None:
+    """Refuse, with one line, a model for which the vertices below do not hold."""
+    def same(M: np.ndarray) -> bool:
+        return bool(np.allclose(M[1], M[0], rtol=_RTOL, atol=_RTOL * max(1.0, np.abs(M).max())))
+
+    if tuple(RHO) != (0.0, 1.0) or aug.q != 2:
+        raise BadInputError(f"meanvalue: needs the robot's two sector rules rho = 0, 1; got "
+                            f"q = {aug.q}, rho = {RHO}")
+    if not (same(aug.Rt) and same(aug.Tt) and same(aug.U)):
+        raise BadInputError("meanvalue: the robot's rules must share Rt, Tt and U")
+    dQ = aug.Qt[1] - aug.Qt[0]
+    others = np.delete(dQ, _LINK, axis=1)
+    if np.abs(others).max() > _RTOL * max(1.0, np.abs(aug.Qt).max()):
+        raise BadInputError(
+            "meanvalue: the rules differ outside the link angle's column (Qt is not affine "
+            "in sin(thl), e.g. observer.discretisation = 'zoh'); use 'euler'")
+
+
+def mean_value_vertices(aug: AugmentedModel, region_rad: float) -> np.ndarray:
+    """``[Qt(cos region), Qt(1)]``, shape (2, n1, n1), for ``|thl|, |thl_hat| <= region``.
+
+    ``Qt(s) = Qt_1 + s (Qt_2 - Qt_1)`` (rules ``rho = 0``, ``rho = 1``).
+    """
+    check_mean_value_structure(aug)
+    if not 0.0 < region_rad <= MAX_REGION_RAD:
+        raise BadInputError(f"region_rad: must lie in (0, pi], got {region_rad!r}")
+    dQ = aug.Qt[1] - aug.Qt[0]
+    return np.stack([aug.Qt[0] + math.cos(region_rad) * dQ, aug.Qt[1]])
+
+
+def vertices_of_region(aug: AugmentedModel) -> Callable[[float], np.ndarray]:
+    """:func:`mean_value_vertices` for this model as a function of the region."""
+    check_mean_value_structure(aug)
+    return lambda region: mean_value_vertices(aug, region)
+
+
+def method_data(aug: AugmentedModel, method: str, region_rad: float | None) -> dict:
+    """Extra keyword arguments of :func:`observer.synthesize` for ``method`` on the robot.
+
+    ``meanvalue``: ``{"vertices": mean_value_vertices(aug, region)}`` (default region
+    ``pi / 2``); every other method: ``{}``.
+    """
+    if method != "meanvalue":
+        return {}
+    region = DEFAULT_REGION_RAD if region_rad is None else region_rad
+    return {"vertices": mean_value_vertices(aug, region)}
+
+
+def certificate_summary(aug: AugmentedModel, gains: np.ndarray, *, region_rad: float,
+                        beta: float, margin: float = 1e-4) -> dict:
+    """The certificates of ``gains`` for the robot, as JSON.
+
+    ``decay_on_region``: the best decay certified on ``|thl|, |thl_hat| <= region_rad``;
+    ``region_at_beta``: the largest region with decay ``beta``; ``region_any_decay``: the
+    largest region with some decay < 1.
+    """
+    vertices = vertices_of_region(aug)
+    decay = certified_decay(aug, gains, vertices(region_rad), region=region_rad,
+                            margin=margin)
+    at_beta = largest_certified_region(aug, gains, vertices, beta,
+                                       region_max=MAX_REGION_RAD, margin=margin)
+    anyd = largest_certified_region(aug, gains, vertices, ANY_DECAY,
+                                    region_max=MAX_REGION_RAD, margin=margin)
+    return {"region_rad": float(region_rad), "beta": float(beta),
+            "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta),
+            "region_any_decay": _brief(anyd)}
+
+
+def _brief(cert: Certificate) -> dict:
+    d = cert.to_dict()
+    d.pop("lyapunov")
+    return d
+
+
+def region_check(t: np.ndarray, link_angle: np.ndarray, link_angle_estimate: np.ndarray, *,
+                 region_rad: float, after_s: float) -> dict:
+    """Whether plant and estimate stayed in ``|thl|, |thl_hat| <= region`` after ``after_s``.
+
+    Returns ``{"certified_region_ok": bool, "left_region_at_s": float or None}``.
+    """
+    t = np.asarray(t, dtype=float)
+    outside = (t >= after_s) & ((np.abs(link_angle) > region_rad)
+                                | (np.abs(link_angle_estimate) > region_rad))
+    first = float(t[np.argmax(outside)]) if outside.any() else None
+    return {"certified_region_ok": first is None, "left_region_at_s": first}
