@@ -55,14 +55,13 @@ def check_mean_value_structure(aug: AugmentedModel) -> None:
     if tuple(RHO) != (0.0, 1.0) or aug.q != 2:
         raise BadInputError(f"meanvalue: needs the robot's two sector rules rho = 0, 1; got "
                             f"q = {aug.q}, rho = {RHO}")
-    if not (same(aug.Rt) and same(aug.Tt) and same(aug.U)):
-        raise BadInputError("meanvalue: the robot's rules must share Rt, Tt and U")
-    dQ = aug.Qt[1] - aug.Qt[0]
-    others = np.delete(dQ, _LINK, axis=1)
-    if np.abs(others).max() > _RTOL * max(1.0, np.abs(aug.Qt).max()):
+    others = np.delete(aug.Qt[1] - aug.Qt[0], _LINK, axis=1)
+    if not (same(aug.Rt) and same(aug.Tt) and same(aug.U)) or (
+            np.abs(others).max() > _RTOL * max(1.0, np.abs(aug.Qt).max())):
         raise BadInputError(
-            "meanvalue: the rules differ outside the link angle's column (Qt is not affine "
-            "in sin(thl), e.g. observer.discretisation = 'zoh'); use 'euler'")
+            "meanvalue: the rules must differ only in the link angle's column of Qt (Rt, Tt, "
+            "U shared) for the model to be affine in sin(thl); not so here (e.g. "
+            "observer.discretisation = 'zoh'): use 'euler'")
 
 
 def mean_value_vertices(aug: AugmentedModel, region_rad: float) -> np.ndarray:
