@@ -28,7 +28,7 @@ from observer.exceptions import (
     ModelFileError,
     SynthesisError,
 )
-from observer.io import load_model, save_model_npz
+from observer.io import load_mean_value_vertices, load_model, save_model_npz
 from observer.model import DescriptorTSModel
 from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
 
@@ -56,6 +56,7 @@ __all__ = [
     "decompose",
     "largest_certified_region",
     "lmi_blocks",
+    "load_mean_value_vertices",
     "load_model",
     "save_model_npz",
     "synthesize",

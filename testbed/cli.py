@@ -1,4 +1,4 @@
-"""Command line: ``testbed run | synth | list | report`` (also ``python -m testbed``).
+"""Command line: ``testbed run | synth | certify | list | report`` (also ``python -m testbed``).
 
 Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
 LMI is infeasible, 2 bad input (one line on stderr, nothing written).
@@ -62,6 +62,18 @@ def _parser() -> argparse.ArgumentParser:
                      "instead of the scenario's robot")
     syn.add_argument("--lipschitz-constant", type=float, default=None,
                      help="ell for --method lipschitz with --model")
+    syn.add_argument("--region-rad", type=float, default=None,
+                     help="region |thl| <= R of --method meanvalue (default pi/2)")
+
+    cer = sub.add_parser("certify", help="certified decay and region of gains, as JSON")
+    cer.add_argument("scenario", nargs="?", default=None)
+    cer.add_argument("--gains", type=Path, default=None,
+                     help="JSON from 'testbed synth' (key gains) or .npy (q, n1, p); "
+                     "default: the scenario's design")
+    cer.add_argument("--region-rad", type=float, default=None,
+                     help="region of the best-decay search (default pi/2)")
+    cer.add_argument("--beta", type=float, default=None,
+                     help="decay of the largest-region search (default: the scenario's)")
 
     sub.add_parser("list", help="the scenarios, one line each")
 
@@ -92,10 +104,19 @@ def _synth_own_model(args) -> int:
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
     model = load_model(args.model)
+    from observer import load_mean_value_vertices
+
     beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
-    result = synthesize(augmented_model(model), method=args.method or "decay", beta=beta,
+    aug = augmented_model(model)
+    vertices = None
+    if args.method == "meanvalue":
+        vertices = load_mean_value_vertices(args.model, aug.n1)
+        if vertices is None:
+            raise BadInput(f"{args.model}: method 'meanvalue' needs the key "
+                           "mean_value_vertices (see observer/io.py)")
+    result = synthesize(aug, method=args.method or "decay", beta=beta,
                         relaxation=args.relaxation or "none",
-                        lipschitz_constant=args.lipschitz_constant)
+                        lipschitz_constant=args.lipschitz_constant, vertices=vertices)
     d = result.to_dict()
     d["model"] = str(args.model)
     d["assumptions"] = check_assumptions(model).to_dict()
@@ -116,7 +137,10 @@ def _cmd_synth(args) -> int:
         beta = 0.5  # the decay rate the paper states for its Theorem
     scenario = _load(args.scenario, args.method, beta, args.relaxation)
     _, _, model = build_model(scenario)
-    result = design_observer(scenario, model)
+    if scenario.observer.method == "meanvalue":
+        result = _synth_meanvalue(scenario, model, args.region_rad)
+    else:
+        result = design_observer(scenario, model)
     d = result.to_dict()
     d["scenario"] = scenario.name
     d["gain_rows"] = x1_names(model)
@@ -124,6 +148,53 @@ def _cmd_synth(args) -> int:
     json.dump(d, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return EXIT_OK if result.feasible else EXIT_FAIL
+
+
+def _synth_meanvalue(scenario, model, region_rad):
+    from observer import augmented_model, synthesize
+    from testbed.robot_certificates import method_data
+
+    aug, obs = augmented_model(model), scenario.observer
+    return synthesize(aug, "meanvalue", obs.beta, margin=obs.margin,
+                      relaxation=obs.relaxation, **method_data(aug, "meanvalue", region_rad))
+
+
+def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        raw = np.load(path) if path.suffix == ".npy" else json.loads(path.read_text())["gains"]
+        gains = np.asarray(raw, dtype=float)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"--gains: {path}: no gains array ({exc})") from None
+    if gains.shape != shape:
+        raise BadInput(f"--gains: {path}: gains need shape {shape}, got {gains.shape}")
+    return gains
+
+
+def _cmd_certify(args) -> int:
+    from observer import augmented_model
+    from testbed.robot_certificates import DEFAULT_REGION_RAD, certificate_summary
+    from testbed.runner import build_model, design_observer
+
+    scenario = _load(args.scenario)
+    _, _, model = build_model(scenario)
+    aug = augmented_model(model)
+    if args.gains is not None:
+        gains, source = _read_gains(args.gains, (aug.q, aug.n1, aug.p)), str(args.gains)
+    else:
+        design = (_synth_meanvalue(scenario, model, args.region_rad)
+                  if scenario.observer.method == "meanvalue"
+                  else design_observer(scenario, model))
+        if not design.feasible:
+            raise RunFailed(f"certify: the scenario's design is infeasible: {design.reason}")
+        gains, source = design.gains, f"design {design.method} beta={design.beta:g}"
+    region = DEFAULT_REGION_RAD if args.region_rad is None else args.region_rad
+    beta = scenario.observer.beta if args.beta is None else args.beta
+    d = {"scenario": scenario.name, "gains": source,
+         **certificate_summary(aug, gains, region_rad=region, beta=beta,
+                               margin=scenario.observer.margin)}
+    json.dump(d, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return EXIT_OK if d["decay_on_region"]["certified"] else EXIT_FAIL
 
 
 def _fmt(x, spec=".3f"):
@@ -273,7 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     from testbed.scenario import ScenarioError
 
     args = _parser().parse_args(argv)
-    commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
+    commands = {"run": _cmd_run, "synth": _cmd_synth, "certify": _cmd_certify,
+                "list": _cmd_list, "report": _cmd_report}
     try:
         return commands[args.command](args)
     except RunFailed as exc:
