@@ -254,7 +254,7 @@ def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: floa
     solver_data = {**data, **(fam.reductions(aug) if fam.reductions else {})}
     variables = fam.variables(aug, data)
     index = index_grid(aug.q, relaxation, fam.outer(aug, data),
-                       h_common=outputs_common(aug))
+                       h_common=fam.collapse_h and outputs_common(aug))
     F, g, shape = affine_map(
         lambda v: assemble(fam, aug, beta, v, relaxation, solver_data, index), variables)
     K, s, _ = shape

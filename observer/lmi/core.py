@@ -90,6 +90,11 @@ class LmiFamily:
         Names of the Lyapunov matrices, asked ``>= I`` (normalisation).
     attenuation : str or None
         Name of the ``kappa^2`` variable of the bounded-real families.
+    collapse_h : bool
+        Keep one block per ``(i, j)`` when no block depends on ``h`` (``Tt``, ``U``
+        common; :func:`index_grid`).  The triple-sum families do (``q^3 -> q^2``); the
+        pair families keep their ``q^2`` blocks, which are cheap, so that their answers
+        stay the solver's answers on the full set.
     reductions : callable ``aug -> dict`` or None
         Extra ``data`` that removes exactly redundant parts of the blocks for the solver
         (the verification assembles the blocks without it).
@@ -101,6 +106,7 @@ class LmiFamily:
     outer: Callable[[AugmentedModel, Mapping], int]
     lyapunov: tuple[str, ...] = ("P",)
     attenuation: str | None = None
+    collapse_h: bool = True
     reductions: Callable[[AugmentedModel], dict] | None = None
 
 

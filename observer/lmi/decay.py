@@ -35,4 +35,4 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
     return contraction(closed_loop(aug, v, idx), v["P"], beta)
 
 
-FAMILY = LmiFamily("decay", lyapunov_and_gains, blocks, pairs_only)
+FAMILY = LmiFamily("decay", lyapunov_and_gains, blocks, pairs_only, collapse_h=False)

@@ -42,4 +42,4 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
     ])
 
 
-FAMILY = LmiFamily("lipschitz", variables, blocks, pairs_only)
+FAMILY = LmiFamily("lipschitz", variables, blocks, pairs_only, collapse_h=False)

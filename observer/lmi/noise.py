@@ -50,4 +50,4 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
     ])
 
 
-FAMILY = LmiFamily("noise", variables, blocks, pairs_only, attenuation="kappa2")
+FAMILY = LmiFamily("noise", variables, blocks, pairs_only, attenuation="kappa2", collapse_h=False)
