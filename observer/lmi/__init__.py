@@ -21,7 +21,7 @@ __all__ = ["FAMILIES", "family", "lmi_blocks"]
 
 #: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
 FAMILIES: dict[str, LmiFamily] = {
-    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, lipschitz, noise, meanvalue)
+    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, lipschitz, noise)
 }
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
