@@ -44,7 +44,7 @@ from model_factory import random_model
 from observer import DescriptorTSModel, augmented_model, synthesize
 
 RULES = (2, 4, 8)
-METHODS = ("paper", "decay", "l2", "lipschitz", "noise")
+METHODS = ("paper", "decay", "l2", "meanvalue", "lipschitz", "noise")
 FAMILIES = ("robot", "near", "independent")
 #: ell for ``lipschitz`` (a small constant, so the problem is feasible on these models)
 LIPSCHITZ_CONSTANT = 1e-3
@@ -93,8 +93,10 @@ def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation:
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate" notes
+            # meanvalue: the rules themselves as the vertices (q of them)
             res = synthesize(aug, method, beta, relaxation=relaxation,
-                             lipschitz_constant=ell)
+                             lipschitz_constant=ell,
+                             vertices=aug.Qt if method == "meanvalue" else None)
         wall = time.perf_counter() - start
         row = {
             "q": q,

@@ -27,6 +27,15 @@ __all__ = ["DescriptorTSModel"]
 MAX_A22_CONDITION = 1e10
 
 
+def _common_rule_count(A: np.ndarray, others) -> int:
+    """``q`` of ``A``, checked against every other per-rule (3-D) matrix."""
+    counts = {A.shape[0]} | {np.shape(v)[0] for v in others
+                             if v is not None and np.ndim(v) == 3}
+    if len(counts) > 1:
+        raise DimensionError(f"mismatched number of rules q across matrices: {sorted(counts)}")
+    return A.shape[0]
+
+
 def _stack(name: str, value, q: int | None) -> np.ndarray:
     """Return ``value`` as a float array of shape (q, a, b); a 2-D matrix is shared by all rules."""
     arr = np.asarray(value, dtype=float)
@@ -129,16 +138,7 @@ class DescriptorTSModel:
             ``E`` is not ``diag(I_r, 0)``, or an ``A22_i`` is singular or ill conditioned.
         """
         A_arr = _stack("A", A, None)
-        q_candidates = {A_arr.shape[0]}
-        raw = {"B": B, "C": C, "Fa": Fa, "Fs": Fs, "D": D, "Da": Da}
-        for value in raw.values():
-            if value is not None and np.ndim(value) == 3:
-                q_candidates.add(np.shape(value)[0])
-        if len(q_candidates) > 1:
-            raise DimensionError(
-                f"mismatched number of rules q across matrices: {sorted(q_candidates)}"
-            )
-        q = A_arr.shape[0]
+        q = _common_rule_count(A_arr, (B, C, Fa, Fs, D, Da))
         if A_arr.shape[1] != A_arr.shape[2]:
             raise DimensionError(f"A: each A_i must be square, got {A_arr.shape[1:]}")
         n = A_arr.shape[1]
