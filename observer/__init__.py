@@ -12,6 +12,7 @@ Typical use::
 """
 
 from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
+from observer.certify import Certificate, certified_decay, largest_certified_region
 from observer.decomposition import (
     AugmentedModel,
     ReducedModel,
@@ -27,7 +28,7 @@ from observer.exceptions import (
     ModelFileError,
     SynthesisError,
 )
-from observer.io import load_model, save_model_npz
+from observer.io import load_mean_value_vertices, load_model, save_model_npz
 from observer.model import DescriptorTSModel
 from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
 
@@ -36,6 +37,7 @@ __all__ = [
     "AssumptionError",
     "AssumptionReport",
     "AugmentedModel",
+    "Certificate",
     "DescriptorTSModel",
     "DimensionError",
     "FuzzyObserver",
@@ -49,9 +51,12 @@ __all__ = [
     "SynthesisResult",
     "augment",
     "augmented_model",
+    "certified_decay",
     "check_assumptions",
     "decompose",
+    "largest_certified_region",
     "lmi_blocks",
+    "load_mean_value_vertices",
     "load_model",
     "save_model_npz",
     "synthesize",
