@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
+from observer.certify import Certificate, certified_decay
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.baselines import EstimatorTrace, run_baselines
@@ -39,6 +40,7 @@ from testbed.metrics import estimators_metrics, evaluate
 from testbed.perturb import plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
+from testbed.robot_certificates import mean_value_vertices, method_data, region_check
 from testbed.robot_model import (
     STATE_NAMES,
     STATE_UNITS,
@@ -53,6 +55,7 @@ from testbed.robot_model import (
 from testbed.scenario import REPO_ROOT, Scenario
 from testbed.signals import FaultSchedule, InputSignal, SensorSampler
 from testbed.summary import (
+    CertificateSummary,
     EstimatorSummary,
     FaultEvent,
     ModelSummary,
@@ -70,6 +73,7 @@ __all__ = [
     "RunResult",
     "build",
     "build_model",
+    "certify_design",
     "design_observer",
     "estimate",
     "paper_theorem_check",
@@ -195,6 +199,10 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     ell = None
     if method == "lipschitz":
         ell = premise_mismatch_lipschitz(aug, obs.link_angle_bound_rad)
+    try:
+        extra = method_data(aug, method, obs.region_rad)  # meanvalue: the DMVT vertices
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
     return synthesize(
         aug,
         method=method,
@@ -202,7 +210,27 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         margin=obs.margin,
         relaxation=obs.relaxation,
         lipschitz_constant=ell,
+        **extra,
     )
+
+
+def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
+                   ) -> Certificate | None:
+    """The best decay the gains are proven to have on ``observer.region_rad`` with the
+    premise from the estimate (mean-value certificate, :mod:`testbed.robot_certificates`).
+
+    None when the model is not of the structure the certificate needs (e.g. ZOH rules, which
+    are not affine in ``sin thl``) or there are no gains. It depends on the gains only, so
+    a sweep computes it once per synthesis, like the gains.
+    """
+    if not synthesis.feasible:
+        return None
+    try:
+        vertices = mean_value_vertices(aug, scenario.observer.region_rad)
+    except BadInputError:
+        return None
+    return certified_decay(aug, synthesis.gains, vertices,
+                           region=scenario.observer.region_rad, margin=scenario.observer.margin)
 
 
 def paper_theorem_check(scenario: Scenario, model: DescriptorTSModel, aug=None
@@ -400,24 +428,41 @@ class Verdict:
     failure: str | None
 
 
+def _uncovered_reason(certificate: CertificateSummary | None) -> str:
+    if certificate is None:
+        return ("bounds.require_certified_region: no mean-value certificate for this model "
+                "(it needs the Euler rules, affine in sin thl)")
+    if not certificate.certified:
+        return (f"bounds.require_certified_region: the gains are not certified on |thl| <= "
+                f"{certificate.region_rad:.3f} rad: {certificate.reason}")
+    return (f"the plant or the estimate left the certified region |thl| <= "
+            f"{certificate.region_rad:.3f} rad at t = {certificate.left_region_at_s:.3f} s")
+
+
 def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, record: RunRecord,
-            warnings: list[str]) -> Verdict:
+            warnings: list[str], certificate: CertificateSummary | None = None) -> Verdict:
     """A run passes when an observer exists, every bound holds, the link stayed in the
     sector ``|thl| <= pi`` (unless the scenario waives it), in the lipschitz certificate's
-    region for that method, and MuJoCo raised no warning."""
+    region for that method, in the mean-value certificate's region when the scenario asks
+    (``bounds.require_certified_region``), and MuJoCo raised no warning."""
     thl_max = float(np.max(np.abs(record.z_true[:, 1])))
     in_sector = sector_ok(record.z_true[:, 1])
     bound = scenario.observer.link_angle_bound_rad
     in_region = synthesis.method != "lipschitz" or thl_max <= bound
+    covered = certificate is not None and certificate.certified and \
+        certificate.left_region_at_s is None
+    need_cover = scenario.bounds.require_certified_region
     passed = (synthesis.feasible and metrics["pass"]
               and (in_sector or not scenario.bounds.require_sector)
-              and in_region and not warnings)
+              and in_region and (covered or not need_cover) and not warnings)
     failure = None
     if not synthesis.feasible:
         failure = f"no observer: synthesis infeasible: {synthesis.reason}"
     elif not in_region:
         failure = (f"the link angle left the lipschitz certificate's region |thl| <= "
                    f"{bound} rad (max {thl_max:.3f} rad)")
+    elif need_cover and not covered:
+        failure = _uncovered_reason(certificate)
     elif not in_sector:
         failure = (f"the link angle left the sector |thl| <= pi (max {thl_max:.3f} rad): "
                    "the T-S model is not valid there")
@@ -429,6 +474,7 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
 
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | tuple | None = None,
                  synthesis: SynthesisResult | None = None,
+                 certificate: Certificate | None = None,
                  paper_theorem: SynthesisResult | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
@@ -442,6 +488,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     synthesis : SynthesisResult, optional
         Gains already designed for this scenario's nominal model and observer settings
         (a sweep designs once per distinct model); default: :func:`design_observer`.
+    certificate : Certificate, optional
+        :func:`certify_design` of ``synthesis``, when the caller already has it.
     paper_theorem : SynthesisResult, optional
         :func:`paper_theorem_check`, reported in the summary when given.
 
@@ -464,7 +512,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     metrics = evaluate(record, scenario.bounds)
-    result = verdict(scenario, synthesis, metrics, record, trace.warnings)
+    if certificate is None:
+        certificate = certify_design(scenario, aug, synthesis)
+    cert = _certificate_summary(scenario, certificate, record)
+    result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
@@ -473,6 +524,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
                        trace.warnings, timing)
     summary.estimators = {name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
                           for name, m in estimators.items()}
+    summary.certificate = cert
+    if synthesis.method != "lipschitz" and cert is not None:
+        summary.certified_region_ok = bool(cert.certified and cert.left_region_at_s is None)
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.meta = {
         "scenario": scenario.name,
@@ -518,9 +572,26 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         samples=scenario.n_samples,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=None,
+        certificate=None,
         timing=timing,
         failure=result.failure,
     )
+
+
+def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
+                         record: RunRecord) -> CertificateSummary | None:
+    """The certificate of the gains, and whether this run stayed where it holds."""
+    if certificate is None:
+        return None
+    region, after = scenario.observer.region_rad, scenario.bounds.transient_s
+    link = record.state_names.index("link_angle")
+    check = region_check(record.t, record.z_true[:, link], record.z_est[:, link],
+                         region_rad=region, after_s=after)
+    return CertificateSummary(kind="meanvalue", region_rad=region,
+                              certified=certificate.certified,
+                              decay=certificate.decay if certificate.certified else None,
+                              reason=certificate.reason, after_s=after,
+                              left_region_at_s=check["left_region_at_s"])
 
 
 def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:

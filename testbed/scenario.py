@@ -240,6 +240,9 @@ class ObserverConfig(_Strict):
 
     method: Method = "decay"
     beta: Annotated[float, Field(gt=0, lt=1)] = 0.9
+    # The region |thl|, |thl_hat| <= region_rad (rad) of the mean-value certificate: where
+    # method "meanvalue" designs its gains, and where every run's gains are certified.
+    region_rad: Annotated[float, Field(gt=0, le=math.pi)] = math.pi / 2
     # The region of the lipschitz certificate: |thl| <= link_angle_bound_rad (rad).
     link_angle_bound_rad: Positive = 0.02
     relaxation: Relaxation = "none"
@@ -260,6 +263,9 @@ class BoundsConfig(_Strict):
     fault_error: dict[str, Positive] = {}
     state_error: dict[StateName, Positive] = {}
     require_sector: bool = True
+    # Fail the run unless its gains carry the mean-value certificate on observer.region_rad
+    # and the plant and the estimate stayed inside that region after transient_s.
+    require_certified_region: bool = False
 
     @field_validator("fault_error")
     @classmethod

@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 from testbed.errors import BadInputError
-from testbed.typed_json import OPTIONAL, JsonSection
+from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
 
 __all__ = [
+    "CertificateSummary",
     "EstimatorEvent",
     "EstimatorSummary",
     "FaultEvent",
@@ -172,6 +173,7 @@ class ObserverSettings(JsonSection):
 
     method: str
     beta: float
+    region_rad: float | None = field(metadata=ABSENT_IS_NONE)
     link_angle_bound_rad: float
     relaxation: str
     margin: float
@@ -213,6 +215,26 @@ class EstimatorSummary(JsonSection):
     convergence: dict[str, Any]
     signals: dict[str, dict[str, float | None]]
     cost_per_sample_us: float | None
+
+
+@dataclass
+class CertificateSummary(JsonSection):
+    """What is proven for this run's gains with the premise NOT measured (method.md s. 9).
+
+    The mean-value (DMVT) certificate: one quadratic Lyapunov function decaying at rate
+    ``decay`` while ``|thl|, |thl_hat| <= region_rad``. ``certified`` is False (with a
+    ``reason``) when no decay < 1 is proven there. ``left_region_at_s``: the first sample
+    after ``after_s`` (the initial transient) where the plant or the estimate was outside
+    the region (None: the whole run is covered by the proof, if ``certified``).
+    """
+
+    kind: str
+    region_rad: float
+    certified: bool
+    decay: float | None
+    reason: str | None
+    after_s: float
+    left_region_at_s: float | None
 
 
 @dataclass
@@ -265,6 +287,7 @@ class RunSummary(JsonSection):
     samples: int
     sample_time_s: float
     estimators: dict[str, EstimatorSummary] | None = field(metadata=OPTIONAL)
+    certificate: CertificateSummary | None = field(metadata=OPTIONAL)
     timing: Timing
     failure: str | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)

@@ -83,11 +83,12 @@ def make_run_summary(record: RunRecord, *, method: str = "decay", beta: float = 
         plant=PlantSummary(mjcf="mjcf/flexible_joint_robot.xml", integrator="RK4",
                            timestep_s=0.001, parameters={"stiffness": 0.18}),
         model=None,
-        observer=ObserverSettings(method=method, beta=beta, link_angle_bound_rad=0.02,
+        observer=ObserverSettings(method=method, beta=beta, region_rad=None, link_angle_bound_rad=0.02,
                                   relaxation="none", margin=1e-4, discretisation="euler",
                                   premise="estimate", initial_estimate=None),
         samples=record.n_samples, sample_time_s=float(record.t[1] - record.t[0]),
         estimators=None,
+        certificate=None,
         timing=Timing(wall_s=3.2, simulate_s=1.1, synthesis_s=0.8),
     )
 
