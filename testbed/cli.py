@@ -130,34 +130,43 @@ def _fmt(x, spec=".3f"):
     return "n/a" if x is None else format(x, spec)
 
 
-def _print_summary(summary: dict, out_dir: Path, stream) -> None:
-    syn = summary["synthesis"]
-    w = stream.write
-    w(f"scenario {summary['scenario']}: {'PASS' if summary['pass'] else 'FAIL'}"
-      f" (expected {summary['expect']})\n")
-    w(f"  synthesis {syn['method']} beta={syn['beta']}: "
-      f"{'feasible' if syn['feasible'] else 'INFEASIBLE'}, achieved decay "
-      f"{_fmt(syn['achieved_decay'], '.4f')}, cond(P) {_fmt(syn['condition_number'], '.3g')}\n")
-    pt = summary["paper_theorem"]
-    w(f"  paper's Theorem (31) at beta=0.5: {'feasible' if pt['feasible'] else 'INFEASIBLE'}"
-      " (testbed synth --method paper says why)\n")
-    for f in summary["faults"]:
-        mark = "ok  " if f["pass"] else "FAIL"
-        w(f"  {mark} {f['name']} {f['event']:5s} at {f['onset_s']:6.2f} s: settle "
-          f"{_fmt(f['settle_time_s'])} s (bound {_fmt(f['settle_bound_s'])} s)\n")
-    for name, s in summary["signals"].items():
-        if s["bound"] is not None or not s["pass"]:
-            mark = "ok  " if s["pass"] else "FAIL"
+def _print_summary(summary, out_dir: Path, stream) -> None:
+    """The run's verdict, synthesis, every fault event and bounded signal, then timing.
+
+    ``summary`` is a :class:`~testbed.summary.RunSummary` (or its ``summary.json`` dict).
+    """
+    from testbed.summary import RunSummary
+
+    if not isinstance(summary, RunSummary):
+        summary = RunSummary.from_dict(summary, source="run summary")
+    syn, w = summary.synthesis, stream.write
+    w(f"scenario {summary.scenario}: {'PASS' if summary.passed else 'FAIL'}"
+      f" (expected {summary.expect})\n")
+    w(f"  synthesis {syn.method} beta={syn.beta}: "
+      f"{'feasible' if syn.feasible else 'INFEASIBLE'}, achieved decay "
+      f"{_fmt(syn.achieved_decay, '.4f')}, cond(P) {_fmt(syn.condition_number, '.3g')}\n")
+    pt = summary.paper_theorem
+    if pt is not None:
+        w(f"  paper's Theorem (31) at beta={pt.beta:g}: "
+          f"{'feasible' if pt.feasible else 'INFEASIBLE'}"
+          " (testbed synth --method paper says why)\n")
+    for f in summary.faults:
+        mark = "ok  " if f.passed else "FAIL"
+        w(f"  {mark} {f.name} {f.event:5s} at {f.time_s:6.2f} s: settle "
+          f"{_fmt(f.settle_time_s)} s (bound {_fmt(f.settle_bound_s)} s)\n")
+    for name, s in summary.signals.items():
+        if s.bound is not None or not s.passed:
+            mark = "ok  " if s.passed else "FAIL"
             w(f"  {mark} {name}: max error after settling "
-              f"{_fmt(s['max_abs_error_after_settling'], '.3g')} (bound {s['bound']:.3g})\n")
-    if not summary["sector_ok"]:
+              f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
+    if not summary.sector_ok:
         w(f"  FAIL the link angle left the sector |thl| <= pi "
-          f"(max {summary['max_abs_link_angle']:.3f} rad)\n")
-    if "failure" in summary:
-        w(f"  {summary['failure']}\n")
-    t = summary["timing"]
-    w(f"  wall {t['wall_s']:.2f} s (synthesis {t['synthesis_s']:.2f} s, "
-      f"simulation {t['simulate_s']:.2f} s) -> {out_dir}\n")
+          f"(max {summary.max_abs_link_angle:.3f} rad)\n")
+    if summary.failure is not None:
+        w(f"  {summary.failure}\n")
+    t = summary.timing
+    w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "
+      f"simulation {t.simulate_s:.2f} s) -> {out_dir}\n")
 
 
 def _cmd_run(args) -> int:
@@ -248,15 +257,10 @@ def _cmd_report(args) -> int:
         if not runs:
             raise BadInput("report: no run directories given and none found in runs/ "
                            "(run `testbed run` first)")
-    for r in runs:
-        if not r.is_dir():
-            raise BadInput(f"report: {r}: no such run directory")
-    for r in runs:
-        for name in RUN_FILES:
-            if not (r / name).is_file():
-                raise BadInput(f"report: {r}: not a run directory (no {name})")
     out = args.out if args.out is not None else (Path("runs") / "report")
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out: {out} exists and is not a directory")
+    # write_report reads and checks every run before it creates `out` or writes anything.
     path = write_report(runs, out)
     print(path)
     return EXIT_OK

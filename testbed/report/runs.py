@@ -72,10 +72,10 @@ def load_run(directory: Path) -> tuple[RunSummary, RunRecord]:
     """
     directory = Path(directory)
     if not directory.is_dir():
-        raise BadInputError(f"run directory {directory} does not exist")
+        raise BadInputError(f"{directory}: no such run directory")
     for name in RUN_FILES:
         if not (directory / name).is_file():
-            raise BadInputError(f"run directory {directory} lacks {name}")
+            raise BadInputError(f"{directory}: not a run directory (no {name})")
     summary = load_summary(directory / "summary.json")
     return summary, RunRecord.load_npz(directory / "record.npz")
 
