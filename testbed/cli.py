@@ -145,24 +145,28 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
     w(f"  synthesis {syn.method} beta={syn.beta}: "
       f"{'feasible' if syn.feasible else 'INFEASIBLE'}, achieved decay "
       f"{_fmt(syn.achieved_decay, '.4f')}, cond(P) {_fmt(syn.condition_number, '.3g')}\n")
+    bounded = {n: s for n, s in summary.signals.items() if s.bound is not None or not s.passed}
+    if not syn.feasible:  # the reason first, not after a page of n/a and nan lines
+        w(f"  {summary.failure or 'no observer: synthesis infeasible: ' + str(syn.reason)}\n")
+        w(f"  FAIL {len(summary.faults)} fault event(s) and {len(bounded)} bounded signal(s)"
+          " not evaluated: no observer\n")
     pt = summary.paper_theorem
     if pt is not None:
         w(f"  paper's Theorem (31) at beta={pt.beta:g}: "
           f"{'feasible' if pt.feasible else 'INFEASIBLE'}"
           " (testbed synth --method paper says why)\n")
-    for f in summary.faults:
-        mark = "ok  " if f.passed else "FAIL"
+    for f in summary.faults if syn.feasible else ():
+        mark = "ok  " if f.passed else "FAIL"  # f.event: the fault's onset or its end
         w(f"  {mark} {f.name} {f.event:5s} at {f.time_s:6.2f} s: settle "
           f"{_fmt(f.settle_time_s)} s (bound {_fmt(f.settle_bound_s)} s)\n")
-    for name, s in summary.signals.items():
-        if s.bound is not None or not s.passed:
-            mark = "ok  " if s.passed else "FAIL"
-            w(f"  {mark} {name}: max error after settling "
-              f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
+    for name, s in bounded.items() if syn.feasible else ():
+        mark = "ok  " if s.passed else "FAIL"
+        w(f"  {mark} {name}: max error after settling "
+          f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
     if not summary.sector_ok:
         w(f"  FAIL the link angle left the sector |thl| <= pi "
           f"(max {summary.max_abs_link_angle:.3f} rad)\n")
-    if summary.failure is not None:
+    if summary.failure is not None and syn.feasible:
         w(f"  {summary.failure}\n")
     t = summary.timing
     w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "

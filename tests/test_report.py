@@ -86,7 +86,7 @@ def test_claims_table(runs):
     assert "not reproduced" in theorem[4]
     # (2) one row per run / method.
     assert len(by_claim["2"]) == 2
-    assert "decay" in by_claim["2"][0][2] and "0.24 s" in by_claim["2"][0][3]
+    assert "decay" in by_claim["2"][0][2] and "over 4 fault event(s): 0.24 s" in by_claim["2"][0][3]
     assert by_claim["2"][0][4] == "consistent"
     assert "never settled" in by_claim["2"][1][3]
     # (3) one row per run, with the record's weight mismatch.
@@ -100,11 +100,11 @@ def test_claims_table(runs):
 
 def test_tables_and_missing_values(runs):
     text = runs["report"].read_text()
-    assert "### Fault onsets and settling" in text and "### Signal metrics" in text
-    assert "| fa | " in text and "`motor_angle`" in text
+    assert "### Fault events and settling" in text and "### Signal metrics" in text
+    assert "| fa | onset | " in text and "| fa | end | " in text and "`motor_angle`" in text
     l2 = text.split("## Run `paper_l2`", 1)[1]
     assert "| condition number of P | n/a |" in l2
-    assert "| n/a |" in l2.split("### Fault onsets and settling", 1)[1]
+    assert "| n/a |" in l2.split("### Fault events and settling", 1)[1]
 
 
 def test_out_dir_created_and_labels_unique(tmp_path):
@@ -143,3 +143,26 @@ def test_unknown_channel_is_not_guessed_from_the_name(tmp_path):
     text = write_report([run]).read_text()
     assert "Fig. 1 analogue: fault fa and its estimate" in text
     assert "actuator" not in text.split("## Run", 1)[1].split("### Figures", 1)[1]
+
+
+def test_zoom_uses_the_metrics_band_and_names_the_event(tmp_path, monkeypatch):
+    """The band drawn is the summary's ``band`` (as the metrics used), not 5 % of the step."""
+    from testbed.report import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append((path.name, fig)))
+    record = with_channels(slim(make_record(120)))
+    summary = make_run_summary(record)
+    summary = replace_event(summary, 1, band=0.0123)  # the end of the fa window
+    run = write_typed_run_dir(tmp_path / "run", record, summary)
+    text = write_report([run]).read_text()
+    assert "Zoom 1: fa onset at" in text
+    assert "Zoom 2: fa end at" in text and "against its settling band (±0.0123 V)" in text
+    fig = dict(drawn)["run_zoom02_fa.png"]
+    top, bottom = fig.axes[:2]
+    assert "settling band ±0.0123 V" in top.get_legend_handles_labels()[1]
+    assert "end" in bottom.get_legend_handles_labels()[1]  # the marker says end, not onset
+    (band,) = bottom.patches
+    ys = band.get_path().transformed(band.get_patch_transform()).vertices[:, 1]
+    np.testing.assert_allclose([ys.min(), ys.max()], [-0.0123, 0.0123], rtol=1e-12)
+    assert "run: fa end at t =" in fig.get_suptitle()

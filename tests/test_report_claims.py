@@ -82,7 +82,7 @@ def test_settling_verdict_by_worst_time(summary, settle_s, bound_s, verdict):
     s = replace_event(s, 2, settle_time_s=settle_s)
     row = settling_claim(_evidence(s))
     assert row.verdict == verdict
-    assert f"over {len(s.faults)} onset(s): {settle_s:.3g} s" in row.measured
+    assert f"over {len(s.faults)} fault event(s): {settle_s:.3g} s" in row.measured
 
 
 def test_settling_never_settled_and_no_observer(summary):

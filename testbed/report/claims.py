@@ -40,7 +40,8 @@ ABOUT_FACTOR = 1.5
 """A measured settle time within this factor of :data:`CLAIMED_SETTLE_S` counts as "about"."""
 
 SETTLE_BAND = 0.05
-"""The paper's settling band, as a fraction of the fault step magnitude (5 %)."""
+"""The paper's settling band, as a fraction of the fault step magnitude (5 %); the runs
+measure against their own band (``FaultEvent.band``, from the scenario's bounds)."""
 
 
 @dataclass(frozen=True)
@@ -139,10 +140,10 @@ def settling_claim(run: RunEvidence) -> ClaimRow:
     n = len(times) + unsettled
     bound = max(bounds) if bounds else None
     if n == 0:
-        measured, outcome = "no fault onsets measured", "n/a"
+        measured, outcome = "no fault events measured", "n/a"
     else:
         worst = max(times) if times else None
-        measured = (f"max settle time over {n} onset(s): {fmt(worst, unit='s')}"
+        measured = (f"max settle time over {n} fault event(s): {fmt(worst, unit='s')}"
                     + (f", {unsettled} never settled" if unsettled else "")
                     + f" (testbed bound {fmt(bound, unit='s')})")
         outcome = _settling_verdict(run.summary.synthesis, worst, unsettled, bound)

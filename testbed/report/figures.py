@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from testbed.record import FaultWindow
-from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND
+from testbed.report.claims import CLAIMED_SETTLE_S
 from testbed.report.runs import ReportRun
 from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
 from testbed.summary import FaultEvent
@@ -138,22 +138,11 @@ def _zoom_span(event: FaultEvent) -> float:
     return span
 
 
-def _zoom_band(event: FaultEvent, t: np.ndarray, f_true: np.ndarray) -> float:
-    """Half-width of the band drawn around the injected fault."""
-    magnitude = event.magnitude
-    if missing(magnitude) or magnitude == 0:
-        onset = event.time_s
-        before = f_true[max(np.searchsorted(t, onset) - 1, 0)]
-        after = f_true[min(np.searchsorted(t, onset + 1e-9), len(t) - 1)]
-        magnitude = after - before
-    return SETTLE_BAND * abs(float(magnitude))
-
-
 def _zoom_markers(axes, event: FaultEvent) -> None:
     """The event, the bound and the settling instant as vertical lines on both axes."""
     onset, bound, settle = event.time_s, event.settle_bound_s, event.settle_time_s
     for ax in axes:
-        ax.axvline(onset, color="gray", lw=1.0, ls=":", label="onset")
+        ax.axvline(onset, color="gray", lw=1.0, ls=":", label=event.event)
         if not missing(bound):
             ax.axvline(
                 onset + bound, color="tab:red", lw=1.0, ls="-.", label=f"bound {bound:.3g} s"
@@ -166,7 +155,12 @@ def _zoom_markers(axes, event: FaultEvent) -> None:
 
 
 def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
-    """Settling of one fault event against its band; False if it cannot be drawn."""
+    """Settling after one fault event (an onset or an end) in the band the metrics used.
+
+    The band is the event's own (``FaultEvent.band``: ``max(band_rel |step|, band_abs)``
+    from the scenario's bounds, :mod:`testbed.metrics`); none is drawn when it is 0.
+    Returns False if the event cannot be drawn.
+    """
     rec, name, onset = run.record, event.name, event.time_s
     if name not in rec.fault_names or missing(onset):
         return False
@@ -177,9 +171,9 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     if sel.sum() < 2:
         return False
     ts, ft, fe = t[sel], rec.f_true[sel, j], rec.f_est[sel, j]
-    band = _zoom_band(event, t, rec.f_true[:, j])
+    band = event.band if not missing(event.band) else 0.0
     unit = unit_text(rec.fault_units, j)
-    band_label = f"±{SETTLE_BAND:.0%} of the step ({band:.3g} {unit})".replace(" )", ")")
+    band_label = f"settling band ±{band:.3g} {unit}".rstrip()
 
     fig, axes = _new_figure(
         (8.0, 5.4),
@@ -201,7 +195,7 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     settle = event.settle_time_s
     settled = f"settled in {settle:.3g} s" if not missing(settle) else "never settled"
     fig.suptitle(
-        f"{run.label}: {name} change at t = {onset:.4g} s, {settled} "
+        f"{run.label}: {name} {event.event} at t = {onset:.4g} s, {settled} "
         f"(bound {fmt(event.settle_bound_s, unit='s')}, {verdict(event.passed)})",
         fontsize=11,
         y=0.985,
@@ -263,13 +257,14 @@ def _state_figures(run: ReportRun, out_dir: Path, first_number: int) -> list[tup
 
 
 def _zoom_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
-    """One zoom per fault event of the summary that falls inside the record."""
+    """One zoom per fault event of the summary (onset or end) that falls inside the record."""
     figures = []
     for k, event in enumerate(run.summary.faults):
         file = f"{run.label}_zoom{k + 1:02d}_{slug(event.name)}.png"
         if _zoom_figure(out_dir / file, run, event):
-            caption = (f"Zoom {k + 1}: {event.name} change at {fmt(event.time_s)} s "
-                       f"against the {SETTLE_BAND:.0%} band")
+            unit = unit_text(run.record.fault_units, run.record.fault_names.index(event.name))
+            caption = (f"Zoom {k + 1}: {event.name} {event.event} at {fmt(event.time_s)} s "
+                       f"against its settling band (±{fmt(event.band, unit=unit)})")
             figures.append((caption, file))
     return figures
 

@@ -18,7 +18,7 @@ from testbed.report.claims import (
     max_weight_mismatch,
 )
 from testbed.report.runs import ReportRun
-from testbed.report.text import cell, fmt, method_text, table, verdict
+from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
 from testbed.summary import RunSummary, SynthesisSummary
 
 __all__ = ["report_markdown", "run_section"]
@@ -69,14 +69,17 @@ def _synthesis_lines(s: RunSummary) -> list[str]:
     return lines + table(["quantity", "value"], _synthesis_rows(s.paper_theorem))
 
 
-def _fault_lines(s: RunSummary) -> list[str]:
-    lines = ["### Fault onsets and settling", ""]
-    rows = [[fmt(f.name), fmt(f.time_s, ".4g", unit="s"), fmt(f.magnitude),
-             fmt(f.settle_time_s, unit="s"), fmt(f.settle_bound_s, unit="s"), verdict(f.passed)]
+def _fault_lines(s: RunSummary, units: dict[str, str]) -> list[str]:
+    """One row per fault event: an onset or an end, its band and its settling."""
+    lines = ["### Fault events and settling", ""]
+    rows = [[fmt(f.name), f.event, fmt(f.time_s, ".4g", unit="s"),
+             fmt(f.magnitude, unit=units.get(f.name, "")),
+             fmt(f.band, unit=units.get(f.name, "")), fmt(f.settle_time_s, unit="s"),
+             fmt(f.settle_bound_s, unit="s"), verdict(f.passed)]
             for f in s.faults]
     if not rows:
-        return lines + ["No fault onsets in this run.", ""]
-    header = ["fault", "onset", "magnitude", "settle time (5 % band)", "bound", "result"]
+        return lines + ["No fault events in this run.", ""]
+    header = ["fault", "event", "time", "magnitude", "band", "settle time", "bound", "result"]
     return lines + table(header, rows)
 
 
@@ -97,7 +100,9 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
         rel = os.path.relpath(run.recording, out_dir)
         lines += [f"Rerun recording: [`{rel}`]({rel}) (open with `rerun {rel}`).", ""]
     lines += _synthesis_lines(run.summary)
-    lines += _fault_lines(run.summary)
+    rec = run.record
+    units = {name: unit_text(rec.fault_units, j) for j, name in enumerate(rec.fault_names)}
+    lines += _fault_lines(run.summary, units)
     lines += _signal_lines(run.summary)
     lines += ["### Figures", ""]
     for caption, file in run.figures:
@@ -120,8 +125,10 @@ def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path
         "",
         "## Claims of the paper and what this project measured",
         "",
-        f"Claim 2 counts as consistent when the slowest settling (to within "
-        f"{SETTLE_BAND:.0%} of the step) is at most {ABOUT_FACTOR:g} x {CLAIMED_SETTLE_S:g} s. "
+        f"Claim 2 counts as consistent when the slowest settling after a fault event (an "
+        f"onset or an end) is at most {ABOUT_FACTOR:g} x {CLAIMED_SETTLE_S:g} s; settled means "
+        "within the event's band, `max(band_rel x |step|, band_abs)` from the scenario's "
+        f"bounds (the paper's {SETTLE_BAND:.0%} of the step is `band_rel = {SETTLE_BAND:g}`). "
         "Claim 3 concerns the observer weighting its rules with μ(estimate) because the "
         "premise (the link angle) is not measured; the mismatch column is the largest "
         "|μ_i(true state) - μ_i(estimate)| over the run.",
