@@ -26,6 +26,9 @@ ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu
                "mu_est", "qpos")
 """The arrays of a ``record.npz``, besides its ``labels``."""
 
+_NAME_LABELS = ("state_names", "state_units", "fault_names", "fault_units", "output_names",
+                "input_names")
+
 LEGACY_FAULT_CHANNELS: dict[str, FaultChannel] = {"fa": "actuator", "fs": "sensor"}
 """The channel of each fault name in records written before windows stored their channel
 (the runner has always named the actuator fault ``fa`` and the sensor fault ``fs``)."""
@@ -130,12 +133,7 @@ class RunRecord:
     def save_npz(self, path) -> None:
         """Write the arrays and labels to ``path`` (``.npz``), for the report and tests."""
         labels = _Labels(
-            state_names=list(self.state_names),
-            state_units=list(self.state_units),
-            fault_names=list(self.fault_names),
-            fault_units=list(self.fault_units),
-            output_names=list(self.output_names),
-            input_names=list(self.input_names),
+            **{name: list(getattr(self, name)) for name in _NAME_LABELS},
             windows=[_WindowLabel(**w.__dict__) for w in self.windows],
             meta=self.meta,
             fault_channels=list(self.fault_channels) or None,
@@ -168,12 +166,7 @@ class RunRecord:
                 channels = tuple(LEGACY_FAULT_CHANNELS[name] for name in labels.fault_names)
         record = cls(
             **arrays,
-            state_names=tuple(labels.state_names),
-            state_units=tuple(labels.state_units),
-            fault_names=tuple(labels.fault_names),
-            fault_units=tuple(labels.fault_units),
-            output_names=tuple(labels.output_names),
-            input_names=tuple(labels.input_names),
+            **{name: tuple(getattr(labels, name)) for name in _NAME_LABELS},
             windows=windows,
             meta=labels.meta,
             fault_channels=channels,

@@ -52,8 +52,8 @@ def test_baseline_summaries_round_trip_exactly(path):
     summary = load_summary(path)
     out = summary.to_dict()
     assert out == data
-    # Same keys in the same order at every level: the JSON text is the same.
-    assert json.dumps(out, indent=2) == json.dumps(data, indent=2)
+    # Same keys in the same order at every level: the file's text is the same.
+    assert summary.to_json() == path.read_text()
 
 
 def test_fresh_run_round_trips(fresh_summary):

@@ -6,6 +6,7 @@ state); matplotlib is imported only when a figure is drawn.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -209,50 +210,47 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     return True
 
 
-def _fault_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
-    """Figs. 1-2 analogues: each fault against its estimate."""
-    rec, figures = run.record, []
+@dataclass(frozen=True)
+class _Series:
+    """One true signal and its estimate, for one of the Figs. 1-8 analogues."""
+
+    name: str
+    caption: str
+    true: np.ndarray
+    estimate: np.ndarray
+    ylabel: str
+    true_label: str
+    only: str | None  # shade only this fault's windows (None: all)
+
+
+def _paper_series(run: ReportRun) -> list[_Series]:
+    """Figs. 1-2 (faults, actuator then sensor) and 3-8 (states), in the paper's order."""
+    rec, series = run.record, []
     for j, name in enumerate(rec.fault_names):
         unit = unit_text(rec.fault_units, j)
-        file = f"{run.label}_fig{j + 1}_{slug(name)}.png"
-        caption = (f"Fig. {j + 1} analogue: {fault_kind(rec.fault_channel(name))} {name} "
-                   "and its estimate")
-        _signal_figure(
-            out_dir / file,
-            np.asarray(rec.t, dtype=float),
-            rec.f_true[:, j],
-            rec.f_est[:, j],
-            title=f"{caption} ({run.tag})",
-            ylabel=f"{name} [{unit}]" if unit else name,
-            true_label=f"injected {name}",
-            windows=rec.windows,
-            fault_names=rec.fault_names,
-            only=name,
-        )
-        figures.append((caption, file))
-    return figures
-
-
-def _state_figures(run: ReportRun, out_dir: Path, first_number: int) -> list[tuple[str, str]]:
-    """Figs. 3-8 analogues: each descriptor state against its estimate."""
-    rec, figures = run.record, []
+        series.append(_Series(
+            name, f"Fig. {j + 1} analogue: {fault_kind(rec.fault_channel(name))} {name} and "
+            "its estimate", rec.f_true[:, j], rec.f_est[:, j],
+            f"{name} [{unit}]" if unit else name, f"injected {name}", name))
     for i, name in enumerate(rec.state_names):
-        number = first_number + i
-        unit = unit_text(rec.state_units, i)
-        file = f"{run.label}_fig{number}_{slug(name)}.png"
-        caption = f"Fig. {number} analogue: {pretty(name)} and its estimate"
-        _signal_figure(
-            out_dir / file,
-            np.asarray(rec.t, dtype=float),
-            rec.z_true[:, i],
-            rec.z_est[:, i],
-            title=f"{caption} ({run.tag})",
-            ylabel=f"{pretty(name)} [{unit}]" if unit else pretty(name),
-            true_label=f"{pretty(name)} (MuJoCo)",
-            windows=rec.windows,
-            fault_names=rec.fault_names,
-        )
-        figures.append((caption, file))
+        unit, number = unit_text(rec.state_units, i), len(series) + 1
+        series.append(_Series(
+            name, f"Fig. {number} analogue: {pretty(name)} and its estimate", rec.z_true[:, i],
+            rec.z_est[:, i], f"{pretty(name)} [{unit}]" if unit else pretty(name),
+            f"{pretty(name)} (MuJoCo)", None))
+    return series
+
+
+def _paper_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """Draw the Figs. 1-8 analogues of one run."""
+    rec, figures = run.record, []
+    t = np.asarray(rec.t, dtype=float)
+    for number, s in enumerate(_paper_series(run), start=1):
+        file = f"{run.label}_fig{number}_{slug(s.name)}.png"
+        _signal_figure(out_dir / file, t, s.true, s.estimate, title=f"{s.caption} ({run.tag})",
+                       ylabel=s.ylabel, true_label=s.true_label, windows=rec.windows,
+                       fault_names=rec.fault_names, only=s.only)
+        figures.append((s.caption, file))
     return figures
 
 
@@ -271,9 +269,7 @@ def _zoom_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
 
 def run_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
     """Draw every figure of one run into ``out_dir``; ``(caption, file name)`` of each."""
-    figures = _fault_figures(run, out_dir)
-    figures += _state_figures(run, out_dir, first_number=len(figures) + 1)
-    return figures + _zoom_figures(run, out_dir)
+    return _paper_figures(run, out_dir) + _zoom_figures(run, out_dir)
 
 
 def _clip_to_fault_scale(top, bottom, f_true: np.ndarray, estimates: list[np.ndarray],
