@@ -206,6 +206,17 @@ def test_out_is_a_file(tmp_path, capsys, two_runs):
     assert out.read_text() == "mine"
 
 
+def test_out_that_cannot_be_created(tmp_path, capsys, two_runs):
+    good, _ = two_runs
+    blocker = tmp_path / "file"
+    blocker.write_text("mine")
+    out = blocker / "report"  # a folder inside a file
+    assert main(["report", str(good), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(out) in err[0] and "cannot create" in err[0]
+    assert blocker.read_text() == "mine"
+
+
 def test_valid_runs_still_make_a_report(tmp_path, capsys, two_runs):
     good, bad = two_runs
     out = tmp_path / "report"

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from testbed.errors import BadInputError
 from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND, claim_rows
 from testbed.report.markdown import report_markdown
 from testbed.report.runs import load_runs
@@ -64,7 +65,11 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
 
     runs = load_runs([Path(d) for d in run_dirs])
     out = Path(out_dir) if out_dir is not None else runs[0].directory
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInputError(f"{out}: cannot create the report folder: "
+                            f"{exc.strerror or exc}") from None
     for run in runs:
         run.figures = run_figures(run, out)
     main_figure(runs, out / "main.png")

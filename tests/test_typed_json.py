@@ -1,0 +1,157 @@
+"""testbed.typed_json: the codec under the summary and the record labels.
+
+A made-up section with every supported kind of field checks the rules the summary relies
+on (order, optional keys, renamed keys, numbers); a property test feeds arbitrary JSON to
+``RunSummary.from_dict`` and checks that only a summary or a BadInputError comes out.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pytest
+from conftest_helpers import make_record
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from summary_factory import make_run_summary
+
+from testbed.errors import BadInputError
+from testbed.summary import RunSummary
+from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection, decode, encode
+
+
+@dataclass
+class Inner(JsonSection):
+    level: Literal["low", "high"]
+    values: tuple[float, ...]
+
+
+@dataclass
+class Section(JsonSection):
+    name: str
+    count: int
+    ratio: float
+    ok: bool = field(metadata={"key": "pass"})
+    inner: Inner
+    by_name: dict[str, Inner]
+    either: int | str
+    maybe: float | None
+    added_later: str | None = field(default=None, metadata=ABSENT_IS_NONE)
+    extra: Inner | None = field(default=None, metadata=OPTIONAL)
+
+
+def _example() -> dict:
+    return {"name": "a", "count": 2, "ratio": 0.5, "pass": True,
+            "inner": {"level": "low", "values": [1.0, 2.5]},
+            "by_name": {"x": {"level": "high", "values": []}},
+            "either": "two", "maybe": None, "added_later": None}
+
+
+def test_round_trip_keeps_order_and_renamed_keys():
+    data = _example()
+    section = Section.from_dict(data)
+    assert section.ok is True and section.inner.values == (1.0, 2.5)
+    assert list(section.to_dict()) == list(data) and section.to_dict() == data
+
+
+def test_optional_left_out_absent_is_none_always_written():
+    data = _example()
+    del data["added_later"]  # a file written before the field existed
+    section = Section.from_dict(data)
+    assert section.added_later is None and section.extra is None
+    out = section.to_dict()
+    assert out["added_later"] is None and "extra" not in out
+    section.extra = Inner("high", (3.0,))
+    assert section.to_dict()["extra"] == {"level": "high", "values": [3.0]}
+
+
+def test_union_of_two_types_and_integers_as_numbers():
+    data = _example()
+    data.update(either=3, ratio=1)
+    section = Section.from_dict(data)
+    assert section.either == 3 and section.ratio == 1.0 and isinstance(section.ratio, float)
+    data["either"] = 1.5
+    with pytest.raises(BadInputError, match="either: expected an integer or a string, got a"):
+        Section.from_dict(data, source="f.json")
+
+
+def test_encode_turns_numpy_into_python():
+    out = encode({"a": np.float64(0.25), "b": np.bool_(True), "c": np.arange(3),
+                  "d": (np.int64(4),)})
+    assert out == {"a": 0.25, "b": True, "c": [0, 1, 2], "d": [4]}
+    assert type(out["b"]) is bool and json.dumps(out)
+
+
+def test_decode_error_names_source_and_nested_field():
+    data = _example()
+    data["by_name"]["x"]["values"] = [1.0, "2"]
+    with pytest.raises(BadInputError) as info:
+        decode(Section, data, source=Path("dir/f.json"))
+    assert str(info.value) == "dir/f.json: by_name.x.values[1]: expected a number, got a string"
+
+
+# ---------------------------------------------------------------------- property test
+
+_json = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True)
+    | st.text(max_size=5),
+    lambda children: st.lists(children, max_size=3)
+    | st.dictionaries(st.text(max_size=8), children, max_size=3),
+    max_leaves=12,
+)
+
+
+@pytest.fixture(scope="module")
+def valid() -> dict:
+    return make_run_summary(make_record(40)).to_dict()
+
+
+def _paths(data, prefix=()):
+    """Every (path) to a value inside ``data``."""
+    yield prefix
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            yield from _paths(v, (*prefix, i))
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_json_gives_a_summary_or_one_bad_input(valid, data):
+    """Replace any one value of a valid summary by arbitrary JSON: never another exception."""
+    paths = list(_paths(valid))[1:]
+    path = data.draw(st.sampled_from(paths))
+    value = data.draw(_json)
+    broken = copy.deepcopy(valid)
+    target = broken
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    try:
+        summary = RunSummary.from_dict(broken, source="s.json")
+    except BadInputError as exc:
+        message = str(exc)
+        assert message.startswith("s.json: ") and "\n" not in message
+    else:
+        assert summary.to_dict() == broken or _has_nan(value)  # NaN != NaN
+
+
+@settings(max_examples=200, deadline=None)
+@given(value=_json)
+def test_any_json_document(value):
+    try:
+        RunSummary.from_dict(value, source="s.json")
+    except BadInputError as exc:
+        assert str(exc).startswith("s.json: ")
+
+
+def _has_nan(value) -> bool:
+    return isinstance(value, float) and value != value
