@@ -6,13 +6,14 @@ state); matplotlib is imported only when a figure is drawn.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from testbed.record import FaultWindow
-from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND
+from testbed.report.claims import CLAIMED_SETTLE_S
 from testbed.report.runs import ReportRun
 from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
 from testbed.summary import FaultEvent
@@ -138,22 +139,11 @@ def _zoom_span(event: FaultEvent) -> float:
     return span
 
 
-def _zoom_band(event: FaultEvent, t: np.ndarray, f_true: np.ndarray) -> float:
-    """Half-width of the band drawn around the injected fault."""
-    magnitude = event.magnitude
-    if missing(magnitude) or magnitude == 0:
-        onset = event.time_s
-        before = f_true[max(np.searchsorted(t, onset) - 1, 0)]
-        after = f_true[min(np.searchsorted(t, onset + 1e-9), len(t) - 1)]
-        magnitude = after - before
-    return SETTLE_BAND * abs(float(magnitude))
-
-
 def _zoom_markers(axes, event: FaultEvent) -> None:
     """The event, the bound and the settling instant as vertical lines on both axes."""
     onset, bound, settle = event.time_s, event.settle_bound_s, event.settle_time_s
     for ax in axes:
-        ax.axvline(onset, color="gray", lw=1.0, ls=":", label="onset")
+        ax.axvline(onset, color="gray", lw=1.0, ls=":", label=event.event)
         if not missing(bound):
             ax.axvline(
                 onset + bound, color="tab:red", lw=1.0, ls="-.", label=f"bound {bound:.3g} s"
@@ -166,7 +156,12 @@ def _zoom_markers(axes, event: FaultEvent) -> None:
 
 
 def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
-    """Settling of one fault event against its band; False if it cannot be drawn."""
+    """Settling after one fault event (an onset or an end) in the band the metrics used.
+
+    The band is the event's own (``FaultEvent.band``: ``max(band_rel |step|, band_abs)``
+    from the scenario's bounds, :mod:`testbed.metrics`); none is drawn when it is 0.
+    Returns False if the event cannot be drawn.
+    """
     rec, name, onset = run.record, event.name, event.time_s
     if name not in rec.fault_names or missing(onset):
         return False
@@ -177,9 +172,9 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     if sel.sum() < 2:
         return False
     ts, ft, fe = t[sel], rec.f_true[sel, j], rec.f_est[sel, j]
-    band = _zoom_band(event, t, rec.f_true[:, j])
+    band = event.band if not missing(event.band) else 0.0
     unit = unit_text(rec.fault_units, j)
-    band_label = f"±{SETTLE_BAND:.0%} of the step ({band:.3g} {unit})".replace(" )", ")")
+    band_label = f"settling band ±{band:.3g} {unit}".rstrip()
 
     fig, axes = _new_figure(
         (8.0, 5.4),
@@ -201,7 +196,7 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     settle = event.settle_time_s
     settled = f"settled in {settle:.3g} s" if not missing(settle) else "never settled"
     fig.suptitle(
-        f"{run.label}: {name} change at t = {onset:.4g} s, {settled} "
+        f"{run.label}: {name} {event.event} at t = {onset:.4g} s, {settled} "
         f"(bound {fmt(event.settle_bound_s, unit='s')}, {verdict(event.passed)})",
         fontsize=11,
         y=0.985,
@@ -215,70 +210,66 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     return True
 
 
-def _fault_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
-    """Figs. 1-2 analogues: each fault against its estimate."""
-    rec, figures = run.record, []
+@dataclass(frozen=True)
+class _Series:
+    """One true signal and its estimate, for one of the Figs. 1-8 analogues."""
+
+    name: str
+    caption: str
+    true: np.ndarray
+    estimate: np.ndarray
+    ylabel: str
+    true_label: str
+    only: str | None  # shade only this fault's windows (None: all)
+
+
+def _paper_series(run: ReportRun) -> list[_Series]:
+    """Figs. 1-2 (faults, actuator then sensor) and 3-8 (states), in the paper's order."""
+    rec, series = run.record, []
     for j, name in enumerate(rec.fault_names):
         unit = unit_text(rec.fault_units, j)
-        file = f"{run.label}_fig{j + 1}_{slug(name)}.png"
-        caption = (f"Fig. {j + 1} analogue: {fault_kind(rec.fault_channel(name))} {name} "
-                   "and its estimate")
-        _signal_figure(
-            out_dir / file,
-            np.asarray(rec.t, dtype=float),
-            rec.f_true[:, j],
-            rec.f_est[:, j],
-            title=f"{caption} ({run.tag})",
-            ylabel=f"{name} [{unit}]" if unit else name,
-            true_label=f"injected {name}",
-            windows=rec.windows,
-            fault_names=rec.fault_names,
-            only=name,
-        )
-        figures.append((caption, file))
-    return figures
-
-
-def _state_figures(run: ReportRun, out_dir: Path, first_number: int) -> list[tuple[str, str]]:
-    """Figs. 3-8 analogues: each descriptor state against its estimate."""
-    rec, figures = run.record, []
+        series.append(_Series(
+            name, f"Fig. {j + 1} analogue: {fault_kind(rec.fault_channel(name))} {name} and "
+            "its estimate", rec.f_true[:, j], rec.f_est[:, j],
+            f"{name} [{unit}]" if unit else name, f"injected {name}", name))
     for i, name in enumerate(rec.state_names):
-        number = first_number + i
-        unit = unit_text(rec.state_units, i)
-        file = f"{run.label}_fig{number}_{slug(name)}.png"
-        caption = f"Fig. {number} analogue: {pretty(name)} and its estimate"
-        _signal_figure(
-            out_dir / file,
-            np.asarray(rec.t, dtype=float),
-            rec.z_true[:, i],
-            rec.z_est[:, i],
-            title=f"{caption} ({run.tag})",
-            ylabel=f"{pretty(name)} [{unit}]" if unit else pretty(name),
-            true_label=f"{pretty(name)} (MuJoCo)",
-            windows=rec.windows,
-            fault_names=rec.fault_names,
-        )
-        figures.append((caption, file))
+        unit, number = unit_text(rec.state_units, i), len(series) + 1
+        series.append(_Series(
+            name, f"Fig. {number} analogue: {pretty(name)} and its estimate", rec.z_true[:, i],
+            rec.z_est[:, i], f"{pretty(name)} [{unit}]" if unit else pretty(name),
+            f"{pretty(name)} (MuJoCo)", None))
+    return series
+
+
+def _paper_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """Draw the Figs. 1-8 analogues of one run."""
+    rec, figures = run.record, []
+    t = np.asarray(rec.t, dtype=float)
+    for number, s in enumerate(_paper_series(run), start=1):
+        file = f"{run.label}_fig{number}_{slug(s.name)}.png"
+        _signal_figure(out_dir / file, t, s.true, s.estimate, title=f"{s.caption} ({run.tag})",
+                       ylabel=s.ylabel, true_label=s.true_label, windows=rec.windows,
+                       fault_names=rec.fault_names, only=s.only)
+        figures.append((s.caption, file))
     return figures
 
 
 def _zoom_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
-    """One zoom per fault event of the summary that falls inside the record."""
+    """One zoom per fault event of the summary (onset or end) that falls inside the record."""
     figures = []
     for k, event in enumerate(run.summary.faults):
         file = f"{run.label}_zoom{k + 1:02d}_{slug(event.name)}.png"
         if _zoom_figure(out_dir / file, run, event):
-            caption = (f"Zoom {k + 1}: {event.name} change at {fmt(event.time_s)} s "
-                       f"against the {SETTLE_BAND:.0%} band")
+            unit = unit_text(run.record.fault_units, run.record.fault_names.index(event.name))
+            caption = (f"Zoom {k + 1}: {event.name} {event.event} at {fmt(event.time_s)} s "
+                       f"against its settling band (±{fmt(event.band, unit=unit)})")
             figures.append((caption, file))
     return figures
 
 
 def run_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
     """Draw every figure of one run into ``out_dir``; ``(caption, file name)`` of each."""
-    figures = _fault_figures(run, out_dir)
-    figures += _state_figures(run, out_dir, first_number=len(figures) + 1)
-    return figures + _zoom_figures(run, out_dir)
+    return _paper_figures(run, out_dir) + _zoom_figures(run, out_dir)
 
 
 def _clip_to_fault_scale(top, bottom, f_true: np.ndarray, estimates: list[np.ndarray],
