@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from testbed.errors import BadInputError
-from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
+from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
     "CertificateSummary",
@@ -173,7 +173,7 @@ class ObserverSettings(JsonSection):
 
     method: str
     beta: float
-    region_rad: float | None = field(metadata=ABSENT_IS_NONE)
+    region_rad: float | None = field(metadata=OPTIONAL)
     link_angle_bound_rad: float
     relaxation: str
     margin: float
