@@ -240,9 +240,68 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
           f"(max {summary.max_abs_link_angle:.3f} rad)\n")
     if summary.failure is not None and syn.feasible:
         w(f"  {summary.failure}\n")
+    _print_plant_vs_model(summary, w)
+    _print_certificate(summary, w)
+    _print_estimators(summary, w)
     t = summary.timing
     w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "
       f"simulation {t.simulate_s:.2f} s) -> {out_dir}\n")
+
+
+def _print_plant_vs_model(summary, w) -> None:
+    """Which parameters differ between the plant MuJoCo simulates and the observer's model."""
+    model, plant = summary.model, summary.plant
+    if model is None:
+        return
+    differ = {k: v for k, v in model.mismatch.items() if v is None or abs(v) > 1e-12}
+    effects = {k: v for k, v in (plant.unmodelled or {}).items() if v not in (0.0, None)}
+    delays = {k: v for k, v in (plant.perturb or {}).items() if k.endswith("_samples") and v}
+    if not (differ or effects or delays):
+        w("  plant = model: the observer's model has the plant's parameters\n")
+        return
+    parts = [f"{k} {'+' if v >= 0 else ''}{100 * v:.1f} %" if v is not None
+             else f"{k} {plant.parameters[k]:g} (model 0)" for k, v in differ.items()]
+    parts += [f"{k} {v}" for k, v in {**effects, **delays}.items()]
+    w(f"  plant != model: {', '.join(parts)}\n")
+
+
+def _print_certificate(summary, w) -> None:
+    """What is proven for these gains with the premise from the estimate."""
+    c = summary.certificate
+    if c is None:
+        return
+    if not c.certified:
+        w(f"  certificate: none on |thl|, |thl_hat| <= {c.region_rad:.3f} rad ({c.reason})\n")
+        return
+    where = ("the whole run stayed inside" if c.left_region_at_s is None
+             else f"left at t = {c.left_region_at_s:.3f} s")
+    w(f"  certificate: decay {c.decay:.4f} proven on |thl|, |thl_hat| <= {c.region_rad:.3f} "
+      f"rad (mean value); {where}\n")
+
+
+def _print_estimators(summary, w) -> None:
+    """The T-S observer beside the baselines: settle, steady error, peak transient, cost."""
+    est = summary.estimators or {}
+    if len(est) < 2:
+        return
+    faults = [n for n in summary.signals if n in ("fa", "fs")]
+    # "peak x": the largest error in this fault's estimate after a change of ANOTHER fault
+    # (cross-coupling); its own changes always give at least the step (a prediction).
+    w(f"  {'estimator':9s} {'slowest settle':>14s} "
+      + " ".join(f"{n + ' after settle':>15s} {n + ' peak x':>9s}" for n in faults)
+      + f" {'us/sample':>10s}\n")
+    for name, e in est.items():
+        cells = " ".join(f"{_fmt(e.signals[n]['max_abs_error_after_settling'], '.3g'):>15s} "
+                         f"{_fmt(_cross_peak(e, n), '.3g'):>9s}" for n in faults)
+        w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
+          f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
+
+
+def _cross_peak(estimator, fault: str) -> float | None:
+    """Largest error of ``fault``'s estimate in the transient after another fault's change."""
+    peaks = [ev.peak_error.get(fault) for ev in estimator.events if ev.name != fault]
+    peaks = [p for p in peaks if p is not None]
+    return max(peaks) if peaks else None
 
 
 def _cmd_run(args) -> int:

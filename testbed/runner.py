@@ -84,6 +84,7 @@ __all__ = [
 ]
 
 FAULT_UNITS = {"fa": "V", "fs": "rad"}
+FAULT_CHANNELS = {"fa": "actuator", "fs": "sensor"}
 
 
 @dataclass
@@ -415,6 +416,7 @@ def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, 
         output_names=tuple(scenario.sampling.outputs),
         input_names=("u",),
         windows=trace.faults.windows,
+        fault_channels=tuple(FAULT_CHANNELS[f] for f in fault_names),
     )
 
 
