@@ -1,4 +1,4 @@
-"""Command line: ``testbed run | synth | list | report`` (also ``python -m testbed``).
+"""Command line: ``testbed run | synth | list | report | sweep`` (also ``python -m testbed``).
 
 Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
 LMI is infeasible, 2 bad input (one line on stderr, nothing written).
@@ -64,6 +64,18 @@ def _parser() -> argparse.ArgumentParser:
                      help="ell for --method lipschitz with --model")
 
     sub.add_parser("list", help="the scenarios, one line each")
+
+    swp = sub.add_parser("sweep", help="run every member of a sweep file; exit 0 when each "
+                         "meets its expectation, 1 when not, 2 bad input")
+    swp.add_argument("sweep", type=Path, help="sweep file (see scenarios/sweeps/)")
+    swp.add_argument("--out", type=Path, default=None,
+                     help="output directory, resumed if it exists (default: runs/sweeps/<name>/)")
+    swp.add_argument("--workers", type=int, default=None, help="parallel members (default: CPUs)")
+    swp.add_argument("--executor", choices=["local", "dask", "ray"], default="local")
+    swp.add_argument("--address", default=None,
+                     help="dask scheduler (tcp://...) or ray cluster (auto); default: local")
+    swp.add_argument("--rrd", action="store_true", help="keep each member's Rerun recording")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
 
     rep = sub.add_parser("report", help="write report.md with figures from run directories")
     rep.add_argument("runs", nargs="*", type=Path,
@@ -262,6 +274,22 @@ def _cmd_report(args) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args) -> int:
+    from testbed.sweep import load_sweep
+    from testbed.sweep_run import run_sweep
+
+    sweep = load_sweep(args.sweep)  # every member validated: a bad one is exit 2 here
+    out = args.out if args.out is not None else Path("runs") / "sweeps" / sweep.name
+    outcome = run_sweep(sweep, out, executor=args.executor, workers=args.workers,
+                        address=args.address, keep_rrd=args.rrd, progress=not args.quiet)
+    if not args.quiet:
+        met = sum(r["meets_expectation"] for r in outcome.rows)
+        print(f"sweep {sweep.name}: {len(outcome.rows)} members ({outcome.resumed} resumed), "
+              f"{len(outcome.rows) - outcome.failed} passed, {met} met their expectation "
+              f"-> {out}")
+    return outcome.exit_code
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line (MuJoCo's XML errors span several)."""
     return " ".join(str(exc).split())
@@ -273,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     from testbed.scenario import ScenarioError
 
     args = _parser().parse_args(argv)
-    commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report}
+    commands = {"run": _cmd_run, "synth": _cmd_synth, "list": _cmd_list, "report": _cmd_report,
+                "sweep": _cmd_sweep}
     try:
         return commands[args.command](args)
     except RunFailed as exc:

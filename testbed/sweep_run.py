@@ -1,0 +1,188 @@
+"""Running a sweep: members on an executor, rows on disk as they finish, resumable.
+
+:func:`run_sweep` skips the members whose key already has a row in ``out_dir``'s journal,
+runs the others on the chosen executor (at most twice its capacity submitted at a time, so
+an interruption loses at most the members in flight), appends each row to the journal as
+it arrives, and writes the table (Parquet and CSV, sorted by member: the same table
+whatever the executor and the worker count, wall-clock columns aside), then
+``sweep.md`` and the plots.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from testbed.errors import EXIT_FAIL, EXIT_OK, BadInputError, SweepError
+from testbed.sweep import Member, Sweep
+from testbed.sweep_exec import open_executor
+from testbed.sweep_table import JOURNAL, append_row, member_row, read_journal, write_table
+from testbed.sweep_worker import run_member
+
+__all__ = ["OUTPUT_NAMES", "SweepOutcome", "check_out_dir", "run_sweep"]
+
+#: What a sweep writes into its directory; an existing one may hold only these.
+OUTPUT_NAMES = (JOURNAL, "table.parquet", "table.csv", "sweep.md", "plots", "members")
+TABLE_REFRESH_S = 5.0  # rewrite the table at most this often while members finish
+
+
+@dataclass
+class SweepOutcome:
+    """A finished (or interrupted) sweep: its rows sorted by member, and what was done."""
+
+    rows: list[dict]
+    ran: int
+    resumed: int
+
+    @property
+    def failed(self) -> int:
+        """Members that did not pass."""
+        return sum(not r["pass"] for r in self.rows)
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every member met its expectation, else 1."""
+        return EXIT_OK if all(r["meets_expectation"] for r in self.rows) else EXIT_FAIL
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """Refuse an ``out_dir`` that exists and holds anything but a sweep's outputs."""
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise BadInputError(f"--out: {out_dir} exists and is not a directory")
+    foreign = sorted(p.name for p in out_dir.iterdir()
+                     if p.name not in OUTPUT_NAMES and not p.name.endswith(".tmp"))
+    if foreign:
+        raise BadInputError(f"--out: {out_dir} holds files that are not a sweep's "
+                            f"({', '.join(foreign[:3])}); choose another directory")
+
+
+def _prebuild(sweep: Sweep) -> None:
+    """Build the plant and the observer's model of every distinct member setting once.
+
+    An MJCF that compiles but that the plant or the model builder refuses is bad input:
+    found here, before any simulation, not as failed rows.
+    """
+    from testbed.runner import build_model
+
+    seen = set()
+    for m in sweep.members:
+        s = m.scenario
+        key = json.dumps([s.plant.model_dump(mode="json"), s.model.model_dump(mode="json"),
+                          s.sampling.model_dump(mode="json"), s.observer.discretisation],
+                         sort_keys=True)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            build_model(s)
+        except (BadInputError, ValueError) as exc:
+            msg = " ".join(str(exc).split())
+            raise SweepError(f"{sweep.path}: member {m.index} ({m.label()}): {msg}") from None
+
+
+def _progress_bar(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="member", desc="sweep", file=sys.stderr,
+                disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+
+
+def _save_recording(record, member: Member, out_dir: Path) -> None:
+    from testbed.recording import write_recording
+
+    folder = out_dir / "members"
+    folder.mkdir(exist_ok=True)
+    write_recording(record, folder / f"{member.key}.rrd", mjcf_path=member.scenario.mjcf_path())
+
+
+def _row(member: Member, measured: dict) -> dict:
+    """The table row of a member from its measured columns (journal lines hold only those)."""
+    measured = {k: v for k, v in measured.items() if k != "key"}
+    return member_row(member.index, member.key, member.values, member.scenario.expect, measured)
+
+
+def _drain(executor, todo: list[Member], rows: dict, journal, bar, out_dir: Path,
+           keep_rrd: bool) -> None:
+    """Submit ``todo`` (bounded), and record each member's row as it finishes."""
+    queue = iter(todo)
+    pending: dict[cf.Future, Member] = {}
+    limit = 2 * executor.capacity
+    last_write = time.monotonic()
+    while True:
+        while len(pending) < limit and (m := next(queue, None)) is not None:
+            pending[executor.submit(run_member, m.scenario, keep_rrd)] = m
+        if not pending:
+            return
+        finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+        for future in finished:
+            m = pending.pop(future)
+            measured, record = future.result()
+            if record is not None:
+                _save_recording(record, m, out_dir)
+            append_row(journal, {"key": m.key, **measured})
+            rows[m.key] = _row(m, measured)
+            bar.update(1)
+            bar.set_postfix(failed=sum(not r["pass"] for r in rows.values()), refresh=False)
+        if time.monotonic() - last_write > TABLE_REFRESH_S:
+            write_table(list(rows.values()), out_dir)
+            last_write = time.monotonic()
+
+
+def run_sweep(sweep: Sweep, out_dir: Path, *, executor: str = "local",
+              workers: int | None = None, address: str | None = None,
+              keep_rrd: bool = False, progress: bool = True,
+              report: bool = True) -> SweepOutcome:
+    """Run every member of ``sweep`` not already in ``out_dir``, and write the outputs.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        From :func:`testbed.sweep.load_sweep` (every member already validated).
+    out_dir : Path
+        Created if needed; an existing sweep directory is resumed.
+    executor, workers, address
+        See :func:`testbed.sweep_exec.open_executor`.
+    keep_rrd : bool
+        Write each member's Rerun recording to ``out_dir/members/<key>.rrd``.
+    progress : bool
+        A progress bar on stderr (members done, failures, ETA).
+    report : bool
+        Write ``sweep.md`` and the plots once every member has run.
+
+    Returns
+    -------
+    SweepOutcome
+        On an interruption (Ctrl-C) the table of the members done so far is written and
+        the ``KeyboardInterrupt`` propagates.
+    """
+    check_out_dir(out_dir)
+    _prebuild(sweep)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    keys = {m.key: m for m in sweep.members}
+    rows = {k: _row(keys[k], measured) for k, measured in read_journal(out_dir).items()
+            if k in keys}
+    resumed = len(rows)
+    todo = [m for m in sweep.members if m.key not in rows]
+    try:
+        with open(out_dir / JOURNAL, "a") as journal, \
+                _progress_bar(len(keys), resumed, progress) as bar:
+            if todo:
+                with open_executor(executor, workers, address) as ex:
+                    _drain(ex, todo, rows, journal, bar, out_dir, keep_rrd)
+    finally:
+        write_table(list(rows.values()), out_dir)
+    outcome = SweepOutcome(rows=sorted(rows.values(), key=lambda r: r["member"]),
+                           ran=len(todo), resumed=resumed)
+    if report:
+        from testbed.sweep_plots import write_plots
+        from testbed.sweep_report import write_markdown
+
+        write_markdown(sweep, outcome.rows, out_dir / "sweep.md")
+        write_plots(sweep, outcome.rows, out_dir / "plots")
+    return outcome

@@ -1,0 +1,73 @@
+"""What a worker does with one sweep member: run it and return its measured columns.
+
+A worker keeps the observer synthesis of each distinct nominal model and observer setting
+(:func:`synthesis_key`) and reuses it for the next member with the same key, so a sweep
+over perturbations, faults, noise or seeds solves the LMI once per worker, not once per
+member. The runner is called through :func:`_run` alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+
+from observer.exceptions import SynthesisError
+from testbed.errors import RunFailedError
+from testbed.runner import run_scenario
+from testbed.scenario import Scenario
+from testbed.sweep_table import summary_row
+
+__all__ = ["run_member", "synthesis_key"]
+
+_SYNTHESES: dict[str, object] = {}
+_RUNNER_TAKES_SYNTHESIS = "synthesis" in inspect.signature(run_scenario).parameters
+
+
+def synthesis_key(scenario: Scenario) -> str:
+    """What the observer's gains depend on: the nominal model and the observer settings.
+
+    The nominal model is the model MJCF (path and content) compiled with the plant's
+    integrator and step, discretised at the sample time, with the scenario's outputs and
+    fault channels. ``[plant.perturb]``, faults, input, noise and seed are not in it.
+    """
+    mjcf = scenario.model_mjcf_path()
+    obs = scenario.observer.model_dump(exclude={"premise", "initial_estimate"})
+    content = {
+        "mjcf": str(mjcf),
+        "mjcf_sha256": hashlib.sha256(mjcf.read_bytes()).hexdigest(),
+        "integrator": scenario.plant.integrator,
+        "timestep_s": scenario.plant.timestep_s,
+        "sample_time_s": scenario.sampling.sample_time_s,
+        "outputs": list(scenario.sampling.outputs),
+        "sensor_fault_output": scenario.sampling.sensor_fault_output,
+        "observer": obs,
+    }
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+def _run(scenario: Scenario):
+    """``run_scenario``, with the cached synthesis once the runner accepts one."""
+    key = synthesis_key(scenario)
+    cached = _SYNTHESES.get(key)
+    if cached is not None and _RUNNER_TAKES_SYNTHESIS:
+        result = run_scenario(scenario, synthesis=cached)
+    else:
+        result = run_scenario(scenario)
+    _SYNTHESES.setdefault(key, result.synthesis)
+    return result
+
+
+def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, object]:
+    """Run one member; its measured columns and, if asked, its record.
+
+    A run that breaks (a :class:`~testbed.errors.RunFailedError`, a solver failure, a
+    numerical error) is a failed row with the reason, not an error of the sweep.
+    """
+    try:
+        result = _run(scenario)
+    except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
+        measured = {"pass": False, "failure": f"the run failed: {' '.join(str(exc).split())}"}
+        return measured, None
+    measured = summary_row(result.summary, scenario.fault_names)
+    return measured, (result.record if keep_record else None)
