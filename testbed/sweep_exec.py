@@ -24,7 +24,7 @@ from contextlib import contextmanager
 
 from testbed.errors import BadInputError
 
-__all__ = ["EXECUTORS", "default_workers", "open_executor"]
+__all__ = ["EXECUTORS", "check_executor", "default_workers", "open_executor"]
 
 EXECUTORS = ("local", "dask", "ray")
 #: The module every worker imports before its first member.
@@ -50,6 +50,11 @@ class _LocalExecutor:
         return self._pool.submit(fn, *args)
 
     def close(self, cancel: bool) -> None:
+        if cancel:
+            # Stop the members in flight too (their rows are lost, the others are on disk);
+            # shutdown alone would leave the interpreter waiting for them at exit.
+            for process in list((self._pool._processes or {}).values()):
+                process.terminate()
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
 
 
@@ -116,6 +121,30 @@ def _optional_import(module: str, extra: str):
                             f'(pip install -e ".[{extra}]")') from None
 
 
+def check_executor(kind: str, workers: int | None, address: str | None) -> None:
+    """Refuse bad executor options before anything runs or is written.
+
+    Raises
+    ------
+    BadInputError
+        Unknown kind, ``address`` with ``local``, fewer than one worker, or the extra
+        that the kind needs is not installed.
+    """
+    import importlib.util
+
+    if kind not in EXECUTORS:
+        raise BadInputError(f"--executor: unknown executor {kind!r} (one of "
+                            f"{', '.join(EXECUTORS)})")
+    if kind == "local" and address is not None:
+        raise BadInputError("--address: only for --executor dask or ray")
+    if workers is not None and workers < 1:
+        raise BadInputError(f"--workers: needs at least 1, got {workers}")
+    module = {"dask": "distributed", "ray": "ray"}.get(kind)
+    if module is not None and importlib.util.find_spec(module) is None:
+        raise BadInputError(f"--executor {kind}: {module} is not installed "
+                            f'(pip install -e ".[{kind}]")')
+
+
 @contextmanager
 def open_executor(kind: str = "local", workers: int | None = None,
                   address: str | None = None) -> Iterator:
@@ -127,16 +156,10 @@ def open_executor(kind: str = "local", workers: int | None = None,
     Raises
     ------
     BadInputError
-        Unknown kind, ``address`` with ``local``, or the extra is not installed.
+        See :func:`check_executor`.
     """
-    if kind not in EXECUTORS:
-        raise BadInputError(f"--executor: unknown executor {kind!r} (one of "
-                            f"{', '.join(EXECUTORS)})")
-    if kind == "local" and address is not None:
-        raise BadInputError("--address: only for --executor dask or ray")
+    check_executor(kind, workers, address)
     workers = workers or default_workers()
-    if workers < 1:
-        raise BadInputError(f"--workers: needs at least 1, got {workers}")
     if kind == "local":
         executor = _LocalExecutor(workers)
     elif kind == "dask":

@@ -19,8 +19,15 @@ from pathlib import Path
 
 from testbed.errors import EXIT_FAIL, EXIT_OK, BadInputError, SweepError
 from testbed.sweep import Member, Sweep
-from testbed.sweep_exec import open_executor
-from testbed.sweep_table import JOURNAL, append_row, member_row, read_journal, write_table
+from testbed.sweep_exec import check_executor, open_executor
+from testbed.sweep_table import (
+    JOURNAL,
+    append_row,
+    member_row,
+    open_journal,
+    read_journal,
+    write_table,
+)
 from testbed.sweep_worker import run_member
 
 __all__ = ["OUTPUT_NAMES", "SweepOutcome", "check_out_dir", "run_sweep"]
@@ -107,6 +114,13 @@ def _row(member: Member, measured: dict) -> dict:
     return member_row(member.index, member.key, member.values, member.scenario.expect, measured)
 
 
+def _journal_rows(sweep: Sweep, out_dir: Path) -> dict[str, dict]:
+    """The rows of this sweep's members that the journal in ``out_dir`` already holds."""
+    keys = {m.key: m for m in sweep.members}
+    return {k: _row(keys[k], measured) for k, measured in read_journal(out_dir).items()
+            if k in keys}
+
+
 def _drain(executor, todo: list[Member], rows: dict, journal, bar, out_dir: Path,
            keep_rrd: bool) -> None:
     """Submit ``todo`` (bounded), and record each member's row as it finishes."""
@@ -161,21 +175,23 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, executor: str = "local",
         On an interruption (Ctrl-C) the table of the members done so far is written and
         the ``KeyboardInterrupt`` propagates.
     """
+    check_executor(executor, workers, address)
     check_out_dir(out_dir)
     _prebuild(sweep)
     out_dir.mkdir(parents=True, exist_ok=True)
-    keys = {m.key: m for m in sweep.members}
-    rows = {k: _row(keys[k], measured) for k, measured in read_journal(out_dir).items()
-            if k in keys}
+    rows = _journal_rows(sweep, out_dir)
     resumed = len(rows)
     todo = [m for m in sweep.members if m.key not in rows]
     try:
-        with open(out_dir / JOURNAL, "a") as journal, \
-                _progress_bar(len(keys), resumed, progress) as bar:
+        with open_journal(out_dir) as journal, \
+                _progress_bar(len(sweep.members), resumed, progress) as bar:
             if todo:
                 with open_executor(executor, workers, address) as ex:
                     _drain(ex, todo, rows, journal, bar, out_dir, keep_rrd)
     finally:
+        # From the journal, not from memory: an interruption between a member's journal
+        # line and its entry in ``rows`` must not leave the table one row short.
+        rows = _journal_rows(sweep, out_dir)
         write_table(list(rows.values()), out_dir)
     outcome = SweepOutcome(rows=sorted(rows.values(), key=lambda r: r["member"]),
                            ran=len(todo), resumed=resumed)

@@ -28,6 +28,7 @@ __all__ = [
     "append_row",
     "failure_reason",
     "member_row",
+    "open_journal",
     "read_journal",
     "read_table",
     "summary_row",
@@ -104,6 +105,16 @@ def member_row(index: int, key: str, values: dict, expect: str, measured: dict) 
 
 
 # ------------------------------------------------------------------------------ disk
+def open_journal(out_dir: Path):
+    """The journal opened for appending, after ending a line that a kill cut short."""
+    path = Path(out_dir) / JOURNAL
+    cut = path.is_file() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
+    fh = open(path, "a")  # the caller closes it
+    if cut:
+        fh.write("\n")
+    return fh
+
+
 def append_row(fh, row: dict) -> None:
     """Append one journal line (a key and measured columns) and push it to the disk."""
     fh.write(json.dumps(row, sort_keys=False) + "\n")
