@@ -127,11 +127,14 @@ def check_executor(kind: str, workers: int | None, address: str | None) -> None:
     Raises
     ------
     BadInputError
-        Unknown kind, ``address`` with ``local``, fewer than one worker, or the extra
-        that the kind needs is not installed.
+        Unknown kind, ``address`` with ``local``, fewer than one worker, or a package
+        the sweep or the kind needs is not installed.
     """
     import importlib.util
 
+    for module in ("pyarrow", "tqdm"):
+        if importlib.util.find_spec(module) is None:
+            raise BadInputError(f"sweep: {module} is not installed (pip install -e \".[sweep]\")")
     if kind not in EXECUTORS:
         raise BadInputError(f"--executor: unknown executor {kind!r} (one of "
                             f"{', '.join(EXECUTORS)})")
