@@ -181,12 +181,33 @@ def test_table_files_report_and_plots(tiny_local):
         assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_exit_0_when_every_member_meets_its_expectation(tmp_path):
+def test_exit_0_when_every_member_meets_its_expectation_and_rrd_on_request(tmp_path):
     body = (TINY_BASE + 'expect = "fail"  # in [set]: every member\n'
             + '[vary]\n"observer.beta" = [0.95]\nseed = [0, 1]\n')
     path = write_sweep(tmp_path, body)
-    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1",
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--rrd",
                  "--quiet"]) == 0
+    keys = read_table(out).column("key").to_pylist()
+    assert sorted(p.name for p in (out / "members").iterdir()) == sorted(f"{k}.rrd" for k in keys)
+
+
+def test_an_out_dir_with_other_files_is_refused_and_left_alone(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    path = write_sweep(tmp_path, TINY_BASE + TINY_VARY)
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    assert "notes.txt" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_every_shipped_sweep_file_loads():
+    files = sorted((REPO / "scenarios" / "sweeps").glob("*.toml"))
+    assert files
+    for path in files:
+        sweep = load_sweep(path)
+        assert sweep.members and sweep.varied, path
 
 
 # ------------------------------------------------------------------------------ resume
