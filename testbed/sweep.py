@@ -70,7 +70,11 @@ class Member:
 
     def label(self) -> str:
         """``path=value, ...`` (for messages)."""
-        return ", ".join(f"{k}={v!r}" for k, v in self.values.items()) or "the base scenario"
+        return _label(self.values)
+
+
+def _label(values: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in values.items()) or "the base scenario"
 
 
 @dataclass(frozen=True)
@@ -311,7 +315,7 @@ def _validate_members(path: Path, base_path: Path, base: dict, combos: list[dict
         data = copy.deepcopy(base)
         for key, value in values.items():
             _apply(path, data, f"{_section_of(raw, key)}.{key}", key, value)
-        label = ", ".join(f"{k}={v!r}" for k, v in values.items())
+        label = _label(values)
         try:
             scenario = scenario_from_data(data, base_path)
         except BadInputError as exc:

@@ -64,9 +64,12 @@ def _pass_map(rows: list[dict], a: str, b: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
     sc = ax.scatter(x, y, c=frac, cmap="RdYlGn", vmin=0, vmax=1, s=120, edgecolors="k")
     fig.colorbar(sc, ax=ax, label="fraction of members that passed")
+    for xi, yi, k in zip(x, y, keys, strict=True):
+        ax.annotate(f"{sum(cells[k])}/{len(cells[k])}", (xi, yi), textcoords="offset points",
+                    xytext=(0, 10), ha="center", fontsize=7)
     _label_axis(ax, "x", xl, a)
     _label_axis(ax, "y", yl, b)
-    ax.set_title(f"pass/fail over {a} and {b}")
+    ax.set_title(f"members passed (of all at each point)\nover {a} and {b}", fontsize=9)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

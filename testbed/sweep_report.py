@@ -1,11 +1,15 @@
 """``sweep.md``: pass rate, failure reasons, quantiles of the metrics, pass rate per value.
 
+Failure reasons are grouped with their measured values elided (:func:`reason_class`):
+"fa onset at 15 s: settled in ... s (bound 0.3 s)".
+
 Statistics are computed from the rows alone (:func:`pass_rates`, :func:`quantiles`); a
 settle time that is missing (the estimate never settled) is counted, not averaged.
 """
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -13,7 +17,8 @@ import numpy as np
 
 from testbed.sweep import Sweep
 
-__all__ = ["QUANTILES", "metric_columns", "pass_rates", "quantiles", "write_markdown"]
+__all__ = ["QUANTILES", "metric_columns", "pass_rates", "quantiles", "reason_class",
+           "write_markdown"]
 
 QUANTILES = (0.0, 0.05, 0.5, 0.95, 1.0)
 METRIC_PREFIXES = ("settle_s.", "error_after_settling.", "peak_transient_error.", "wall_s")
@@ -40,6 +45,11 @@ def pass_rates(rows: list[dict], column: str) -> list[tuple[object, int, int]]:
         count[r[column]] += 1
         passed[r[column]] += bool(r["pass"])
     return [(v, count[v], passed[v]) for v in sorted(count, key=lambda v: (str(type(v)), v))]
+
+
+def reason_class(reason: str) -> str:
+    """A failure reason with its measured value elided, so that like failures group."""
+    return re.sub(r"(settled in|after settling) [-+0-9.e]+", r"\1 ...", reason)
 
 
 def _fmt(x: float) -> str:
@@ -74,7 +84,7 @@ def write_markdown(sweep: Sweep, rows: list[dict], path: Path) -> Path:
     n = len(rows)
     passed = sum(bool(r["pass"]) for r in rows)
     met = sum(bool(r["meets_expectation"]) for r in rows)
-    reasons = Counter(r["failure"] for r in rows if r.get("failure"))
+    reasons = Counter(reason_class(r["failure"]) for r in rows if r.get("failure"))
     lines = [
         f"# Sweep `{sweep.name}`", "",
         *([sweep.description, ""] if sweep.description else []),
