@@ -273,3 +273,40 @@ def test_address_only_for_a_cluster_executor(tmp_path, capsys):
     path = write_sweep(tmp_path, TINY_BASE + TINY_VARY)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--address", "auto"]) == 2
     assert "--address" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- synthesis cache
+def test_synthesis_key_is_the_nominal_model_and_observer_settings_only():
+    from testbed.scenario import load_scenario
+    from testbed.sweep_worker import synthesis_key
+
+    base = load_scenario("paper")
+    same = [load_scenario("paper", seed=3), load_scenario("paper", horizon_s=70.0),
+            load_scenario("paper", plant={"perturb": {"scale": {"link_mass": 1.1}}}),
+            load_scenario("paper", observer={"premise": "measured"})]
+    other = [load_scenario("paper", observer={"beta": 0.95}),
+             load_scenario("paper", observer={"discretisation": "zoh"}),
+             load_scenario("paper", sampling={"sample_time_s": 0.01}),
+             load_scenario("paper", sampling={"outputs": ["motor_angle", "link_angle"]})]
+    assert all(synthesis_key(s) == synthesis_key(base) for s in same)
+    assert len({synthesis_key(s) for s in [base, *other]}) == 1 + len(other)
+
+
+def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
+    from testbed import sweep_worker
+    from testbed.scenario import load_scenario
+
+    calls = []
+
+    def fake_run(scenario, *, synthesis=None):  # the runner's planned signature
+        calls.append(synthesis)
+        return type("Result", (), {"synthesis": ("gains for", scenario.observer.beta)})()
+
+    monkeypatch.setattr(sweep_worker, "run_scenario", fake_run)
+    monkeypatch.setattr(sweep_worker, "_RUNNER_TAKES_SYNTHESIS", True)
+    monkeypatch.setattr(sweep_worker, "_SYNTHESES", {})
+    for scenario in (load_scenario("paper"), load_scenario("paper", seed=1),
+                     load_scenario("paper", observer={"beta": 0.95}),
+                     load_scenario("paper", observer={"beta": 0.95}, seed=2)):
+        sweep_worker._run(scenario)
+    assert calls == [None, ("gains for", 0.9), None, ("gains for", 0.95)]
