@@ -25,7 +25,8 @@ anything runs; any problem is a :class:`~testbed.errors.SweepError` (one line na
 the sweep file, the field and, where it is a member's value, the member).
 
 A member's key is a hash of its whole validated scenario and of the MJCF files it reads:
-the same member in another sweep, or after an interrupted run, has the same key.
+the same member in another sweep, or after an interrupted run, has the same key; members
+with the same key (a choice drawn twice) are run once and share the result.
 """
 
 from __future__ import annotations
@@ -310,7 +311,7 @@ def _section_of(raw: dict, key: str) -> str:
 
 def _validate_members(path: Path, base_path: Path, base: dict, combos: list[dict],
                       raw: dict) -> list[Member]:
-    members, seen = [], {}
+    members = []
     for index, values in enumerate(combos):
         data = copy.deepcopy(base)
         for key, value in values.items():
@@ -324,12 +325,8 @@ def _validate_members(path: Path, base_path: Path, base: dict, combos: list[dict
             field = next((f"{_section_of(raw, k)}.{k}" for k in values
                           if k.startswith(loc) or loc.startswith(k)), "member")
             raise SweepError(f"{path}: {field}: member {index} ({label}): {reason}") from None
-        key = member_key(scenario)
-        if key in seen:
-            raise SweepError(f"{path}: members {seen[key]} and {index} ({label}) are the same "
-                             "scenario; remove the repeated value")
-        seen[key] = index
-        members.append(Member(index=index, values=values, scenario=scenario, key=key))
+        members.append(Member(index=index, values=values, scenario=scenario,
+                              key=member_key(scenario)))
     return members
 
 

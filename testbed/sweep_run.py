@@ -114,16 +114,19 @@ def _row(member: Member, measured: dict) -> dict:
     return member_row(member.index, member.key, member.values, member.scenario.expect, measured)
 
 
-def _journal_rows(sweep: Sweep, out_dir: Path) -> dict[str, dict]:
-    """The rows of this sweep's members that the journal in ``out_dir`` already holds."""
-    keys = {m.key: m for m in sweep.members}
-    return {k: _row(keys[k], measured) for k, measured in read_journal(out_dir).items()
-            if k in keys}
+def _journal_rows(sweep: Sweep, out_dir: Path) -> dict[int, dict]:
+    """Rows, by member index, of the members whose key the journal already holds."""
+    measured = read_journal(out_dir)
+    return {m.index: _row(m, measured[m.key]) for m in sweep.members if m.key in measured}
 
 
-def _drain(executor, todo: list[Member], rows: dict, journal, bar, out_dir: Path,
-           keep_rrd: bool) -> None:
-    """Submit ``todo`` (bounded), and record each member's row as it finishes."""
+def _drain(executor, todo: list[Member], twins: dict[str, list[Member]], rows: dict,
+           journal, bar, out_dir: Path, keep_rrd: bool) -> None:
+    """Submit ``todo`` (bounded), and record each member's row as it finishes.
+
+    ``twins[key]`` are all the members with that key (identical scenarios, e.g. a choice
+    drawn twice): one run gives each of them its row.
+    """
     queue = iter(todo)
     pending: dict[cf.Future, Member] = {}
     limit = 2 * executor.capacity
@@ -140,8 +143,9 @@ def _drain(executor, todo: list[Member], rows: dict, journal, bar, out_dir: Path
             if record is not None:
                 _save_recording(record, m, out_dir)
             append_row(journal, {"key": m.key, **measured})
-            rows[m.key] = _row(m, measured)
-            bar.update(1)
+            for twin in twins[m.key]:
+                rows[twin.index] = _row(twin, measured)
+            bar.update(len(twins[m.key]))
             bar.set_postfix(failed=sum(not r["pass"] for r in rows.values()), refresh=False)
         if time.monotonic() - last_write > TABLE_REFRESH_S:
             write_table(list(rows.values()), out_dir)
@@ -181,13 +185,16 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, executor: str = "local",
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = _journal_rows(sweep, out_dir)
     resumed = len(rows)
-    todo = [m for m in sweep.members if m.key not in rows]
+    twins: dict[str, list[Member]] = {}
+    for m in sweep.members:
+        twins.setdefault(m.key, []).append(m)
+    todo = [ms[0] for ms in twins.values() if ms[0].index not in rows]
     try:
         with open_journal(out_dir) as journal, \
                 _progress_bar(len(sweep.members), resumed, progress) as bar:
             if todo:
                 with open_executor(executor, workers, address) as ex:
-                    _drain(ex, todo, rows, journal, bar, out_dir, keep_rrd)
+                    _drain(ex, todo, twins, rows, journal, bar, out_dir, keep_rrd)
     finally:
         # From the journal, not from memory: an interruption between a member's journal
         # line and its entry in ``rows`` must not leave the table one row short.

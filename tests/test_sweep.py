@@ -109,6 +109,20 @@ seed = 7
     assert [m.key for m in load_sweep(sweep.path).members] == [m.key for m in sweep.members]
 
 
+def test_sampled_choices_follow_the_seeded_generator(tmp_path):
+    body = ('scenario = "paper"\n[sample]\nmembers = 6\nseed = 3\n'
+            '"observer.method" = { choices = ["decay", "l2", "noise"] }\n')
+    sweep = load_sweep(write_sweep(tmp_path, body))
+    rng = np.random.default_rng(3)
+    expected = [["decay", "l2", "noise"][int(rng.integers(3))] for _ in range(6)]
+    assert [m.scenario.observer.method for m in sweep.members] == expected
+    # A choice drawn twice is the same scenario: the same key (run once, rows shared).
+    keys = {}
+    for m in sweep.members:
+        keys.setdefault(m.scenario.observer.method, set()).add(m.key)
+    assert all(len(k) == 1 for k in keys.values())
+
+
 BAD_SWEEPS = {
     "unknown dotted path": ('[vary]\n"plant.perturb.scale.lnk_mass" = [1.0]\n',
                             "vary.plant.perturb.scale.lnk_mass"),
@@ -183,13 +197,18 @@ def test_table_files_report_and_plots(tiny_local):
 
 def test_exit_0_when_every_member_meets_its_expectation_and_rrd_on_request(tmp_path):
     body = (TINY_BASE + 'expect = "fail"  # in [set]: every member\n'
-            + '[vary]\n"observer.beta" = [0.95]\nseed = [0, 1]\n')
+            + '[vary]\n"observer.beta" = [0.95]\nseed = [0, 1, 0]\n')
     path = write_sweep(tmp_path, body)
     out = tmp_path / "o"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--rrd",
                  "--quiet"]) == 0
-    keys = read_table(out).column("key").to_pylist()
-    assert sorted(p.name for p in (out / "members").iterdir()) == sorted(f"{k}.rrd" for k in keys)
+    table = without_wall_clock(read_table(out)).to_pylist()
+    # Members 0 and 2 are the same scenario: one run, one journal line, the same row.
+    assert len((out / JOURNAL).read_text().splitlines()) == 2
+    assert table[0]["key"] == table[2]["key"] != table[1]["key"]
+    assert {**table[0], "member": 2} == table[2]
+    names = sorted(p.name for p in (out / "members").iterdir())
+    assert names == sorted({f"{r['key']}.rrd" for r in table})
 
 
 def test_an_out_dir_with_other_files_is_refused_and_left_alone(tmp_path, capsys):
