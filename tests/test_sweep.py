@@ -246,10 +246,10 @@ def test_rerun_skips_done_members_and_a_cut_journal_resumes_to_the_same_table(
 
 
 def test_ctrl_c_midway_keeps_the_finished_rows_and_resumes_to_the_same_table(tmp_path):
-    # Member 1 runs 30 s (about a second of CPU), the others 3 s: the interruption comes
+    # Member 1 runs 50 s (about 1.5 s of CPU), the others 3 s: the interruption comes
     # when two short members are on disk, while the long one is still in flight.
     body = (TINY_BASE.replace("horizon_s = 3.0\n", "")
-            + "[vary]\nhorizon_s = [3.0, 30.0, 3.012, 3.024, 3.036]\n")
+            + "[vary]\nhorizon_s = [3.0, 50.0, 3.012, 3.024, 3.036]\n")
     path = write_sweep(tmp_path, body)
     out = tmp_path / "interrupted"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
