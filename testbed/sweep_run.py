@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from testbed.errors import EXIT_FAIL, EXIT_OK, BadInputError, SweepError
+from testbed.errors import EXIT_FAIL, EXIT_OK, BadInputError, RunFailedError, SweepError
 from testbed.sweep import Member, Sweep
 from testbed.sweep_exec import check_executor, open_executor
 from testbed.sweep_table import (
@@ -139,7 +139,11 @@ def _drain(executor, todo: list[Member], twins: dict[str, list[Member]], rows: d
         finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
         for future in finished:
             m = pending.pop(future)
-            measured, record = future.result()
+            try:
+                measured, record = future.result()
+            except Exception as exc:  # a worker died or a bug: stop, the journal keeps the rest
+                raise RunFailedError(f"member {m.index} ({m.label()}): the executor failed: "
+                                     f"{type(exc).__name__}: {exc}") from exc
             if record is not None:
                 _save_recording(record, m, out_dir)
             append_row(journal, {"key": m.key, **measured})
