@@ -71,7 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--out", type=Path, default=None,
                      help="output directory, resumed if it exists (default: runs/sweeps/<name>/)")
     swp.add_argument("--workers", type=int, default=None, help="parallel members (default: CPUs)")
-    swp.add_argument("--executor", choices=["local", "dask", "ray"], default="local")
+    swp.add_argument("--executor", choices=["local", "dask", "ray"], default="local",
+                     help="where members run (default: a local process pool)")
     swp.add_argument("--address", default=None,
                      help="dask scheduler (tcp://...) or ray cluster (auto); default: local")
     swp.add_argument("--rrd", action="store_true", help="keep each member's Rerun recording")
