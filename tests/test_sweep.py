@@ -329,3 +329,20 @@ def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
                      load_scenario("paper", observer={"beta": 0.95}, seed=2)):
         sweep_worker._run(scenario)
     assert calls == [None, ("gains for", 0.9), None, ("gains for", 0.95)]
+
+
+# ------------------------------------------------------------------------------ report
+def test_quantiles_count_missing_values_and_reasons_group():
+    from testbed.sweep_report import pass_rates, quantiles, reason_class
+
+    rows = [{"m": 1.0, "pass": True, "v": 2}, {"m": 3.0, "pass": False, "v": 1},
+            {"m": 2.0, "pass": True, "v": 2}, {"m": None, "pass": False, "v": 1}]
+    missing, qs = quantiles(rows, "m")
+    # linear interpolation over [1, 2, 3]: q = 1 + 2 p
+    assert missing == 1 and qs == pytest.approx([1.0, 1.1, 2.0, 2.9, 3.0])
+    assert pass_rates(rows, "v") == [(1, 2, 0), (2, 2, 2)]
+    a = reason_class("fa onset at 15 s: settled in 0.624 s (bound 0.3 s)")
+    b = reason_class("fa onset at 15 s: settled in 1.13 s (bound 0.3 s)")
+    assert a == b == "fa onset at 15 s: settled in ... s (bound 0.3 s)"
+    assert reason_class("fs: error after settling 0.0157 (bound 0.002)") == \
+        "fs: error after settling ... (bound 0.002)"
