@@ -94,6 +94,7 @@ class RunResult:
     record: RunRecord
     summary: RunSummary
     synthesis: SynthesisResult
+    certificate: Certificate | None = None
 
 
 @dataclass
@@ -540,7 +541,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
         "pass": result.passed,
         "seed": scenario.seed,
     }
-    return RunResult(record=record, summary=summary, synthesis=synthesis)
+    return RunResult(record=record, summary=summary, synthesis=synthesis,
+                     certificate=certificate)
 
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
