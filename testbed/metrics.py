@@ -111,13 +111,15 @@ def _fault_events(t: np.ndarray, f_err: np.ndarray, windows, fault_names,
 
 
 def _signal_errors(t: np.ndarray, errors, events: np.ndarray, bounds: BoundsConfig):
-    """``name -> (rmse, max |error| outside every transient or None)``."""
+    """``name -> (rmse, max |error|, mean error)``, the last two outside every transient
+    (None when no sample is left); the mean is signed: the bias of the estimate."""
     mask = transient_mask(t, events, bounds.transient_s)
     out = {}
     for name, err in errors:
         settled = err[~mask]
         max_after = float(np.max(np.abs(settled))) if settled.size else None
-        out[name] = (_rmse(err), max_after)
+        bias = float(np.mean(settled)) if settled.size else None
+        out[name] = (_rmse(err), max_after, bias)
     return out
 
 
@@ -128,7 +130,8 @@ def evaluate(record: RunRecord, bounds: BoundsConfig) -> dict:
     -------
     dict with keys ``faults`` (one entry per event: name, event, onset_s, magnitude,
     band, settle_time_s, settle_bound_s, pass), ``signals`` (per state and fault: rmse,
-    max_abs_error_after_settling, bound, pass) and ``pass``.
+    max_abs_error_after_settling, mean_error_after_settling (the signed bias), bound, pass)
+    and ``pass``.
     """
     t = record.t
     faults = []
@@ -153,13 +156,14 @@ def evaluate(record: RunRecord, bounds: BoundsConfig) -> dict:
     errors += [(n, f_err[:, i]) for i, n in enumerate(record.fault_names)]
     stats = _signal_errors(t, errors, event_times(record), bounds)
     signals = {}
-    for name, (rmse, max_after) in stats.items():
+    for name, (rmse, max_after, bias) in stats.items():
         bound = (bounds.state_error.get(name) if name in record.state_names
                  else bounds.fault_error.get(name))
         ok = bound is None or (max_after is not None and max_after <= bound)
         signals[name] = {
             "rmse": rmse,
             "max_abs_error_after_settling": max_after,
+            "mean_error_after_settling": bias,
             "bound": bound,
             "pass": bool(ok),
         }
@@ -226,7 +230,8 @@ def estimator_metrics(t, f_true, f_est, z_true, z_est, windows, bounds: BoundsCo
         |step| of its windows, band_abs)`` (``None``: not converged before the first
         event, or the channel has no band: no windows and ``band_abs = 0``; ``all`` is
         the largest over the channels with a band).
-        ``signals``: per state and fault, ``rmse`` and ``max_abs_error_after_settling``
+        ``signals``: per state and fault, ``rmse``, ``max_abs_error_after_settling`` and
+        ``mean_error_after_settling`` (signed: the bias)
         (the definitions of the module docstring).
         ``cost_per_sample_us``.
     """
@@ -256,8 +261,9 @@ def estimator_metrics(t, f_true, f_est, z_true, z_est, windows, bounds: BoundsCo
         "peak_transient_error": peaks,
         "slowest_settle_s": slowest,
         "convergence": _convergence(t, f_err, windows, fault_names, bounds),
-        "signals": {n: {"rmse": r, "max_abs_error_after_settling": m}
-                    for n, (r, m) in stats.items()},
+        "signals": {n: {"rmse": r, "max_abs_error_after_settling": m,
+                        "mean_error_after_settling": b}
+                    for n, (r, m, b) in stats.items()},
         "cost_per_sample_us": None if cost_per_sample_us is None else float(cost_per_sample_us),
     }
 

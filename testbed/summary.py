@@ -131,6 +131,7 @@ class SignalMetrics(JsonSection):
 
     rmse: float
     max_abs_error_after_settling: float | None
+    mean_error_after_settling: float | None = field(metadata=OPTIONAL)
     bound: float | None
     passed: bool = field(metadata={"key": "pass"})
 

@@ -69,6 +69,7 @@ def make_run_summary(record: RunRecord, *, method: str = "decay", beta: float = 
     names = record.state_names + record.fault_names
     signals = {name: SignalMetrics(rmse=1e-3 * (i + 1),
                                    max_abs_error_after_settling=3e-3 * (i + 1),
+                                   mean_error_after_settling=1e-3,
                                    bound=0.05, passed=True)
                for i, name in enumerate(names)}
     return RunSummary(

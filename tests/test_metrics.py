@@ -1,6 +1,7 @@
 """The settle-time and error-after-settling definitions of testbed.metrics."""
 
 import numpy as np
+import pytest
 
 from testbed.metrics import settle_time, transient_mask
 
@@ -226,3 +227,20 @@ def test_estimator_metrics_agree_with_evaluate_on_the_shared_keys():
     assert all(e["settle_time_s"] == 0.0 for e in out["ekf"]["events"])
     assert np.isclose(out["ekf"]["signals"]["fa"]["rmse"], 0.001)
     assert out["ekf"]["cost_per_sample_us"] == 3.0 and out["ts"]["cost_per_sample_us"] == 1.0
+
+
+def test_the_bias_is_the_signed_mean_outside_every_transient():
+    """A constant offset of -0.02 with a spike of +5 inside the transient after an event at
+    t = 2 s: the bias is -0.02 exactly (the spike is excluded, the sign kept), the max |e|
+    after settling 0.02."""
+    from testbed.metrics import _signal_errors
+    from testbed.scenario import BoundsConfig
+
+    t = np.arange(0, 6, 0.01)
+    err = np.full(t.shape, -0.02)
+    err[(t >= 2.0) & (t < 2.5)] = 5.0
+    stats = _signal_errors(t, [("fa", err)], np.array([0.0, 2.0]), BoundsConfig(transient_s=1.0))
+    rmse, max_after, bias = stats["fa"]
+    assert bias == pytest.approx(-0.02, abs=1e-15)
+    assert max_after == pytest.approx(0.02, abs=1e-15)
+    assert rmse > 1.0  # the spike counts in the rmse over the whole run
