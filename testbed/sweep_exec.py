@@ -67,7 +67,13 @@ class _DaskExecutor:
                 n_workers=workers, threads_per_worker=1, processes=True,
                 dashboard_address=None, silence_logs=logging.ERROR)
             address = self._cluster.scheduler_address
-        self._client = distributed.Client(address)
+        try:
+            self._client = distributed.Client(address, timeout="20s")
+        except OSError as exc:
+            if self._cluster is not None:
+                self._cluster.close()
+            raise BadInputError(f"--address {address}: cannot reach a Dask scheduler: "
+                                f"{exc}") from None
         self._executor = self._client.get_executor(pure=False)
         self.capacity = max(1, sum(self._client.nthreads().values()))
 
@@ -90,8 +96,12 @@ class _RayExecutor:
         self._started = not ray.is_initialized()
         if self._started:
             options = {"address": address} if address else {"num_cpus": workers}
-            ray.init(**options, include_dashboard=False, log_to_driver=False,
-                     logging_level=logging.ERROR)
+            try:
+                ray.init(**options, include_dashboard=False, log_to_driver=False,
+                         logging_level=logging.ERROR)
+            except ConnectionError as exc:
+                raise BadInputError(f"--address {address}: cannot reach a Ray cluster: "
+                                    f"{exc}") from None
         self._remote: dict[Callable, object] = {}
         self._refs: list = []
         self.capacity = max(1, int(ray.available_resources().get("CPU", workers)))

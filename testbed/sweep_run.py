@@ -14,6 +14,7 @@ import concurrent.futures as cf
 import json
 import sys
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -186,24 +187,26 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, executor: str = "local",
     check_executor(executor, workers, address)
     check_out_dir(out_dir)
     _prebuild(sweep)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rows = _journal_rows(sweep, out_dir)
     resumed = len(rows)
     twins: dict[str, list[Member]] = {}
     for m in sweep.members:
         twins.setdefault(m.key, []).append(m)
     todo = [ms[0] for ms in twins.values() if ms[0].index not in rows]
-    try:
-        with open_journal(out_dir) as journal, \
-                _progress_bar(len(sweep.members), resumed, progress) as bar:
-            if todo:
-                with open_executor(executor, workers, address) as ex:
+    with ExitStack() as stack:
+        # The executor first: a cluster that cannot be reached leaves nothing written.
+        ex = stack.enter_context(open_executor(executor, workers, address)) if todo else None
+        out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            with open_journal(out_dir) as journal, \
+                    _progress_bar(len(sweep.members), resumed, progress) as bar:
+                if ex is not None:
                     _drain(ex, todo, twins, rows, journal, bar, out_dir, keep_rrd)
-    finally:
-        # From the journal, not from memory: an interruption between a member's journal
-        # line and its entry in ``rows`` must not leave the table one row short.
-        rows = _journal_rows(sweep, out_dir)
-        write_table(list(rows.values()), out_dir)
+        finally:
+            # From the journal, not from memory: an interruption between a member's
+            # journal line and its entry in ``rows`` must not leave the table a row short.
+            rows = _journal_rows(sweep, out_dir)
+            write_table(list(rows.values()), out_dir)
     outcome = SweepOutcome(rows=sorted(rows.values(), key=lambda r: r["member"]),
                            ran=len(todo), resumed=resumed)
     if report:
