@@ -153,6 +153,17 @@ def test_bad_sweep_file_exit_2_one_line_naming_file_and_field_nothing_written(
     assert not out.exists()
 
 
+def test_an_mjcf_the_plant_refuses_is_bad_input_before_any_run(tmp_path, capsys):
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body name='x'>")  # not even well-formed XML
+    path = write_sweep(tmp_path, f'scenario = "paper"\n[vary]\n"plant.mjcf" = ["{broken}"]\n')
+    out = tmp_path / "never"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err and "member 0" in err, err
+    assert not out.exists()
+
+
 def test_a_bad_member_is_named_with_its_values(tmp_path, capsys):
     path = write_sweep(tmp_path, 'scenario = "paper"\n[vary]\n"observer.beta" = [0.9, 1.5]\n')
     assert main(["sweep", str(path), "--out", str(tmp_path / "never")]) == 2
