@@ -303,7 +303,7 @@ def _apply(path: Path, data: dict, field: str, key: str, value: Any) -> None:
 
 
 def _section_of(raw: dict, key: str) -> str:
-    for section in ("vary", "sample"):
+    for section in ("vary", "sample", "set"):
         if key in raw.get(section, {}):
             return section
     return "repetitions"
@@ -322,7 +322,7 @@ def _validate_members(path: Path, base_path: Path, base: dict, combos: list[dict
         except BadInputError as exc:
             reason = str(exc).removeprefix(f"{base_path}: ")
             loc = reason.split(":")[0]
-            field = next((f"{_section_of(raw, k)}.{k}" for k in values
+            field = next((f"{_section_of(raw, k)}.{k}" for k in [*values, *raw.get("set", {})]
                           if k.startswith(loc) or loc.startswith(k)), "member")
             raise SweepError(f"{path}: {field}: member {index} ({label}): {reason}") from None
         members.append(Member(index=index, values=values, scenario=scenario,

@@ -137,6 +137,7 @@ BAD_SWEEPS = {
     "no such list entry": ('[vary]\n"faults.7.magnitude" = [0.1]\n', "vary.faults.7.magnitude"),
     "unknown top-level key": ("[varry]\nseed = [1]\n", "varry"),
     "seed twice": ("repetitions = 2\n[vary]\nseed = [1, 2]\n", "repetitions"),
+    "a [set] value the schema rejects": ('[set]\n"observer.beta" = 2.0\n', "set.observer.beta"),
 }
 
 
