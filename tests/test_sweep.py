@@ -137,6 +137,7 @@ BAD_SWEEPS = {
     "no such list entry": ('[vary]\n"faults.7.magnitude" = [0.1]\n', "vary.faults.7.magnitude"),
     "unknown top-level key": ("[varry]\nseed = [1]\n", "varry"),
     "seed twice": ("repetitions = 2\n[vary]\nseed = [1, 2]\n", "repetitions"),
+    "a [set] value the schema rejects": ('[set]\n"observer.beta" = 2.0\n', "set.observer.beta"),
 }
 
 
@@ -150,6 +151,17 @@ def test_bad_sweep_file_exit_2_one_line_naming_file_and_field_nothing_written(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert str(path) in err and f" {field}:" in err, err
+    assert not out.exists()
+
+
+def test_an_mjcf_the_plant_refuses_is_bad_input_before_any_run(tmp_path, capsys):
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body name='x'>")  # not even well-formed XML
+    path = write_sweep(tmp_path, f'scenario = "paper"\n[vary]\n"plant.mjcf" = ["{broken}"]\n')
+    out = tmp_path / "never"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err and "member 0" in err, err
     assert not out.exists()
 
 
