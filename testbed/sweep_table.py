@@ -41,7 +41,7 @@ WALL_CLOCK_COLUMNS = ("wall_s",)
 #: Per-signal summary keys copied into the row (column ``<short>.<fault>``) when present.
 SIGNAL_METRICS = {
     "max_abs_error_after_settling": "error_after_settling",
-    "peak_transient_error": "peak_transient_error",
+    "mean_error_after_settling": "bias",
 }
 
 
@@ -85,8 +85,25 @@ def summary_row(summary: dict, fault_names: tuple[str, ...]) -> dict[str, Any]:
             if key in signal:
                 row[f"{short}.{name}"] = signal[key]
     row["sector_ok"] = bool(summary["sector_ok"])
+    row["certified_region_ok"] = summary.get("certified_region_ok")
+    row.update(_estimator_columns(summary.get("estimators") or {}, fault_names))
     row["wall_s"] = summary["timing"]["wall_s"]
     return row
+
+
+def _estimator_columns(estimators: dict, fault_names: tuple[str, ...]) -> dict[str, Any]:
+    """Per estimator (``ts`` and the baselines): the slowest settle, and per fault the error
+    and bias after settling and the peak transient error (``<estimator>.<metric>.<fault>``),
+    so a sweep compares estimators member by member."""
+    out: dict[str, Any] = {}
+    for name, e in estimators.items():
+        out[f"{name}.slowest_settle_s"] = e["slowest_settle_s"]
+        for fault in fault_names:
+            signal = e["signals"][fault]
+            out[f"{name}.error_after_settling.{fault}"] = signal["max_abs_error_after_settling"]
+            out[f"{name}.bias.{fault}"] = signal.get("mean_error_after_settling")
+            out[f"{name}.peak_transient_error.{fault}"] = e["peak_transient_error"][fault]
+    return out
 
 
 def _cell(value: Any) -> Any:
