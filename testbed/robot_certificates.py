@@ -95,23 +95,25 @@ def method_data(aug: AugmentedModel, method: str, region_rad: float | None) -> d
 
 
 def certificate_summary(aug: AugmentedModel, gains: np.ndarray, *, region_rad: float,
-                        beta: float, margin: float = 1e-4) -> dict:
+                        beta: float, margin: float = 1e-4, any_decay: bool = True) -> dict:
     """The certificates of ``gains`` for the robot, as JSON.
 
     ``decay_on_region``: the best decay certified on ``|thl|, |thl_hat| <= region_rad``;
-    ``region_at_beta``: the largest region with decay ``beta``; ``region_any_decay``: the
-    largest region with some decay < 1.
+    ``region_at_beta``: the largest region with decay ``beta``; ``region_any_decay``
+    (only with ``any_decay``): the largest region with some decay < 1.  Each search is a
+    bisection of about 8-14 small LMI solves (about 0.5 s each search, uncontended).
     """
     vertices = vertices_of_region(aug)
     decay = certified_decay(aug, gains, vertices(region_rad), region=region_rad,
                             margin=margin)
     at_beta = largest_certified_region(aug, gains, vertices, beta,
                                        region_max=MAX_REGION_RAD, margin=margin)
-    anyd = largest_certified_region(aug, gains, vertices, ANY_DECAY,
-                                    region_max=MAX_REGION_RAD, margin=margin)
-    return {"region_rad": float(region_rad), "beta": float(beta),
-            "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta),
-            "region_any_decay": _brief(anyd)}
+    out = {"region_rad": float(region_rad), "beta": float(beta),
+           "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta)}
+    if any_decay:
+        out["region_any_decay"] = _brief(largest_certified_region(
+            aug, gains, vertices, ANY_DECAY, region_max=MAX_REGION_RAD, margin=margin))
+    return out
 
 
 def _brief(cert: Certificate) -> dict:

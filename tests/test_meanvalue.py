@@ -170,3 +170,19 @@ def test_meanvalue_refuses_models_without_the_structure(robot):
         synthesize(aug, "meanvalue", 0.9)
     with pytest.raises(BadInputError, match="region_rad"):
         mean_value_vertices(aug, 4.0)
+
+
+def test_region_check_reports_the_first_exit_after_the_transient():
+    from testbed.robot_certificates import region_check
+
+    t = np.arange(10) * 0.5
+    thl = np.array([2.0, 0.1, 0.2, 0.3, 0.2, 0.1, 1.7, 0.0, 0.0, 0.0])
+    est = np.zeros(10)
+    est[8] = -1.6
+    # t = 0 is inside the transient (after_s = 0.5): the exit at t = 3.0 is the first
+    assert region_check(t, thl, est, region_rad=1.5, after_s=0.5) == {
+        "certified_region_ok": False, "left_region_at_s": 3.0}
+    assert region_check(t, thl, est, region_rad=2.5, after_s=0.0) == {
+        "certified_region_ok": True, "left_region_at_s": None}
+    est[8] = -2.6  # the estimate alone leaving counts too
+    assert region_check(t, thl, est, region_rad=2.5, after_s=0.0)["left_region_at_s"] == 4.0
