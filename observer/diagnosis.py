@@ -59,14 +59,23 @@ def paper_obstructions(aug: AugmentedModel, beta: float, y2: np.ndarray | None) 
     return out
 
 
-def detectability_findings(aug: AugmentedModel, beta: float) -> list[str]:
-    """Modes of each (Qt_j, Tt_j) with |z| >= beta that no gain can move (PBH)."""
+def detectability_findings(aug: AugmentedModel, beta: float,
+                           vertices: np.ndarray | None = None) -> list[str]:
+    """Modes of each (Qt_j, Tt_j) with |z| >= beta that no gain can move (PBH).
+
+    With ``vertices`` (``meanvalue``), of each ``(Qt(s_v), Tt_j)`` instead.
+    """
     out = []
-    for j in range(aug.q):
-        stuck = unobservable_modes(aug.Qt[j], aug.Tt[j], beta)
+    if vertices is None:
+        pairs = [(f"rule {j + 1}: (Qt_j, Tt_j)", aug.Qt[j], aug.Tt[j]) for j in range(aug.q)]
+    else:
+        pairs = [(f"vertex {v + 1}, rule {j + 1}: (Qt(s_v), Tt_j)", V, aug.Tt[j])
+                 for v, V in enumerate(vertices) for j in range(aug.q)]
+    for label, F, H in pairs:
+        stuck = unobservable_modes(F, H, beta)
         if stuck:
             out.append(
-                f"rule {j + 1}: (Qt_j, Tt_j) has unobservable mode(s) "
+                f"{label} has unobservable mode(s) "
                 f"{', '.join(f'{complex(z):.4g}' for z in stuck)} with |z| >= beta = {beta:g}; "
                 "no gain W_j can give decay rate beta"
             )

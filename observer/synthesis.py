@@ -465,7 +465,7 @@ def explain(result: SynthesisResult, lp: LmiProblem, values: dict[str, np.ndarra
         if not result.feasible:
             problems = obstructions + problems
     else:
-        det = detectability_findings(lp.aug, lp.beta)
+        det = detectability_findings(lp.aug, lp.beta, lp.data.get("vertices"))
         result.findings.extend(det)
         if not result.feasible:
             if det:
