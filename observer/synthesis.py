@@ -1,6 +1,6 @@
 """LMI synthesis of the observer gains ``W_j`` of eq. (17), with self-checked certificates.
 
-Six methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI family of
+Seven methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI family of
 :mod:`observer.lmi` (its module docstring states the blocks):
 
 ``"paper"``
@@ -23,6 +23,10 @@ Six methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI fami
     every vertex ``Qt(s_v)`` (stated by the caller) and every rule gain; decay rate ``b``
     of the error with weights from the estimate while the trajectory stays in the
     region the vertices cover (method.md section 9).
+``"robust"``
+    The plant is not the model: the smallest l2 gain ``kappa`` from the model error
+    ``[X1; u (; residual)]`` over stated plant matrices to the fault-estimation error;
+    for constant signals the fault-estimate bias is at most ``kappa |w|``.
 
 :func:`synthesize` is a pipeline: build (the family's affine map and one cvxpy problem)
 -> solve (Clarabel, SCS if it raises) -> verify (:func:`observer.certificate.check_point`:
@@ -251,7 +255,7 @@ def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: floa
     import cvxpy as cp
 
     t0 = time.perf_counter()
-    solver_data = {**data, **(fam.reductions(aug) if fam.reductions else {})}
+    solver_data = {**data, **(fam.reductions(aug, data) if fam.reductions else {})}
     variables = fam.variables(aug, data)
     index = index_grid(aug.q, relaxation, fam.outer(aug, data),
                        h_common=fam.collapse_h and outputs_common(aug))
@@ -374,8 +378,9 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
 
 
 # ------------------------------------------------------------------------------ verify
-def _validate_vertices(aug: AugmentedModel, vertices: np.ndarray | None) -> None:
+def _check_vertices(aug: AugmentedModel, data: dict[str, Any]) -> None:
     """``meanvalue`` needs the vertex matrices ``Qt(s_v)``, shape (nv, n1, n1)."""
+    vertices = data.get("vertices")
     shape = None if vertices is None else np.shape(vertices)
     if shape is None or len(shape) != 3 or shape[0] < 1 or shape[1:] != (aug.n1, aug.n1):
         raise ValueError(
@@ -385,29 +390,50 @@ def _validate_vertices(aug: AugmentedModel, vertices: np.ndarray | None) -> None
         raise ValueError("vertices: must be finite")
 
 
+def _check_plant(aug: AugmentedModel, data: dict[str, Any]) -> None:
+    """``robust`` needs the plant's rule matrices ``Qt, Rt, Tt, U`` stacked over vertices."""
+    plant = data.get("plant")
+    if not isinstance(plant, dict) or set(plant) != {"Qt", "Rt", "Tt", "U"}:
+        raise ValueError("plant: method 'robust' needs a dict of stacked plant matrices "
+                         "with keys Qt, Rt, Tt, U (eq. 16)")
+    nv = np.shape(plant["Qt"])[0]
+    want = {"Qt": (nv, aug.n1, aug.n1), "Rt": (nv, aug.n1, aug.m),
+            "Tt": (nv, aug.p, aug.n1), "U": (nv, aug.p, aug.m)}
+    for key, shape in want.items():
+        if np.shape(plant[key]) != shape or not np.all(np.isfinite(plant[key])):
+            raise ValueError(f"plant: {key} needs finite values of shape {shape}, got "
+                             f"{np.shape(plant[key])}")
+
+
+def _check_lipschitz(aug: AugmentedModel, data: dict[str, Any]) -> None:
+    ell = data.get("ell")
+    if ell is None or not ell > 0:
+        raise ValueError(
+            f"lipschitz_constant: method 'lipschitz' needs a positive constant, got {ell!r}")
+    if not (np.allclose(aug.Tt, aug.Tt[0]) and np.allclose(aug.U, aug.U[0])):
+        raise ValueError(
+            "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
+            "premise mismatch does not depend on the gains); use 'l2' for this model"
+        )
+
+
+#: The data each family needs, checked before anything is built.
+_DATA_CHECKS = {"meanvalue": _check_vertices, "robust": _check_plant,
+                "lipschitz": _check_lipschitz}
+
+
 def _validate(aug: AugmentedModel, method: str, beta: float, margin: float, relaxation: str,
-              lipschitz_constant: float | None, vertices: np.ndarray | None) -> LmiFamily:
+              data: dict[str, Any]) -> LmiFamily:
     """The family of ``method``; ``ValueError`` naming the field for a bad argument."""
     fam = family(method)
-    if method == "meanvalue":
-        _validate_vertices(aug, vertices)
     if not 0.0 < beta < 1.0:
         raise ValueError(f"beta: must lie in (0, 1), got {beta!r}")
     if not margin > 0.0:
         raise ValueError(f"margin: must be positive, got {margin!r}")
     if relaxation not in RELAXATIONS:
         raise ValueError(f"relaxation: must be 'none' or 'tanaka-wang', got {relaxation!r}")
-    if method == "lipschitz":
-        if lipschitz_constant is None or not lipschitz_constant > 0:
-            raise ValueError(
-                f"lipschitz_constant: method 'lipschitz' needs a positive constant, got "
-                f"{lipschitz_constant!r}"
-            )
-        if not (np.allclose(aug.Tt, aug.Tt[0]) and np.allclose(aug.U, aug.U[0])):
-            raise ValueError(
-                "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
-                "premise mismatch does not depend on the gains); use 'l2' for this model"
-            )
+    if method in _DATA_CHECKS:
+        _DATA_CHECKS[method](aug, data)
     return fam
 
 
@@ -508,6 +534,8 @@ def synthesize(
     solver: str = "CLARABEL",
     lipschitz_constant: float | None = None,
     vertices: np.ndarray | None = None,
+    plant: dict[str, np.ndarray] | None = None,
+    residual: bool = False,
 ) -> SynthesisResult:
     """Compute observer gains ``W_j`` from an LMI and verify the certificate.
 
@@ -535,6 +563,12 @@ def synthesize(
         ``Qt(s_v)`` at the vertices of the premise-dependent part's range on the region
         of interest; required for ``"meanvalue"`` (method.md section 9; for the robot
         :func:`testbed.robot_certificates.mean_value_vertices`).
+    plant : dict of ndarray, optional
+        ``robust``: the plant's matrices ``Qt`` (nv, n1, n1), ``Rt`` (nv, n1, m), ``Tt``
+        (nv, p, n1), ``U`` (nv, p, m) of eq. (16), every rule of every vertex of the
+        stated parameter box (:func:`testbed.robot_certificates.parameter_box_plant`).
+    residual : bool
+        ``robust``: add an unmodelled residual in the plant's update to the disturbance.
 
     Returns
     -------
@@ -552,11 +586,14 @@ def synthesize(
     Theorem, eq. (31)-(42) of the paper; method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
-    fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant, vertices)
+    data = {"ell": lipschitz_constant,
+            "vertices": None if vertices is None else np.asarray(vertices, dtype=float),
+            "plant": None if plant is None else {k: np.asarray(v, dtype=float)
+                                                 for k, v in plant.items()},
+            "residual": bool(residual)}
+    fam = _validate(aug, method, beta, margin, relaxation, data)
     if method == "paper" and (obstructions := paper_obstructions(aug, beta, None)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
-    data = {"ell": lipschitz_constant,
-            "vertices": None if vertices is None else np.asarray(vertices, dtype=float)}
     lp = build_problem(fam, aug, beta, margin, relaxation, data)
     outcome = solve_problem(lp, solver)
     K, s, _ = lp.shape

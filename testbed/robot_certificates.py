@@ -18,15 +18,17 @@ Then observer (17) with weights from the estimate has the error
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from observer import AugmentedModel
+from observer import AugmentedModel, augmented_model
 from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
 from testbed.errors import BadInputError
-from testbed.robot_model import RHO, STATE_NAMES
+from testbed.robot_model import RHO, STATE_NAMES, RobotParameters, robot_ts_model
 
 __all__ = [
     "DEFAULT_REGION_RAD",
@@ -35,6 +37,7 @@ __all__ = [
     "check_mean_value_structure",
     "mean_value_vertices",
     "method_data",
+    "parameter_box_plant",
     "region_check",
 ]
 
@@ -133,3 +136,41 @@ def region_check(t: np.ndarray, link_angle: np.ndarray, link_angle_estimate: np.
                                 | (np.abs(link_angle_estimate) > region_rad))
     first = float(t[np.argmax(outside)]) if outside.any() else None
     return {"certified_region_ok": first is None, "left_region_at_s": first}
+
+
+def parameter_box_plant(params: RobotParameters, scale_ranges: Mapping[str, tuple[float, float]],
+                        **model_kwargs) -> dict[str, np.ndarray]:
+    """The plant matrices of ``method = "robust"`` for a box of robot parameters.
+
+    Parameters
+    ----------
+    params : RobotParameters
+        The nominal parameters (the observer's model).
+    scale_ranges : mapping
+        Field of :class:`~testbed.robot_model.RobotParameters` -> ``(low, high)`` factors
+        on its nominal value, e.g. ``{"stiffness": (0.9, 1.1), "mass": (0.95, 1.05)}``.
+    **model_kwargs
+        Passed to :func:`~testbed.robot_model.robot_ts_model` (sample time, outputs, ...),
+        the same as for the nominal model.
+
+    Returns
+    -------
+    dict
+        ``Qt, Rt, Tt, U`` of eq. (16) stacked over every rule of every corner of the box
+        (``q 2^k`` matrices for ``k`` ranges; the model is affine in no parameter, so the
+        corners are a finite sample of the box, exact only where the error is monotone).
+    """
+    fields = {f.name for f in dataclasses.fields(RobotParameters)}
+    unknown = set(scale_ranges) - fields
+    if unknown:
+        raise BadInputError(f"scale_ranges: unknown parameter(s) {sorted(unknown)}; "
+                            f"choose from {sorted(fields)}")
+    names = sorted(scale_ranges)
+    stacks: dict[str, list[np.ndarray]] = {k: [] for k in ("Qt", "Rt", "Tt", "U")}
+    for corner in itertools.product(*(scale_ranges[n] for n in names)):
+        scaled = dataclasses.replace(params, **{n: getattr(params, n) * f
+                                                for n, f in zip(names, corner, strict=True)})
+        aug = augmented_model(robot_ts_model(scaled, **model_kwargs))
+        for key, rows in stacks.items():
+            rows.extend(getattr(aug, key))
+    return {key: np.stack(rows) for key, rows in stacks.items()}

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper
+from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper, robust
 from observer.lmi.core import LmiFamily, assemble, index_grid
 from observer.vocabulary import METHODS
 
@@ -21,7 +21,7 @@ __all__ = ["FAMILIES", "family", "lmi_blocks"]
 
 #: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
 FAMILIES: dict[str, LmiFamily] = {
-    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, lipschitz, noise)
+    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, robust, lipschitz, noise)
 }
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
@@ -44,6 +44,8 @@ def lmi_blocks(
     relaxation: str = "none",
     lipschitz_constant: float | None = None,
     vertices: np.ndarray | None = None,
+    plant: Mapping[str, np.ndarray] | None = None,
+    residual: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Assemble every LMI block of ``method`` at given decision matrices.
 
@@ -58,7 +60,7 @@ def lmi_blocks(
     values : dict
         ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
         ``l2``, ``noise``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``,
-        ``tau`` (1, 1); ``meanvalue``: ``P``, ``L``.
+        ``tau`` (1, 1); ``meanvalue``: ``P``, ``L``; ``robust``: ``P``, ``L``, ``kappa2``.
     relaxation : {"none", "tanaka-wang"}
         ``"none"``: one block per (i, j, h) (paper, l2) or (j, h) (the others);
         ``"tanaka-wang"``: ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
@@ -66,6 +68,10 @@ def lmi_blocks(
         ``ell`` of the ``lipschitz`` family.
     vertices : ndarray (nv, n1, n1), optional
         ``Qt(s_v)`` of the ``meanvalue`` family (method.md section 9).
+    plant : dict of ndarray, optional
+        ``Qt, Rt, Tt, U`` stacked over the plant's vertices, for ``robust``.
+    residual : bool
+        ``robust``: the residual's columns in the disturbance.
 
     Returns
     -------
@@ -80,7 +86,8 @@ def lmi_blocks(
     Eq. (28)-(31) and (38)-(42) of the paper; method.md sections 6-7.
     """
     fam = family(method)
-    data = {"ell": lipschitz_constant, "vertices": vertices}
+    data = {"ell": lipschitz_constant, "vertices": vertices, "plant": plant,
+            "residual": residual}
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
     blocks = assemble(fam, aug, beta, values, relaxation, data, index)
     return blocks, np.stack(index, axis=1)

@@ -95,7 +95,7 @@ class LmiFamily:
         common; :func:`index_grid`).  The triple-sum families do (``q^3 -> q^2``); the
         pair families keep their ``q^2`` blocks, which are cheap, so that their answers
         stay the solver's answers on the full set.
-    reductions : callable ``aug -> dict`` or None
+    reductions : callable ``(aug, data) -> dict`` or None
         Extra ``data`` that removes exactly redundant parts of the blocks for the solver
         (the verification assembles the blocks without it).
     """
@@ -107,7 +107,7 @@ class LmiFamily:
     lyapunov: tuple[str, ...] = ("P",)
     attenuation: str | None = None
     collapse_h: bool = True
-    reductions: Callable[[AugmentedModel], dict] | None = None
+    reductions: Callable[[AugmentedModel, Mapping], dict] | None = None
 
 
 def outputs_common(aug: AugmentedModel) -> bool:

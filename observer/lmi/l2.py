@@ -73,4 +73,4 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
 
 
 FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2",
-                   reductions=lambda aug: {"w_columns": active_disturbance(aug)})
+                   reductions=lambda aug, data: {"w_columns": active_disturbance(aug)})
