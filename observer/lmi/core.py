@@ -29,6 +29,7 @@ __all__ = [
     "outputs_common",
     "pairs_only",
     "unpack",
+    "varying_columns",
 ]
 
 #: Rule indices ``(i, j, h)`` of the blocks, three equally long integer arrays.
@@ -175,6 +176,13 @@ def affine_map(evaluate: Callable[[dict[str, np.ndarray]], np.ndarray],
         shape=(g.size, nx),
     )
     return F, g, g_blocks.shape
+
+
+def varying_columns(*stacks: np.ndarray) -> np.ndarray:
+    """Columns (last axis) in which the stacked matrices ``(k, rows, cols)`` are not all
+    equal: a boolean mask over the columns."""
+    M = np.concatenate(stacks)
+    return np.any(M != M[:1], axis=(0, 1))
 
 
 def block_matrix(rows: list[list[np.ndarray]]) -> np.ndarray:

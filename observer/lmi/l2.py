@@ -14,7 +14,14 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix, every_rule
+from observer.lmi.core import (
+    BlockIndex,
+    LmiFamily,
+    Var,
+    block_matrix,
+    every_rule,
+    varying_columns,
+)
 from observer.lmi.decay import closed_loop
 from observer.lmi.noise import variables as bounded_real_variables
 
@@ -32,11 +39,9 @@ def active_disturbance(aug: AugmentedModel) -> np.ndarray:
     rule.  Such an entry only adds a decoupled ``-kappa^2`` to the block, which the other
     diagonal entries already bound, so dropping it is exact.  At least one entry is kept.
     """
-    def varies(M: np.ndarray) -> np.ndarray:
-        return np.any(M != M[:1], axis=(0, 1))
-
-    active = np.flatnonzero(np.concatenate([varies(aug.Tt) | varies(aug.Qt),
-                                            varies(aug.U) | varies(aug.Rt)]))
+    active = np.flatnonzero(np.concatenate([
+        varying_columns(aug.Tt) | varying_columns(aug.Qt),
+        varying_columns(aug.U) | varying_columns(aug.Rt)]))
     return active if active.size else np.arange(1)
 
 

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix
+from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix, varying_columns
 from observer.lmi.decay import closed_loop
 from observer.lmi.noise import performance_output
 from observer.lmi.noise import variables as bounded_real_variables
@@ -87,12 +87,8 @@ def active_model_error(aug: AugmentedModel, plant: Mapping, residual: bool) -> n
     ``Rt`` and ``U``) is the same in every nominal rule and every plant matrix; the
     residual's columns never drop.
     """
-    def varies(nominal: np.ndarray, stated: np.ndarray) -> np.ndarray:
-        M = np.concatenate([nominal, np.asarray(stated)])
-        return np.any(M != M[:1], axis=(0, 1))
-
-    x1 = varies(aug.Qt, plant["Qt"]) | varies(aug.Tt, plant["Tt"])
-    u = varies(aug.Rt, plant["Rt"]) | varies(aug.U, plant["U"])
+    x1 = varying_columns(aug.Qt, plant["Qt"]) | varying_columns(aug.Tt, plant["Tt"])
+    u = varying_columns(aug.Rt, plant["Rt"]) | varying_columns(aug.U, plant["U"])
     keep = [x1, u] + ([np.ones(aug.n1, dtype=bool)] if residual else [])
     active = np.flatnonzero(np.concatenate(keep))
     return active if active.size else np.arange(1)
