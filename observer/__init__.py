@@ -12,6 +12,7 @@ Typical use::
 """
 
 from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
+from observer.bias import steady_state_bias
 from observer.certify import Certificate, certified_decay, largest_certified_region
 from observer.decomposition import (
     AugmentedModel,
@@ -59,5 +60,6 @@ __all__ = [
     "load_mean_value_vertices",
     "load_model",
     "save_model_npz",
+    "steady_state_bias",
     "synthesize",
 ]

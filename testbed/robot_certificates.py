@@ -25,10 +25,16 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from observer import AugmentedModel, augmented_model
+from observer import AugmentedModel, augmented_model, steady_state_bias
 from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
 from testbed.errors import BadInputError
-from testbed.robot_model import RHO, STATE_NAMES, RobotParameters, robot_ts_model
+from testbed.robot_model import (
+    RHO,
+    STATE_NAMES,
+    RobotParameters,
+    premise_from_estimate,
+    robot_ts_model,
+)
 
 __all__ = [
     "DEFAULT_REGION_RAD",
@@ -39,6 +45,7 @@ __all__ = [
     "method_data",
     "parameter_box_plant",
     "region_check",
+    "worst_steady_bias",
 ]
 
 #: The issue's default region: ``|thl| <= pi / 2``.
@@ -174,3 +181,23 @@ def parameter_box_plant(params: RobotParameters, scale_ranges: Mapping[str, tupl
         for key, rows in stacks.items():
             rows.extend(getattr(aug, key))
     return {key: np.stack(rows) for key, rows in stacks.items()}
+
+
+def worst_steady_bias(aug: AugmentedModel, gains: np.ndarray, plant: dict[str, np.ndarray],
+                      u: np.ndarray, faults: np.ndarray) -> dict:
+    """The largest steady fault-estimate bias over the corners of :func:`parameter_box_plant`.
+
+    Every corner's equilibrium is solved exactly (:func:`observer.steady_state_bias`, the
+    plant's weights from its link angle, the observer's from its estimate).  Returns
+    ``{"bias": per fault, "corner": index, "per_corner": list}``, JSON-ready.
+    """
+    corners = len(plant["Qt"]) // aug.q
+    per_corner = []
+    for c in range(corners):
+        rules = {k: v[c * aug.q:(c + 1) * aug.q] for k, v in plant.items()}
+        e = steady_state_bias(aug, gains, rules, premise_from_estimate(np.zeros(aug.n1)), u,
+                              faults, premise=premise_from_estimate,
+                              plant_premise=premise_from_estimate)
+        per_corner.append(e[aug.r:].tolist())
+    worst = int(np.argmax([np.linalg.norm(b) for b in per_corner]))
+    return {"bias": per_corner[worst], "corner": worst, "per_corner": per_corner}

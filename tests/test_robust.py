@@ -100,3 +100,30 @@ def test_steady_fault_bias_is_below_kappa_w(setup):
                                                   "kappa2": np.array([[res.kappa**2]])},
                            plant=plant)
     assert np.linalg.eigvalsh(blocks)[:, -1].max() <= -res.margin / 2
+
+
+def test_steady_state_bias_is_the_simulated_bias(setup):
+    """The equilibrium of plant and observer, solved as linear equations (with the
+    observer's weights from its estimate by fixed-point iteration), against a long
+    simulation: the same fault-estimate bias."""
+    from observer.bias import steady_state_bias
+
+    params, aug, _, res = setup
+    pert = robot_ts_model(dataclasses.replace(params, stiffness=params.stiffness * 0.9,
+                                              mass=params.mass * 1.1))
+    obs = FuzzyObserver(aug, res.gains, premise_from_estimate)
+    u, f = np.array([0.2]), np.array([0.1, 0.02])
+    z1, x1h = np.zeros(4), np.zeros(6)
+    for _ in range(6000):
+        mu = sector_weights(z1[1])
+        zc, z1_next = pert.step(mu, np.concatenate([z1, np.zeros(2)]), u, f[:1], f[1:])
+        x1h, _, _, _ = obs.step(x1h, u, pert.output(mu, zc, u, f[:1], f[1:]))
+        z1 = z1_next
+    simulated = x1h - np.concatenate([z1, f])
+    pa = augmented_model(pert)
+    plant = {k: getattr(pa, k) for k in ("Qt", "Rt", "Tt", "U")}
+    predicted = steady_state_bias(aug, res.gains, plant, sector_weights(z1[1]), u, f,
+                                  premise=premise_from_estimate)
+    assert np.abs(simulated[aug.r:]).min() > 1e-3  # a real bias, not zero
+    # 72 s of a damped transient (slowest pole ~0.999 per step): 1e-6 left
+    np.testing.assert_allclose(predicted, simulated, atol=1e-6)
