@@ -44,7 +44,7 @@ from model_factory import random_model
 from observer import DescriptorTSModel, augmented_model, synthesize
 
 RULES = (2, 4, 8)
-METHODS = ("paper", "decay", "l2", "meanvalue", "lipschitz", "noise")
+METHODS = ("paper", "decay", "l2", "meanvalue", "robust", "lipschitz", "noise")
 FAMILIES = ("robot", "near", "independent")
 #: ell for ``lipschitz`` (a small constant, so the problem is feasible on these models)
 LIPSCHITZ_CONSTANT = 1e-3
@@ -74,11 +74,22 @@ def near_model(seed: int, q: int, spread: float = 0.05, *, robot: bool = False):
                                            Fs=base.Fs[0])
 
 
-def bench_model(family: str, seed: int, q: int) -> DescriptorTSModel:
+def bench_model(family: str, seed: int, q: int, spread: float = 0.05) -> DescriptorTSModel:
     """The model of one benchmark family (see the module docstring)."""
     if family == "independent":
         return random_model(seed, q=q, **ROBOT_SIZE)
-    return near_model(seed, q, robot=family == "robot")
+    return near_model(seed, q, spread, robot=family == "robot")
+
+
+def method_data(method: str, family: str, seed: int, q: int, aug) -> dict:
+    """The extra arguments of ``method``: meanvalue takes the rules as its vertices, robust
+    a plant whose rules differ by a 6 % spread instead of 5 % (q plant matrices)."""
+    if method == "meanvalue":
+        return {"vertices": aug.Qt}
+    if method == "robust":
+        plant = augmented_model(bench_model(family, seed, q, spread=0.06))
+        return {"plant": {k: getattr(plant, k) for k in ("Qt", "Rt", "Tt", "U")}}
+    return {}
 
 
 def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation: str,
@@ -93,10 +104,9 @@ def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation:
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate" notes
-            # meanvalue: the rules themselves as the vertices (q of them)
             res = synthesize(aug, method, beta, relaxation=relaxation,
                              lipschitz_constant=ell,
-                             vertices=aug.Qt if method == "meanvalue" else None)
+                             **method_data(method, family, seed, q, aug))
         wall = time.perf_counter() - start
         row = {
             "q": q,
