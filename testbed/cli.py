@@ -24,7 +24,6 @@ __all__ = ["main"]
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
 
-
 class BadInput(Exception):
     """Raised for user errors; main() prints it as one line and exits with 2."""
 
@@ -98,14 +97,18 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
 
 
 def _synth_own_model(args) -> int:
-    from observer import augmented_model, check_assumptions, load_model, synthesize
+    from observer import (
+        augmented_model,
+        check_assumptions,
+        load_mean_value_vertices,
+        load_model,
+        synthesize,
+    )
     from testbed.runner import x1_names
 
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
     model = load_model(args.model)
-    from observer import load_mean_value_vertices
-
     beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
     aug = augmented_model(model)
     vertices = None
