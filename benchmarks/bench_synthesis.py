@@ -22,6 +22,22 @@ and l2 are feasible and the timings are those of finding a certificate.
 mostly infeasible and the timings are those of proving infeasibility.
 ``--relaxation tanaka-wang`` times the relaxed problems.
 
+Measured 2026-12-14 (2 cores shared with five other jobs, so contended; beta 0.95, total
+build + compile + solve in s; before issue 9 l2 took 1.3 s at q = 2 and 170-230 s at q = 8
+with an eight-solve bisection on kappa, paper 30-40 s at q = 8):
+
+    family q   paper  decay  l2     meanvalue robust lipschitz noise
+    robot  2   0.000  0.02   0.06   0.02      0.16   0.04      0.12
+    robot  8   0.002  0.59   1.38   0.23      1.97   1.01      1.82
+    near   2   0.000  0.05   0.28   0.03      0.21   -         0.26
+    near   8   0.002  0.97   38.4   2.26      36.5   -         2.46
+
+``near`` q = 8 l2 and robust miss the 10 s target: 512 blocks of size 16-18 on 166
+variables, about 42 Clarabel iterations at 0.45-0.9 s each (the dense normal
+equations); looser Clarabel tolerances (36 iterations) and ``faer`` (1.13x) do not
+change that, and constraint generation (solving on the violated blocks only, 3 rounds)
+took 26 s against 19-33 s for the full problem on the same machine.
+
 Run: ``python benchmarks/bench_synthesis.py [--beta 0.95] [--relaxation none]
 [--rules 2 4 8] [--methods paper decay l2 lipschitz noise] [--family robot near]
 [--repeats 1] [--seed 0]``.

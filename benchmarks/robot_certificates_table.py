@@ -6,6 +6,16 @@ of regions, and the largest region with decay beta and with any decay < 1.  Then
 design side: for meanvalue gains designed at each region, the decay they certify, and the
 largest region for which a meanvalue design at b = 1 - 1e-6 exists (bisection).
 A measurement, not a test; run ``python benchmarks/robot_certificates_table.py``.
+
+Measured 2026-12-14 (best certified decay; "none": no b < 1 certified):
+
+    gains / region (deg)   10     30     60     90     105    120    135+   b=0.9  b<1
+    decay b=0.9          0.8657 0.8668 0.8792 0.9182 0.9606 0.9932 none   82.7   123.9
+    l2 b=0.9             0.8715 0.8849 0.9283 0.9993 none   none   none   42.1   89.8
+    meanvalue 90d b=0.9  0.7972 0.8012 0.8171 0.8953 0.9506 0.9910 none   91.3   124.3
+    meanvalue 120d b=.99 0.8889 0.8916 0.9021 0.9257 0.9490 0.9899 none   56.2   124.3
+
+Largest region with any meanvalue design at b < 1: 124.3 deg.
 """
 
 from __future__ import annotations
