@@ -22,6 +22,22 @@ and l2 are feasible and the timings are those of finding a certificate.
 mostly infeasible and the timings are those of proving infeasibility.
 ``--relaxation tanaka-wang`` times the relaxed problems.
 
+Measured 2026-12-14 (2 cores shared with five other jobs, so contended; beta 0.95, total
+build + compile + solve in s; before issue 9 l2 took 1.3 s at q = 2 and 170-230 s at q = 8
+with an eight-solve bisection on kappa, paper 30-40 s at q = 8):
+
+    family q   paper  decay  l2     meanvalue robust lipschitz noise
+    robot  2   0.000  0.02   0.06   0.02      0.16   0.04      0.12
+    robot  8   0.002  0.59   1.38   0.23      1.97   1.01      1.82
+    near   2   0.000  0.05   0.28   0.03      0.21   -         0.26
+    near   8   0.002  0.97   38.4   2.26      36.5   -         2.46
+
+``near`` q = 8 l2 and robust miss the 10 s target: 512 blocks of size 16-18 on 166
+variables, about 42 Clarabel iterations at 0.45-0.9 s each (the dense normal
+equations); looser Clarabel tolerances (36 iterations) and ``faer`` (1.13x) do not
+change that, and constraint generation (solving on the violated blocks only, 3 rounds)
+took 26 s against 19-33 s for the full problem on the same machine.
+
 Run: ``python benchmarks/bench_synthesis.py [--beta 0.95] [--relaxation none]
 [--rules 2 4 8] [--methods paper decay l2 lipschitz noise] [--family robot near]
 [--repeats 1] [--seed 0]``.
@@ -44,7 +60,7 @@ from model_factory import random_model
 from observer import DescriptorTSModel, augmented_model, synthesize
 
 RULES = (2, 4, 8)
-METHODS = ("paper", "decay", "l2", "meanvalue", "lipschitz", "noise")
+METHODS = ("paper", "decay", "l2", "meanvalue", "robust", "lipschitz", "noise")
 FAMILIES = ("robot", "near", "independent")
 #: ell for ``lipschitz`` (a small constant, so the problem is feasible on these models)
 LIPSCHITZ_CONSTANT = 1e-3
@@ -74,11 +90,22 @@ def near_model(seed: int, q: int, spread: float = 0.05, *, robot: bool = False):
                                            Fs=base.Fs[0])
 
 
-def bench_model(family: str, seed: int, q: int) -> DescriptorTSModel:
+def bench_model(family: str, seed: int, q: int, spread: float = 0.05) -> DescriptorTSModel:
     """The model of one benchmark family (see the module docstring)."""
     if family == "independent":
         return random_model(seed, q=q, **ROBOT_SIZE)
-    return near_model(seed, q, robot=family == "robot")
+    return near_model(seed, q, spread, robot=family == "robot")
+
+
+def method_data(method: str, family: str, seed: int, q: int, aug) -> dict:
+    """The extra arguments of ``method``: meanvalue takes the rules as its vertices, robust
+    a plant whose rules differ by a 6 % spread instead of 5 % (q plant matrices)."""
+    if method == "meanvalue":
+        return {"vertices": aug.Qt}
+    if method == "robust":
+        plant = augmented_model(bench_model(family, seed, q, spread=0.06))
+        return {"plant": {k: getattr(plant, k) for k in ("Qt", "Rt", "Tt", "U")}}
+    return {}
 
 
 def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation: str,
@@ -93,10 +120,9 @@ def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation:
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate" notes
-            # meanvalue: the rules themselves as the vertices (q of them)
             res = synthesize(aug, method, beta, relaxation=relaxation,
                              lipschitz_constant=ell,
-                             vertices=aug.Qt if method == "meanvalue" else None)
+                             **method_data(method, family, seed, q, aug))
         wall = time.perf_counter() - start
         row = {
             "q": q,

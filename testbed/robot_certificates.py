@@ -18,15 +18,23 @@ Then observer (17) with weights from the estimate has the error
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from observer import AugmentedModel
+from observer import AugmentedModel, augmented_model, steady_state_bias
 from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
 from testbed.errors import BadInputError
-from testbed.robot_model import RHO, STATE_NAMES
+from testbed.robot_model import (
+    RHO,
+    STATE_NAMES,
+    RobotParameters,
+    premise_from_estimate,
+    robot_ts_model,
+)
 
 __all__ = [
     "DEFAULT_REGION_RAD",
@@ -35,7 +43,9 @@ __all__ = [
     "check_mean_value_structure",
     "mean_value_vertices",
     "method_data",
+    "parameter_box_plant",
     "region_check",
+    "worst_steady_bias",
 ]
 
 #: The issue's default region: ``|thl| <= pi / 2``.
@@ -95,23 +105,25 @@ def method_data(aug: AugmentedModel, method: str, region_rad: float | None) -> d
 
 
 def certificate_summary(aug: AugmentedModel, gains: np.ndarray, *, region_rad: float,
-                        beta: float, margin: float = 1e-4) -> dict:
+                        beta: float, margin: float = 1e-4, any_decay: bool = True) -> dict:
     """The certificates of ``gains`` for the robot, as JSON.
 
     ``decay_on_region``: the best decay certified on ``|thl|, |thl_hat| <= region_rad``;
-    ``region_at_beta``: the largest region with decay ``beta``; ``region_any_decay``: the
-    largest region with some decay < 1.
+    ``region_at_beta``: the largest region with decay ``beta``; ``region_any_decay``
+    (only with ``any_decay``): the largest region with some decay < 1.  Each search is a
+    bisection of about 8-14 small LMI solves (about 0.5 s each search, uncontended).
     """
     vertices = vertices_of_region(aug)
     decay = certified_decay(aug, gains, vertices(region_rad), region=region_rad,
                             margin=margin)
     at_beta = largest_certified_region(aug, gains, vertices, beta,
                                        region_max=MAX_REGION_RAD, margin=margin)
-    anyd = largest_certified_region(aug, gains, vertices, ANY_DECAY,
-                                    region_max=MAX_REGION_RAD, margin=margin)
-    return {"region_rad": float(region_rad), "beta": float(beta),
-            "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta),
-            "region_any_decay": _brief(anyd)}
+    out = {"region_rad": float(region_rad), "beta": float(beta),
+           "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta)}
+    if any_decay:
+        out["region_any_decay"] = _brief(largest_certified_region(
+            aug, gains, vertices, ANY_DECAY, region_max=MAX_REGION_RAD, margin=margin))
+    return out
 
 
 def _brief(cert: Certificate) -> dict:
@@ -131,3 +143,61 @@ def region_check(t: np.ndarray, link_angle: np.ndarray, link_angle_estimate: np.
                                 | (np.abs(link_angle_estimate) > region_rad))
     first = float(t[np.argmax(outside)]) if outside.any() else None
     return {"certified_region_ok": first is None, "left_region_at_s": first}
+
+
+def parameter_box_plant(params: RobotParameters, scale_ranges: Mapping[str, tuple[float, float]],
+                        **model_kwargs) -> dict[str, np.ndarray]:
+    """The plant matrices of ``method = "robust"`` for a box of robot parameters.
+
+    Parameters
+    ----------
+    params : RobotParameters
+        The nominal parameters (the observer's model).
+    scale_ranges : mapping
+        Field of :class:`~testbed.robot_model.RobotParameters` -> ``(low, high)`` factors
+        on its nominal value, e.g. ``{"stiffness": (0.9, 1.1), "mass": (0.95, 1.05)}``.
+    **model_kwargs
+        Passed to :func:`~testbed.robot_model.robot_ts_model` (sample time, outputs, ...),
+        the same as for the nominal model.
+
+    Returns
+    -------
+    dict
+        ``Qt, Rt, Tt, U`` of eq. (16) stacked over every rule of every corner of the box
+        (``q 2^k`` matrices for ``k`` ranges; the model is affine in no parameter, so the
+        corners are a finite sample of the box, exact only where the error is monotone).
+    """
+    fields = {f.name for f in dataclasses.fields(RobotParameters)}
+    unknown = set(scale_ranges) - fields
+    if unknown:
+        raise BadInputError(f"scale_ranges: unknown parameter(s) {sorted(unknown)}; "
+                            f"choose from {sorted(fields)}")
+    names = sorted(scale_ranges)
+    stacks: dict[str, list[np.ndarray]] = {k: [] for k in ("Qt", "Rt", "Tt", "U")}
+    for corner in itertools.product(*(scale_ranges[n] for n in names)):
+        scaled = dataclasses.replace(params, **{n: getattr(params, n) * f
+                                                for n, f in zip(names, corner, strict=True)})
+        aug = augmented_model(robot_ts_model(scaled, **model_kwargs))
+        for key, rows in stacks.items():
+            rows.extend(getattr(aug, key))
+    return {key: np.stack(rows) for key, rows in stacks.items()}
+
+
+def worst_steady_bias(aug: AugmentedModel, gains: np.ndarray, plant: dict[str, np.ndarray],
+                      u: np.ndarray, faults: np.ndarray) -> dict:
+    """The largest steady fault-estimate bias over the corners of :func:`parameter_box_plant`.
+
+    Every corner's equilibrium is solved exactly (:func:`observer.steady_state_bias`, the
+    plant's weights from its link angle, the observer's from its estimate).  Returns
+    ``{"bias": per fault, "corner": index, "per_corner": list}``, JSON-ready.
+    """
+    corners = len(plant["Qt"]) // aug.q
+    per_corner = []
+    for c in range(corners):
+        rules = {k: v[c * aug.q:(c + 1) * aug.q] for k, v in plant.items()}
+        e = steady_state_bias(aug, gains, rules, premise_from_estimate(np.zeros(aug.n1)), u,
+                              faults, premise=premise_from_estimate,
+                              plant_premise=premise_from_estimate)
+        per_corner.append(e[aug.r:].tolist())
+    worst = int(np.argmax([np.linalg.norm(b) for b in per_corner]))
+    return {"bias": per_corner[worst], "corner": worst, "per_corner": per_corner}

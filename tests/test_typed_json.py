@@ -141,7 +141,43 @@ def test_any_json_gives_a_summary_or_one_bad_input(valid, data):
         message = str(exc)
         assert message.startswith("s.json: ") and "\n" not in message
     else:
-        assert summary.to_dict() == broken or _has_nan(value)  # NaN != NaN
+        # An optional section set to null is read as absent and left out when written.
+        assert summary.to_dict() == _without_null(broken, path) or _has_nan(value)  # NaN != NaN
+
+
+def _without_null(data: dict, path: tuple) -> dict:
+    """``data`` with the key at ``path`` removed when its value is None and the field is
+    optional (left out of the JSON when None), else ``data``."""
+    target = data
+    for key in path[:-1]:
+        target = target[key]
+    if isinstance(target, dict) and target.get(path[-1], 0) is None \
+            and path[-1] in _OPTIONAL_KEYS:
+        out = copy.deepcopy(data)
+        t = out
+        for key in path[:-1]:
+            t = t[key]
+        del t[path[-1]]
+        return out
+    return data
+
+
+def _optional_keys() -> set[str]:
+    """JSON keys of every field marked OPTIONAL (left out when None) in the summary."""
+    import dataclasses
+
+    from testbed import summary as module
+
+    keys = set()
+    for cls in vars(module).values():
+        if dataclasses.is_dataclass(cls):
+            keys |= {f.metadata.get("key", f.name) for f in dataclasses.fields(cls)
+                     if f.metadata.get("optional")}
+    assert keys  # the rule below is vacuous without optional fields
+    return keys
+
+
+_OPTIONAL_KEYS = _optional_keys()
 
 
 @settings(max_examples=200, deadline=None)

@@ -21,7 +21,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 ROOT = Path(__file__).resolve().parents[2]
 ESTIMATORS = (("ts", "-", "T-S observer"), ("ekf", "--", "EKF"), ("kalman", ":", "Kalman"))

@@ -29,6 +29,7 @@ __all__ = [
     "outputs_common",
     "pairs_only",
     "unpack",
+    "varying_columns",
 ]
 
 #: Rule indices ``(i, j, h)`` of the blocks, three equally long integer arrays.
@@ -95,7 +96,7 @@ class LmiFamily:
         common; :func:`index_grid`).  The triple-sum families do (``q^3 -> q^2``); the
         pair families keep their ``q^2`` blocks, which are cheap, so that their answers
         stay the solver's answers on the full set.
-    reductions : callable ``aug -> dict`` or None
+    reductions : callable ``(aug, data) -> dict`` or None
         Extra ``data`` that removes exactly redundant parts of the blocks for the solver
         (the verification assembles the blocks without it).
     """
@@ -107,7 +108,7 @@ class LmiFamily:
     lyapunov: tuple[str, ...] = ("P",)
     attenuation: str | None = None
     collapse_h: bool = True
-    reductions: Callable[[AugmentedModel], dict] | None = None
+    reductions: Callable[[AugmentedModel, Mapping], dict] | None = None
 
 
 def outputs_common(aug: AugmentedModel) -> bool:
@@ -175,6 +176,13 @@ def affine_map(evaluate: Callable[[dict[str, np.ndarray]], np.ndarray],
         shape=(g.size, nx),
     )
     return F, g, g_blocks.shape
+
+
+def varying_columns(*stacks: np.ndarray) -> np.ndarray:
+    """Columns (last axis) in which the stacked matrices ``(k, rows, cols)`` are not all
+    equal: a boolean mask over the columns."""
+    M = np.concatenate(stacks)
+    return np.any(M != M[:1], axis=(0, 1))
 
 
 def block_matrix(rows: list[list[np.ndarray]]) -> np.ndarray:
