@@ -1,0 +1,71 @@
+"""Predicted steady fault-estimate bias for a stated parameter mismatch, against the sweep.
+
+For each parameter of the plant off by +-5 % (the observer on the nominal model, decay
+gains at beta 0.9 as in the paper scenario), the exact equilibrium of plant and observer
+(:func:`observer.steady_state_bias` through :func:`testbed.robot_certificates.worst_steady_bias`)
+at the paper scenario's largest input, u = 0.7 V, with both faults on (0.3 V, 0.05 rad),
+next to the largest error after settling the sweep measured
+(``runs/sweeps/mismatch_parameters/table.csv``, from
+``testbed sweep scenarios/sweeps/mismatch_parameters.toml``). Prints a markdown table::
+
+    python docs/studies/predicted_bias.py [runs/sweeps]
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from observer import augmented_model
+from testbed.robot_certificates import parameter_box_plant, worst_steady_bias
+from testbed.runner import build, design_observer
+from testbed.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+#: Sweep name (testbed.scenario.PERTURBABLE_PARAMETERS) -> RobotParameters field.
+FIELDS = {"link_mass": "mass", "link_inertia": "link_inertia", "com_distance": "com_distance",
+          "spring_stiffness": "stiffness", "motor_inertia": "motor_inertia",
+          "motor_damping": "damping", "torque_constant": "gear"}
+
+
+def measured(sweeps: Path) -> dict[tuple[str, float], dict[str, float]]:
+    """``(parameter, factor) -> {fault: max |error| after settling}`` from the sweep table."""
+    out = {}
+    with open(sweeps / "mismatch_parameters" / "table.csv", newline="") as fh:
+        for row in csv.DictReader(fh):
+            for name, factor in json.loads(row["plant.perturb.scale"]).items():
+                out[(name, float(factor))] = {
+                    f: float(row[f"ts.error_after_settling.{f}"]) for f in ("fa", "fs")}
+    return out
+
+
+def main() -> None:
+    sweeps = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "runs" / "sweeps"
+    scenario = load_scenario("paper")
+    built = build(scenario)
+    aug = augmented_model(built.model)
+    gains = design_observer(scenario, built.model, aug=aug).gains
+    kwargs = dict(sample_time=scenario.sampling.sample_time_s,
+                  outputs=tuple(scenario.sampling.outputs),
+                  sensor_fault_output=scenario.sampling.sensor_fault_output,
+                  actuator_fault=True, discretisation=scenario.observer.discretisation)
+    seen = measured(sweeps)
+    print("| plant parameter | factor | predicted steady bias fa (V) | fs (rad) | "
+          "measured max error after settling fa (V) | fs (rad) |")
+    print("|---|---|---|---|---|---|")
+    for name, field in FIELDS.items():
+        for factor in (0.95, 1.05):
+            box = parameter_box_plant(built.params, {field: (factor, factor)}, **kwargs)
+            worst = worst_steady_bias(aug, gains, box, np.array([0.7]), np.array([0.3, 0.05]))
+            fa, fs = (abs(b) for b in worst["bias"])
+            got = seen.get((name, factor), {"fa": float("nan"), "fs": float("nan")})
+            print(f"| {name} | {factor:g} | {fa:.3g} | {fs:.3g} | {got['fa']:.3g} | "
+                  f"{got['fs']:.3g} |")
+
+
+if __name__ == "__main__":
+    main()
