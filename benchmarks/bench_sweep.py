@@ -5,6 +5,7 @@ most 1.5x a bare MuJoCo loop of the same 80 000 physics steps. Prints the sweep'
 time, members per second, and one member's cost (the median of the members' own
 ``wall_s``) against the bare loop measured in the same run. The members differ in the
 first actuator fault's magnitude (seeded samples): one nominal model, one synthesis key.
+The paper scenario's baselines (EKF, Kalman) are off unless ``--with-baselines``.
 
     python benchmarks/bench_sweep.py [--members 100] [--workers 2] [--executor local]
 """
@@ -25,6 +26,8 @@ from testbed.sweep import load_sweep
 from testbed.sweep_run import run_sweep
 
 SWEEP = """scenario = "paper"
+[set]
+baselines = {baselines}
 [sample]
 members = {members}
 seed = 0
@@ -52,13 +55,17 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--executor", choices=["local", "dask", "ray"], default="local")
+    parser.add_argument("--with-baselines", action="store_true",
+                        help="also run the paper scenario's EKF and Kalman filter in every "
+                        "member (the goals are for the T-S observer alone)")
     args = parser.parse_args()
     scenario = load_scenario("paper")
     n_steps = scenario.n_samples * scenario.steps_per_sample
     bare = bare_loop(n_steps)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.toml"
-        path.write_text(SWEEP.format(members=args.members))
+        baselines = '["ekf", "kalman"]' if args.with_baselines else "[]"
+        path.write_text(SWEEP.format(members=args.members, baselines=baselines))
         sweep = load_sweep(path)
         t0 = time.perf_counter()
         outcome = run_sweep(sweep, Path(tmp) / "out", executor=args.executor,
