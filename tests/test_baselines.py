@@ -10,6 +10,7 @@
 import numpy as np
 import pytest
 import scipy.integrate
+from conftest import REFERENCE
 
 from testbed.baselines import (
     RobotFilterSetup,
@@ -20,10 +21,8 @@ from testbed.baselines import (
 )
 from testbed.robot_model import RobotParameters, continuous_dynamics, robot_ts_model
 
-# The reference robot of method.md section 8.
-PARAMS = RobotParameters(motor_inertia=3.7e-3, link_inertia=9.3e-3, stiffness=0.18,
-                         damping=4.6e-2, gear=0.08, mass=0.21, com_distance=0.155,
-                         gravity=9.81)
+# The reference robot of docs/method.md section 8.
+PARAMS = RobotParameters(**REFERENCE)
 T = 0.012
 OUTPUTS = ("motor_angle", "link_angle", "motor_velocity")
 

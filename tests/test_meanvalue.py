@@ -39,10 +39,8 @@ LINK = 1  # X1 = [thm, thl, wm, wl, fa, fs]
 
 
 @pytest.fixture(scope="module")
-def robot():
-    params = RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
-    model = robot_ts_model(params)
-    return model, augmented_model(model)
+def robot(robot_aug):
+    return robot_aug
 
 
 @pytest.fixture(scope="module")

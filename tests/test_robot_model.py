@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
+from conftest import REFERENCE  # docs/method.md section 8
 from scipy.integrate import solve_ivp
 
 from observer.model import DescriptorTSModel
@@ -28,18 +29,6 @@ from testbed.robot_model import (
     sector_weights,
 )
 
-# Reference: method.md section 8.
-REFERENCE = {
-    "motor_inertia": 3.7e-3,
-    "link_inertia": 9.3e-3,
-    "stiffness": 0.18,
-    "damping": 4.6e-2,
-    "gear": 0.08,
-    "mass": 0.21,
-    "com_distance": 0.155,
-    "gravity": 9.81,
-    "link_damping": 0.0,
-}
 T = 0.012
 
 

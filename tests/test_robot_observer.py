@@ -9,16 +9,12 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
-from observer import FuzzyObserver, augmented_model, check_assumptions, decompose, synthesize
-from testbed.plant import DEFAULT_MJCF
+from observer import FuzzyObserver, check_assumptions, decompose, synthesize
 from testbed.robot_model import (
-    RobotParameters,
     premise_from_estimate,
-    robot_ts_model,
     sector_ok,
     sector_weights,
 )
@@ -36,14 +32,13 @@ EXACT_RTOL = 1e-9
 
 
 @pytest.fixture(scope="module")
-def model():
-    params = RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
-    return robot_ts_model(params)
+def model(robot_model):
+    return robot_model
 
 
 @pytest.fixture(scope="module")
-def aug(model):
-    return augmented_model(model)
+def aug(robot_aug):
+    return robot_aug[1]
 
 
 def hand_matrices(rho):

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 
 import cvxpy as cp
-import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
@@ -15,11 +14,8 @@ from model_factory import random_model
 
 import observer.synthesis as synthesis
 from observer import FuzzyObserver, SynthesisError, augmented_model, lmi_blocks, synthesize
-from testbed.plant import DEFAULT_MJCF
 from testbed.robot_model import (
-    RobotParameters,
     premise_from_estimate,
-    robot_ts_model,
     sector_ok,
     sector_weights,
 )
@@ -63,13 +59,6 @@ MODELS = [
 @pytest.fixture(scope="module", params=MODELS, ids=lambda s: f"seed{s['seed']}")
 def rand_aug(request):
     return augmented_model(random_model(**request.param))
-
-
-@pytest.fixture(scope="module")
-def robot_aug():
-    params = RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
-    model = robot_ts_model(params)
-    return model, augmented_model(model)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,55 @@
+"""Shared fixtures: the reference robot, its T-S model from the MJCF, and its augmentation.
+
+The robot's numbers are those reconstructed in docs/method.md section 8 (and written in
+mjcf/flexible_joint_robot.xml): :data:`REFERENCE` is the one copy the tests compare with.
+Every fixture here is session-scoped and must not be mutated by a test (the model classes
+are frozen dataclasses or treated as read-only).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import pytest
+
+from observer import augmented_model
+from testbed.plant import DEFAULT_MJCF
+from testbed.robot_model import RobotParameters, robot_ts_model
+
+#: Reference: docs/method.md section 8 (T = 0.012 s; every entry the seed prints follows).
+REFERENCE = {
+    "motor_inertia": 3.7e-3,
+    "link_inertia": 9.3e-3,
+    "stiffness": 0.18,
+    "damping": 4.6e-2,
+    "gear": 0.08,
+    "mass": 0.21,
+    "com_distance": 0.155,
+    "gravity": 9.81,
+    "link_damping": 0.0,
+}
+#: The paper's sample time (s).
+SAMPLE_TIME = 0.012
+
+
+@pytest.fixture(scope="session")
+def reference_parameters() -> RobotParameters:
+    """The reconstructed robot as numbers (not read from the MJCF)."""
+    return RobotParameters(**REFERENCE)
+
+
+@pytest.fixture(scope="session")
+def robot_parameters() -> RobotParameters:
+    """The robot as read from the compiled mjcf/flexible_joint_robot.xml."""
+    return RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
+
+
+@pytest.fixture(scope="session")
+def robot_model(robot_parameters):
+    """The Euler T-S descriptor model (eq. 43) built from the MJCF, default outputs."""
+    return robot_ts_model(robot_parameters)
+
+
+@pytest.fixture(scope="session")
+def robot_aug(robot_model):
+    """``(model, augmented model)`` of the robot (eq. 16)."""
+    return robot_model, augmented_model(robot_model)
