@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from observer.exceptions import ArgumentTypeError, DimensionError, ModelError
 from observer.model import DescriptorTSModel
+from observer.validation import real_array
 
 __all__ = [
     "AugmentedModel",
@@ -70,6 +72,37 @@ class AugmentedModel:
     r: int
     n_f: int
 
+    def __post_init__(self) -> None:
+        """Every array finite, real and of the shapes above; ``ModelError`` otherwise
+        (so that no NaN of a hand-built model reaches a solver)."""
+        for name in ("Qt", "Rt", "Mt", "N", "Tt", "U"):
+            arr = real_array(f"aug.{name}", getattr(self, name), value_error=ModelError,
+                             type_error=ModelError)
+            if arr.ndim != 3:
+                raise DimensionError(f"aug.{name}: expected a (q, rows, cols) stack, got "
+                                     f"shape {arr.shape}")
+            object.__setattr__(self, name, arr)
+        for name in ("r", "n_f"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+                raise ModelError(f"aug.{name}: expected a non-negative integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        self._check_shapes()
+
+    def _check_shapes(self) -> None:
+        q, n1 = self.Qt.shape[0], self.Qt.shape[1]
+        m, p, n2 = self.Rt.shape[2], self.Tt.shape[1], self.Mt.shape[1]
+        expected = {"Qt": (q, n1, n1), "Rt": (q, n1, m), "Mt": (q, n2, n1), "N": (q, n2, m),
+                    "Tt": (q, p, n1), "U": (q, p, m)}
+        for name, shape in expected.items():
+            if getattr(self, name).shape != shape:
+                raise DimensionError(f"aug.{name}: expected shape {shape}, got "
+                                     f"{getattr(self, name).shape}")
+        if q < 1 or p < 1 or self.r + self.n_f != n1:
+            raise DimensionError(f"aug: needs q >= 1 rules, p >= 1 outputs and "
+                                 f"r + n_f = n1, got q={q}, p={p}, r={self.r}, "
+                                 f"n_f={self.n_f}, n1={n1}")
+
     @property
     def q(self) -> int:
         """Number of rules."""
@@ -106,11 +139,32 @@ def decompose(model: DescriptorTSModel) -> ReducedModel:
         ``T = C1 + C2 M``, ``U = D + C2 N``, ``Va = Da + C2 Pa`` (eq. 10);
         ``S = [Sa, 0]``, ``P = [Pa, 0]``, ``V = [Va, Fs]`` (eq. 12).
 
+    Raises
+    ------
+    ArgumentTypeError
+        ``model`` is not a :class:`~observer.model.DescriptorTSModel`.
+    ModelError
+        The elimination overflows (entries so large that a product is inf or NaN).
+
     References
     ----------
     Eq. (7)-(12) of the seed paper; L. Dai, *Singular Control Systems* (1989), the
     "second equivalent form".
     """
+    if not isinstance(model, DescriptorTSModel):
+        raise ArgumentTypeError(f"model: expected a DescriptorTSModel, got "
+                                f"{type(model).__name__}")
+    with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+        reduced = _eliminate(model)
+    for name in ("Q", "R", "S", "M", "N", "P", "T", "U", "V"):
+        if not np.isfinite(getattr(reduced, name)).all():
+            raise ModelError(f"model: eliminating the algebraic variables (eq. 8-10) "
+                             f"overflows in {name}: the entries are too large")
+    return reduced
+
+
+def _eliminate(model: DescriptorTSModel) -> ReducedModel:
+    """The arithmetic of :func:`decompose`."""
     r = model.r
     A11, A12 = model.A[:, :r, :r], model.A[:, :r, r:]
     A21, A22 = model.A[:, r:, :r], model.A[:, r:, r:]
@@ -147,6 +201,9 @@ def augment(reduced: ReducedModel) -> AugmentedModel:
     reduced : ReducedModel
         The output of :func:`decompose`.
     """
+    if not isinstance(reduced, ReducedModel):
+        raise ArgumentTypeError(f"reduced: expected a ReducedModel (from decompose), got "
+                                f"{type(reduced).__name__}")
     q, r, _ = reduced.Q.shape
     n_f = reduced.S.shape[2]
     m = reduced.R.shape[2]

@@ -19,7 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.exceptions import DimensionError
+from observer.exceptions import (
+    ArgumentTypeError,
+    DimensionError,
+    DivergenceError,
+    ParameterError,
+    SignalError,
+)
+from observer.validation import real_array
 
 __all__ = ["FuzzyObserver", "ObserverTrajectory", "PremiseFunction"]
 
@@ -27,6 +34,30 @@ __all__ = ["FuzzyObserver", "ObserverTrajectory", "PremiseFunction"]
 PremiseFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 _WEIGHT_TOL = 1e-9
+
+
+def _convex(mu: np.ndarray) -> np.ndarray:
+    """Per row of ``mu`` (..., q): finite, ``>= 0`` and summing to 1 (eq. 5), within
+    ``_WEIGHT_TOL``."""
+    with np.errstate(invalid="ignore"):
+        return (np.isfinite(mu).all(axis=-1) & (np.abs(mu.sum(axis=-1) - 1.0) <= _WEIGHT_TOL)
+                & (mu.min(axis=-1) >= -_WEIGHT_TOL))
+
+
+def _weights_array(name: str, value) -> np.ndarray:
+    """Weights as a float array (NaN and inf kept: refused as "not convex" by the caller)."""
+    return real_array(name, value, allow_nan=True, value_error=SignalError,
+                      type_error=SignalError) if not _is_float_array(value) else value
+
+
+def _is_float_array(value) -> bool:
+    return isinstance(value, np.ndarray) and value.dtype == np.float64
+
+
+def _record(name: str, value, allow_nan: bool = False) -> np.ndarray:
+    """A record as a float array: u and initial estimates finite, y without inf."""
+    return real_array(name, value, allow_nan=allow_nan, value_error=SignalError,
+                      type_error=SignalError)
 
 
 @dataclass
@@ -56,18 +87,37 @@ class FuzzyObserver:
     ----------
     aug : AugmentedModel
     gains : array_like, shape (q, n1, p)
-        ``W_i``.
+        ``W_i``, finite real numbers.
     premise : PremiseFunction
         Weights from ``(X1h_k, u_k)`` (unmeasured premise: the estimate is used).
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``aug`` is no :class:`AugmentedModel`, ``premise`` is not callable, or the gains
+        are no real numbers.
+    DimensionError
+        The gains are not of shape (q, n1, p).
+    ParameterError
+        A gain is NaN or infinite.
 
     Notes
     -----
     A NaN in ``y_k`` means that channel was not sampled: its innovation is set to zero,
-    so a fully missing sample is a pure prediction, and NaN never enters the state.
+    so a fully missing sample is a pure prediction, and NaN never enters the state.  An
+    infinite ``y_k``, a NaN or inf in ``u_k`` or in the initial estimate is refused
+    (:class:`~observer.exceptions.SignalError`); an estimate that overflows from finite
+    data raises :class:`~observer.exceptions.DivergenceError` instead of returning NaN.
     """
 
     def __init__(self, aug: AugmentedModel, gains, premise: PremiseFunction):
-        W = np.asarray(gains, dtype=float)
+        if not isinstance(aug, AugmentedModel):
+            raise ArgumentTypeError(f"aug: expected an AugmentedModel (observer."
+                                    f"augmented_model), got {type(aug).__name__}")
+        if not callable(premise):
+            raise ArgumentTypeError(f"premise: expected a callable (x1, u) -> weights, got "
+                                    f"{type(premise).__name__}")
+        W = real_array("gains", gains, value_error=ParameterError)
         if W.shape != (aug.q, aug.n1, aug.p):
             raise DimensionError(
                 f"gains: expected shape {(aug.q, aug.n1, aug.p)} (q, n1, p), got {W.shape}"
@@ -84,13 +134,18 @@ class FuzzyObserver:
 
     def _weights(self, x1, u, weights):
         mu = self.premise(x1, u) if weights is None else weights
-        mu = np.asarray(mu, dtype=float)
+        mu = _weights_array("weights", mu)
         if mu.shape != (self.aug.q,):
             raise DimensionError(f"weights: expected shape ({self.aug.q},), got {mu.shape}")
-        if (not np.all(np.isfinite(mu)) or abs(mu.sum() - 1.0) > _WEIGHT_TOL
-                or mu.min() < -_WEIGHT_TOL):
-            raise ValueError(f"weights: must be convex (eq. 5), got {mu}")
+        if not _convex(mu):
+            raise SignalError(f"weights: must be convex (eq. 5), got {mu}")
         return mu
+
+    def _vector(self, name: str, value, size: int, allow_nan: bool = False) -> np.ndarray:
+        vec = np.atleast_1d(_record(name, value, allow_nan))
+        if vec.shape != (size,):
+            raise DimensionError(f"{name}: expected shape ({size},), got {vec.shape}")
+        return vec
 
     def step(self, x1, u, y, weights=None):
         """One step of eq. (17).
@@ -106,17 +161,29 @@ class FuzzyObserver:
         Returns
         -------
         x1_next, x2, y_hat, weights
+
+        Raises
+        ------
+        DimensionError, SignalError
+            See :meth:`run`.
+        DivergenceError
+            The next estimate overflows.
         """
-        x1 = np.asarray(x1, dtype=float)
-        u = np.atleast_1d(np.asarray(u, dtype=float))
-        y = np.atleast_1d(np.asarray(y, dtype=float))
+        x1 = self._vector("x1", x1, self._n1)
+        u = self._vector("u", u, self._m)
+        y = self._vector("y", y, self.aug.p, allow_nan=True)
         mu = self._weights(x1, u, weights)
         xu = np.concatenate([x1, u])
-        y_hat = np.tensordot(mu, self._out, 1) @ xu
-        x2 = np.tensordot(mu, self._alg, 1) @ xu
-        innovation = y_hat - y
-        innovation[np.isnan(innovation)] = 0.0
-        x1_next = np.tensordot(mu, self._dyn, 1) @ np.concatenate([xu, innovation])
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            y_hat = np.tensordot(mu, self._out, 1) @ xu
+            x2 = np.tensordot(mu, self._alg, 1) @ xu
+            innovation = y_hat - y
+            innovation[np.isnan(innovation)] = 0.0
+            x1_next = np.tensordot(mu, self._dyn, 1) @ np.concatenate([xu, innovation])
+        if not (np.isfinite(x1_next).all() and np.isfinite(y_hat).all()
+                and np.isfinite(x2).all()):
+            raise DivergenceError("x1: the estimate overflows to inf or NaN in one step of "
+                                  "eq. (17)")
         return x1_next, x2, y_hat, mu
 
     def run(self, u, y, x1_initial=None, weights=None) -> ObserverTrajectory:
@@ -124,29 +191,53 @@ class FuzzyObserver:
 
         Parameters
         ----------
-        u : (N, m) inputs.
-        y : (N, p) measurements (NaN: not sampled).
+        u : (N, m) inputs, finite.
+        y : (N, p) measurements (NaN: not sampled; inf is refused).
         x1_initial : (n1,), optional
-            ``X1h_0``; zero by default.
+            ``X1h_0``, finite; zero by default.
         weights : (N, q), optional
-            Measured-premise mode: weights per sample (e.g. from the true state).
+            Measured-premise mode: weights per sample (e.g. from the true state), each row
+            convex (eq. 5).
+
+        Raises
+        ------
+        DimensionError
+            Shapes of ``u``, ``y``, ``x1_initial`` or ``weights`` do not fit the model.
+        SignalError
+            NaN or inf in ``u`` or ``x1_initial``, inf in ``y``, weights (given or from the
+            premise) that are not convex.
+        DivergenceError
+            The estimate overflows to inf or NaN (the first such sample is named).
         """
-        u = np.asarray(u, dtype=float)
-        y = np.asarray(y, dtype=float)
-        if u.ndim == 1:
-            u = u[:, None]
-        if y.ndim == 1:
-            y = y[:, None]
+        u = self._signals("u", u, self._m)
+        y = self._signals("y", y, self.aug.p, allow_nan=True)
         N = y.shape[0]
-        if u.shape != (N, self._m) or y.shape != (N, self.aug.p):
+        if u.shape[0] != N:
             raise DimensionError(
                 f"u, y: expected shapes ({N}, {self._m}) and ({N}, {self.aug.p}), "
                 f"got {u.shape} and {y.shape}"
             )
-        x = np.zeros(self._n1) if x1_initial is None else np.asarray(x1_initial, float).copy()
+        x = (np.zeros(self._n1) if x1_initial is None
+             else np.atleast_1d(_record("x1_initial", x1_initial)).copy())
         if x.shape != (self._n1,):
             raise DimensionError(f"x1_initial: expected shape ({self._n1},), got {x.shape}")
+        if weights is not None:
+            weights = _weights_array("weights", weights)
+            if weights.shape != (N, self.aug.q):
+                raise DimensionError(f"weights: expected shape ({N}, {self.aug.q}), got "
+                                     f"{weights.shape}")
+            _raise_unless_convex(weights, N)
         return self._run(u, y, x, weights)
+
+    def _signals(self, name: str, value, width: int, allow_nan: bool = False) -> np.ndarray:
+        """A record (N, width); a 1-D record is one column."""
+        arr = _record(name, value, allow_nan)
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.shape[1] != width:
+            raise DimensionError(
+                f"u, y: {name} needs shape (N, {width}), got {np.shape(value)}")
+        return arr
 
     def _run(self, u: np.ndarray, y: np.ndarray, x: np.ndarray, weights) -> ObserverTrajectory:
         """The loop of :meth:`run`: eq. (17) as :meth:`step` computes it, bit for bit, with
@@ -155,29 +246,52 @@ class FuzzyObserver:
         N, q = y.shape[0], self.aug.q
         dyn, out, alg = (s.reshape(q, -1) for s in (self._dyn, self._out, self._alg))
         sd, so, sa = self._dyn.shape[1:], self._out.shape[1:], self._alg.shape[1:]
-        X1 = np.empty((N, self._n1))
-        X2 = np.empty((N, sa[0]))
-        Y = np.empty((N, so[0]))
-        MU = np.empty((N, q)) if weights is None else np.asarray(weights, dtype=float)
-        if MU.shape != (N, q):
-            raise DimensionError(f"weights: expected shape ({N}, {q}), got {MU.shape}")
-        premise = self.premise
-        for k in range(N):
-            X1[k] = x
-            if weights is None:
-                MU[k] = premise(x, u[k])
-                if not np.isfinite(MU[k]).all():
-                    break  # reported below, as step() would
-            mu = MU[k]
-            xu = np.concatenate([x, u[k]])
-            Y[k] = (mu @ out).reshape(so) @ xu
-            X2[k] = (mu @ alg).reshape(sa) @ xu
-            innovation = Y[k] - y[k]
-            innovation[np.isnan(innovation)] = 0.0
-            x = (mu @ dyn).reshape(sd) @ np.concatenate([xu, innovation])
-        bad = ~(np.isfinite(MU).all(axis=1) & (np.abs(MU.sum(axis=1) - 1.0) <= _WEIGHT_TOL)
-                & (MU.min(axis=1) >= -_WEIGHT_TOL))
-        if bad.any():
-            raise ValueError(f"weights: must be convex (eq. 5), got {MU[np.argmax(bad)]} at "
-                             f"sample {int(np.argmax(bad))}")
+        X1 = np.zeros((N, self._n1))
+        X2 = np.zeros((N, sa[0]))
+        Y = np.zeros((N, so[0]))
+        MU = np.zeros((N, q)) if weights is None else weights
+        premise, done = self.premise, N
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            for k in range(N):
+                X1[k] = x
+                if weights is None:
+                    MU[k] = _premise_row(premise(x, u[k]), q, k)
+                    if not np.isfinite(MU[k]).all():
+                        done = k + 1
+                        break  # reported below, as step() would
+                mu = MU[k]
+                xu = np.concatenate([x, u[k]])
+                Y[k] = (mu @ out).reshape(so) @ xu
+                X2[k] = (mu @ alg).reshape(sa) @ xu
+                innovation = Y[k] - y[k]
+                innovation[np.isnan(innovation)] = 0.0
+                x = (mu @ dyn).reshape(sd) @ np.concatenate([xu, innovation])
+        _raise_if_diverged(X1[:done], Y[:done], X2[:done], x if done == N else None)
+        _raise_unless_convex(MU, N)
         return ObserverTrajectory(x1=X1, x2=X2, y=Y, weights=MU, x1_next=x)
+
+
+def _premise_row(value, q: int, k: int) -> np.ndarray:
+    """What ``premise`` returned at sample ``k``, checked to be ``q`` real numbers."""
+    if np.shape(value) != (q,):
+        raise DimensionError(f"weights: the premise returned shape {np.shape(value)} at "
+                             f"sample {k}, expected ({q},)")
+    return _weights_array("weights", value)
+
+
+def _raise_unless_convex(MU: np.ndarray, N: int) -> None:
+    bad = ~_convex(MU)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SignalError(f"weights: must be convex (eq. 5), got {MU[k]} at sample {k}")
+
+
+def _raise_if_diverged(X1, Y, X2, x_next) -> None:
+    """``DivergenceError`` naming the first sample whose estimate is not finite."""
+    rows = np.isfinite(X1).all(axis=1) & np.isfinite(Y).all(axis=1) & np.isfinite(X2).all(axis=1)
+    if not rows.all():
+        k = int(np.argmin(rows))
+        raise DivergenceError(f"x1: the estimate overflows to inf or NaN at sample {k} "
+                              "(unstable gains, or data far outside the model's range)")
+    if x_next is not None and not np.isfinite(x_next).all():
+        raise DivergenceError("x1: the estimate overflows to inf or NaN after the last sample")

@@ -24,7 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from observer.exceptions import DimensionError
+from observer.exceptions import (
+    ArgumentTypeError,
+    DimensionError,
+    DivergenceError,
+    ParameterError,
+    SignalError,
+)
+from observer.validation import real_array
 
 __all__ = [
     "ExtendedKalmanFilter",
@@ -56,25 +63,85 @@ class FilterTrajectory:
     p_pred_diag: np.ndarray
 
 
+#: Relative tolerance of the symmetry and semidefiniteness checks of a covariance.
+_COV_TOL = 1e-9
+
+
 def _check_square(name: str, mat: np.ndarray, size: int) -> None:
     if mat.shape != (size, size):
         raise DimensionError(f"{name}: expected shape ({size}, {size}), got {mat.shape}")
 
 
+def _matrix(name: str, value, ndim: int = 2) -> np.ndarray:
+    """A finite real array with ``ndim`` dimensions (ParameterError / ArgumentTypeError)."""
+    arr = real_array(name, value)
+    if arr.ndim != ndim:
+        raise DimensionError(f"{name}: expected {ndim} dimension(s), got shape {arr.shape}")
+    return arr
+
+
+def _covariance(name: str, value, definite: bool) -> np.ndarray:
+    """A symmetric positive semidefinite (``definite``: definite) square matrix."""
+    M = _matrix(name, value)
+    if M.shape[0] != M.shape[1]:
+        raise DimensionError(f"{name}: expected a square matrix, got shape {M.shape}")
+    scale = max(float(np.abs(M).max(initial=0.0)), 1e-300)
+    if np.abs(M - M.T).max(initial=0.0) > _COV_TOL * scale:
+        raise ParameterError(f"{name}: a covariance must be symmetric")
+    low = float(np.linalg.eigvalsh(M).min(initial=np.inf))
+    if (low <= 0.0) if definite else (low < -_COV_TOL * scale):
+        kind = "positive definite" if definite else "positive semidefinite"
+        raise ParameterError(f"{name}: must be {kind}, smallest eigenvalue {low:.3g}")
+    return M
+
+
 def _as_2d(u, y, m: int, p: int) -> tuple[np.ndarray, np.ndarray]:
-    u = np.asarray(u, dtype=float)
-    y = np.asarray(y, dtype=float)
+    """``u`` (N, m) finite and ``y`` (N, p) without inf (NaN: not sampled)."""
+    u = real_array("u", u, value_error=SignalError, type_error=SignalError)
+    y = real_array("y", y, allow_nan=True, value_error=SignalError, type_error=SignalError)
     if u.ndim == 1:
         u = u[:, None]
     if y.ndim == 1:
         y = y[:, None]
-    n_samples = y.shape[0]
+    n_samples = y.shape[0] if y.ndim else 0
     if u.shape != (n_samples, m) or y.shape != (n_samples, p):
         raise DimensionError(
             f"u, y: expected shapes ({n_samples}, {m}) and ({n_samples}, {p}), "
             f"got {u.shape} and {y.shape}"
         )
     return u, y
+
+
+def _vector(name: str, value, size: int, allow_nan: bool = False) -> np.ndarray:
+    vec = np.atleast_1d(real_array(name, value, allow_nan=allow_nan, value_error=SignalError,
+                                   type_error=SignalError))
+    if vec.shape != (size,):
+        raise DimensionError(f"{name}: expected shape ({size},), got {vec.shape}")
+    return vec
+
+
+def _linearised(name: str, result, rows: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """What a :data:`LinearizedFunction` returned: a (rows,) value and (rows, n) Jacobian."""
+    try:
+        value, jac = result
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(f"{name}: must return (value, jacobian), got "
+                                f"{type(result).__name__}") from None
+    value = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
+    jac = np.asarray(jac, dtype=float) if not isinstance(jac, np.ndarray) else jac
+    if value.shape != (rows,) or jac.shape != (rows, n):
+        raise DimensionError(f"{name}: returned shapes {value.shape} and {jac.shape}, "
+                             f"expected ({rows},) and ({rows}, {n})")
+    return value, jac
+
+
+def _raise_if_diverged(name: str, *arrays: np.ndarray) -> None:
+    for arr in arrays:
+        if not np.isfinite(arr).all():
+            rows = np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1) if arr.ndim else [0]
+            k = int(np.argmin(rows))
+            raise DivergenceError(f"{name}: the estimate overflows to inf or NaN at sample "
+                                  f"{k} (a filter far outside its model's range)")
 
 
 class ExtendedKalmanFilter:
@@ -107,15 +174,27 @@ class ExtendedKalmanFilter:
 
     def __init__(self, transition: LinearizedFunction, output: LinearizedFunction,
                  process_cov, measurement_cov, n_inputs: int = 1):
+        for name, fn in (("transition", transition), ("output", output)):
+            if not callable(fn):
+                raise ArgumentTypeError(f"{name}: expected a callable (x, u) -> (value, "
+                                        f"jacobian), got {type(fn).__name__}")
+        if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer):
+            raise ArgumentTypeError(f"n_inputs: expected an integer, got {n_inputs!r}")
+        if n_inputs < 0:
+            raise ParameterError(f"n_inputs: must be >= 0, got {n_inputs}")
         self.transition = transition
         self.output = output
-        self.Q = np.asarray(process_cov, dtype=float)
-        self.R = np.asarray(measurement_cov, dtype=float)
+        self.Q = _covariance("process_cov", process_cov, definite=False)
+        self.R = _covariance("measurement_cov", measurement_cov, definite=True)
         n, p = self.Q.shape[0], self.R.shape[0]
-        _check_square("process_cov", self.Q, n)
-        _check_square("measurement_cov", self.R, p)
         self.n, self.p, self.m = n, p, int(n_inputs)
         self._eye = np.eye(n)
+
+    def _state(self, x, P) -> tuple[np.ndarray, np.ndarray]:
+        x = _vector("x", x, self.n)
+        P = real_array("P", P, value_error=SignalError, type_error=SignalError)
+        _check_square("P", P, self.n)
+        return x, P
 
     def update(self, x, P, u, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measurement update with ``y_k`` (NaN channels skipped).
@@ -124,8 +203,24 @@ class ExtendedKalmanFilter:
         -------
         x_post, P_post, y_pred
             ``y_pred = h(x, u)`` is the prediction of ``y_k`` before the update.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            Arguments of the wrong shape, NaN or inf (inf only, for ``y``).
+        DivergenceError
+            The innovation covariance is singular or the update is not finite.
         """
-        y_pred, H = self.output(x, u)
+        x, P = self._state(x, P)
+        u = _vector("u", u, self.m)
+        y = _vector("y", y, self.p, allow_nan=True)
+        with np.errstate(all="ignore"):
+            x_post, P_post, y_pred = self._update(x, P, u, y)
+        _raise_if_diverged("update", x_post[None], P_post[None], y_pred[None])
+        return x_post, P_post, y_pred
+
+    def _update(self, x, P, u, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        y_pred, H = _linearised("output", self.output(x, u), self.p, self.n)
         sampled = np.isfinite(y)
         if not sampled.any():
             return x, P, y_pred
@@ -135,15 +230,35 @@ class ExtendedKalmanFilter:
             Hs, Rs = H[sampled], self.R[np.ix_(sampled, sampled)]
             innovation = y[sampled] - y_pred[sampled]
         S = Hs @ P @ Hs.T + Rs
-        K = np.linalg.solve(S, Hs @ P).T  # S and P symmetric: (S^-1 H P)' = P H' S^-1
+        try:
+            K = np.linalg.solve(S, Hs @ P).T  # S and P symmetric: (S^-1 H P)' = P H' S^-1
+        except np.linalg.LinAlgError:
+            raise DivergenceError("update: the innovation covariance H P H' + R is "
+                                  "singular (a diverged covariance)") from None
         x_post = x + K @ innovation
         IKH = self._eye - K @ Hs
         P_post = IKH @ P @ IKH.T + K @ Rs @ K.T
         return x_post, P_post, y_pred
 
     def predict(self, x, P, u) -> tuple[np.ndarray, np.ndarray]:
-        """Time update: ``x- = f(x, u)``, ``P- = F P F' + Q``."""
-        x_next, F = self.transition(x, u)
+        """Time update: ``x- = f(x, u)``, ``P- = F P F' + Q``.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            Arguments of the wrong shape, NaN or inf.
+        DivergenceError
+            The prediction is not finite.
+        """
+        x, P = self._state(x, P)
+        u = _vector("u", u, self.m)
+        with np.errstate(all="ignore"):
+            x_next, P_next = self._predict(x, P, u)
+        _raise_if_diverged("predict", x_next[None], P_next[None])
+        return x_next, P_next
+
+    def _predict(self, x, P, u) -> tuple[np.ndarray, np.ndarray]:
+        x_next, F = _linearised("transition", self.transition(x, u), self.n, self.n)
         P_next = F @ P @ F.T + self.Q
         return x_next, 0.5 * (P_next + P_next.T)
 
@@ -152,25 +267,32 @@ class ExtendedKalmanFilter:
 
         Parameters
         ----------
-        u : (N, m) inputs ``u_k``, held over ``[t_k, t_k + T)``.
-        y : (N, p) outputs ``y_k`` (NaN: not sampled).
-        x_initial : (n,) ``x_{0|-1}``.
-        P_initial : (n, n) ``P_{0|-1}``.
+        u : (N, m) inputs ``u_k``, held over ``[t_k, t_k + T)``; finite.
+        y : (N, p) outputs ``y_k`` (NaN: not sampled; inf is refused).
+        x_initial : (n,) ``x_{0|-1}``, finite.
+        P_initial : (n, n) ``P_{0|-1}``, symmetric positive semidefinite.
+
+        Raises
+        ------
+        DimensionError, SignalError, ParameterError
+            Bad shapes or values of the arguments.
+        DivergenceError
+            The estimate overflows (the first such sample is named).
         """
         u, y = _as_2d(u, y, self.m, self.p)
-        x = np.asarray(x_initial, dtype=float).copy()
-        P = np.asarray(P_initial, dtype=float).copy()
-        if x.shape != (self.n,):
-            raise DimensionError(f"x_initial: expected shape ({self.n},), got {x.shape}")
+        x = _vector("x_initial", x_initial, self.n).copy()
+        P = _covariance("P_initial", P_initial, definite=False).copy()
         _check_square("P_initial", P, self.n)
         N = y.shape[0]
         X = np.empty((N, self.n))
         Y = np.empty((N, self.p))
         Pd = np.empty((N, self.n))
-        for k in range(N):
-            X[k], Pd[k] = x, np.diag(P)
-            x_post, P_post, Y[k] = self.update(x, P, u[k], y[k])
-            x, P = self.predict(x_post, P_post, u[k])
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            for k in range(N):
+                X[k], Pd[k] = x, np.diag(P)
+                x_post, P_post, Y[k] = self._update(x, P, u[k], y[k])
+                x, P = self._predict(x_post, P_post, u[k])
+        _raise_if_diverged("run", X, Y, Pd, x[None])
         return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
 
 
@@ -206,12 +328,12 @@ class SteadyStateKalmanFilter:
     """
 
     def __init__(self, A, B, C, D, process_cov, measurement_cov):
-        self.A = np.asarray(A, dtype=float)
-        self.B = np.asarray(B, dtype=float)
-        self.C = np.asarray(C, dtype=float)
-        self.D = np.asarray(D, dtype=float)
-        self.Q = np.asarray(process_cov, dtype=float)
-        self.R = np.asarray(measurement_cov, dtype=float)
+        self.A = _matrix("A", A)
+        self.B = _matrix("B", B)
+        self.C = _matrix("C", C)
+        self.D = _matrix("D", D)
+        self.Q = _covariance("process_cov", process_cov, definite=False)
+        self.R = _covariance("measurement_cov", measurement_cov, definite=True)
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
         _check_square("A", self.A, n)
         _check_square("process_cov", self.Q, n)
@@ -222,7 +344,7 @@ class SteadyStateKalmanFilter:
                 f"{self.B.shape}, {self.C.shape}, {self.D.shape}"
             )
         self.n, self.m, self.p = n, m, p
-        self.P = scipy.linalg.solve_discrete_are(self.A.T, self.C.T, self.Q, self.R)
+        self.P = _dare(self.A, self.C, self.Q, self.R)
         self.gain = self._subset_gain(np.ones(p, dtype=bool))
         self._gains = {tuple(np.ones(p, dtype=bool)): self.gain}
 
@@ -239,16 +361,30 @@ class SteadyStateKalmanFilter:
         return float(np.max(np.abs(rhs - P)))
 
     def run(self, u, y, x_initial) -> FilterTrajectory:
-        """Filter a whole record and return the one-step predictions ``x_{k|k-1}``."""
+        """Filter a whole record and return the one-step predictions ``x_{k|k-1}``.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            Bad shapes, NaN or inf in ``u`` or ``x_initial``, inf in ``y``.
+        DivergenceError
+            The estimate overflows (the first such sample is named).
+        """
         u, y = _as_2d(u, y, self.m, self.p)
-        x = np.asarray(x_initial, dtype=float).copy()
-        if x.shape != (self.n,):
-            raise DimensionError(f"x_initial: expected shape ({self.n},), got {x.shape}")
+        x = _vector("x_initial", x_initial, self.n).copy()
         N = y.shape[0]
         X = np.empty((N, self.n))
         Y = np.empty((N, self.p))
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            x = self._loop(u, y, x, X, Y)
+        _raise_if_diverged("run", X, Y, x[None])
+        Pd = np.broadcast_to(np.diag(self.P), (N, self.n)).copy()
+        return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
+
+    def _loop(self, u, y, x, X, Y) -> np.ndarray:
+        """The predictor recursion of the class docstring, into ``X`` and ``Y``."""
         A, B, C, D = self.A, self.B, self.C, self.D
-        for k in range(N):
+        for k in range(y.shape[0]):
             X[k] = x
             Y[k] = C @ x + D @ u[k]
             sampled = np.isfinite(y[k])
@@ -260,5 +396,17 @@ class SteadyStateKalmanFilter:
                     self._gains[key] = self._subset_gain(sampled)
                 x = x + self._gains[key] @ (y[k, sampled] - Y[k, sampled])
             x = A @ x + B @ u[k]
-        Pd = np.broadcast_to(np.diag(self.P), (N, self.n)).copy()
-        return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
+        return x
+
+
+def _dare(A, C, Q, R) -> np.ndarray:
+    """The stabilising solution of the filter DARE; ``ParameterError`` when none exists."""
+    try:
+        with np.errstate(all="ignore"):
+            P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ParameterError(f"A, C, process_cov: the filter DARE has no stabilising "
+                             f"solution (is (A, C) detectable?): {exc}") from None
+    if not np.isfinite(P).all():
+        raise ParameterError("A, C, process_cov: the filter DARE solution is not finite")
+    return P

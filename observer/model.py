@@ -13,12 +13,13 @@ stacked, with the rule as the first axis: ``A`` has shape ``(q, n, n)``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from observer.exceptions import AssumptionError, DimensionError
+from observer.exceptions import AssumptionError, DimensionError, ModelError, SignalError
+from observer.validation import positive_number, real_array
 
 __all__ = ["DescriptorTSModel"]
 
@@ -29,16 +30,26 @@ MAX_A22_CONDITION = 1e10
 
 def _common_rule_count(A: np.ndarray, others) -> int:
     """``q`` of ``A``, checked against every other per-rule (3-D) matrix."""
-    counts = {A.shape[0]} | {np.shape(v)[0] for v in others
-                             if v is not None and np.ndim(v) == 3}
+    counts = {A.shape[0]} | {v.shape[0] for v in others if v is not None and v.ndim == 3}
     if len(counts) > 1:
         raise DimensionError(f"mismatched number of rules q across matrices: {sorted(counts)}")
+    if A.shape[0] < 1:
+        raise DimensionError("A: a model needs at least one rule, got a stack of 0 matrices")
     return A.shape[0]
 
 
-def _stack(name: str, value, q: int | None) -> np.ndarray:
-    """Return ``value`` as a float array of shape (q, a, b); a 2-D matrix is shared by all rules."""
-    arr = np.asarray(value, dtype=float)
+def _matrix(name: str, value, required: bool = False) -> np.ndarray | None:
+    """``value`` as a finite real float array (None stays None); ``ModelError`` otherwise."""
+    if value is None:
+        if required:
+            raise ModelError(f"{name}: required, got None")
+        return None
+    return real_array(name, value, value_error=ModelError, type_error=ModelError)
+
+
+def _stack(name: str, arr: np.ndarray, q: int | None) -> np.ndarray:
+    """``arr`` (checked by :func:`_matrix`) with shape (q, a, b); a 2-D matrix is shared
+    by all rules."""
     if arr.ndim == 2:
         if q is None:
             arr = arr[None]
@@ -47,9 +58,58 @@ def _stack(name: str, value, q: int | None) -> np.ndarray:
     elif arr.ndim != 3:
         raise DimensionError(f"{name}: expected a matrix or a stack of per-rule matrices, "
                              f"got an array with {arr.ndim} dimension(s)")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name}: contains NaN or infinite entries")
     return arr
+
+
+def _labels(label: str, given, count: int, default: str) -> tuple[str, ...]:
+    """Names of ``count`` states, inputs, outputs or faults (``default1, ...`` if None)."""
+    if given is None:
+        return tuple(f"{default}{i + 1}" for i in range(count))
+    if isinstance(given, str | bytes) or not isinstance(given, Iterable):
+        raise ModelError(f"{label}: expected a sequence of {count} names, got "
+                         f"{type(given).__name__}")
+    given = tuple(given)
+    if not all(isinstance(s, str) for s in given):
+        raise ModelError(f"{label}: every name must be a string, got {given!r:.80}")
+    if len(given) != count:
+        raise DimensionError(f"{label}: expected {count} names, got {len(given)}")
+    return given
+
+
+def _sample_time(value) -> float | None:
+    """``None`` or a positive, finite number of seconds."""
+    if value is None:
+        return None
+    return positive_number("sample_time", value, value_error=ModelError, type_error=ModelError)
+
+
+def _shaped_stacks(given: dict, A: np.ndarray, q: int) -> dict[str, np.ndarray]:
+    """Every per-rule stack of eq. (1), zeros for the omitted ones, shapes checked."""
+    n = A.shape[1]
+    B = _stack("B", given["B"], q)
+    C = _stack("C", given["C"], q)
+    m, p = B.shape[2], C.shape[1]
+    if p < 1:
+        raise DimensionError("C: a model needs at least one output, got 0 rows")
+    Fa = np.zeros((q, n, 0)) if given["Fa"] is None else _stack("Fa", given["Fa"], q)
+    Fs = np.zeros((q, p, 0)) if given["Fs"] is None else _stack("Fs", given["Fs"], q)
+    D = np.zeros((q, p, m)) if given["D"] is None else _stack("D", given["D"], q)
+    Da = np.zeros((q, p, Fa.shape[2])) if given["Da"] is None else _stack("Da", given["Da"], q)
+    stacks = {"A": A, "B": B, "C": C, "D": D, "Fa": Fa, "Da": Da, "Fs": Fs}
+    expected = {
+        "B": (q, n, m),
+        "C": (q, p, n),
+        "D": (q, p, m),
+        "Fa": (q, n, Fa.shape[2]),
+        "Da": (q, p, Fa.shape[2]),
+        "Fs": (q, p, Fs.shape[2]),
+    }
+    for name, shape in expected.items():
+        if stacks[name].shape != shape:
+            raise DimensionError(
+                f"{name}: expected shape {shape} (q, rows, cols), got {stacks[name].shape}"
+            )
+    return stacks
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,69 +190,43 @@ class DescriptorTSModel:
         max_a22_condition : float
             Largest accepted condition number of each ``A22_i``.
 
+        sample_time : float, optional
+            Positive and finite, in seconds.
+
         Raises
         ------
+        ModelError
+            A matrix is no array of finite real numbers (a string, a mapping, a ragged
+            nest, complex, NaN or inf entries), a label is not a string, or
+            ``sample_time`` / ``max_a22_condition`` is not a positive finite number.
         DimensionError
-            Shapes do not agree, or the rule counts differ.
+            Shapes do not agree, the rule counts differ, or there is no rule or no output.
         AssumptionError
             ``E`` is not ``diag(I_r, 0)``, or an ``A22_i`` is singular or ill conditioned.
         """
-        A_arr = _stack("A", A, None)
-        q = _common_rule_count(A_arr, (B, C, Fa, Fs, D, Da))
+        given = {key: _matrix(key, value, key in "ABC") for key, value in
+                 (("A", A), ("B", B), ("C", C), ("Fa", Fa), ("Fs", Fs), ("D", D), ("Da", Da))}
+        A_arr = _stack("A", given["A"], None)
+        q = _common_rule_count(A_arr, given.values())
         if A_arr.shape[1] != A_arr.shape[2]:
             raise DimensionError(f"A: each A_i must be square, got {A_arr.shape[1:]}")
         n = A_arr.shape[1]
-        E_arr = np.asarray(E, dtype=float)
+        E_arr = _matrix("E", E, required=True).copy()  # frozen below: not the caller's
         if E_arr.shape != (n, n):
             raise DimensionError(f"E: expected shape {(n, n)}, got {E_arr.shape}")
-        B_arr = _stack("B", B, q)
-        C_arr = _stack("C", C, q)
-        m = B_arr.shape[2]
-        p = C_arr.shape[1]
-        Fa_arr = np.zeros((q, n, 0)) if Fa is None else _stack("Fa", Fa, q)
-        Fs_arr = np.zeros((q, p, 0)) if Fs is None else _stack("Fs", Fs, q)
-        D_arr = np.zeros((q, p, m)) if D is None else _stack("D", D, q)
-        Da_arr = np.zeros((q, p, Fa_arr.shape[2])) if Da is None else _stack("Da", Da, q)
-        expected = {
-            "B": (q, n, m),
-            "C": (q, p, n),
-            "D": (q, p, m),
-            "Fa": (q, n, Fa_arr.shape[2]),
-            "Da": (q, p, Fa_arr.shape[2]),
-            "Fs": (q, p, Fs_arr.shape[2]),
-        }
-        got = {"B": B_arr, "C": C_arr, "D": D_arr, "Fa": Fa_arr, "Da": Da_arr, "Fs": Fs_arr}
-        for name, shape in expected.items():
-            if got[name].shape != shape:
-                raise DimensionError(
-                    f"{name}: expected shape {shape} (q, rows, cols), got {got[name].shape}"
-                )
-        n_f = Fa_arr.shape[2] + Fs_arr.shape[2]
-
-        def names(label, given, count, default):
-            if given is None:
-                return tuple(f"{default}{i + 1}" for i in range(count))
-            given = tuple(str(s) for s in given)
-            if len(given) != count:
-                raise DimensionError(f"{label}: expected {count} names, got {len(given)}")
-            return given
-
+        stacks = _shaped_stacks(given, A_arr, q)
+        n_f = stacks["Fa"].shape[2] + stacks["Fs"].shape[2]
         model = cls(
             E=E_arr,
-            A=A_arr,
-            B=B_arr,
-            C=C_arr,
-            D=D_arr,
-            Fa=Fa_arr,
-            Da=Da_arr,
-            Fs=Fs_arr,
-            state_names=names("state_names", state_names, n, "z"),
-            input_names=names("input_names", input_names, m, "u"),
-            output_names=names("output_names", output_names, p, "y"),
-            fault_names=names("fault_names", fault_names, n_f, "f"),
-            sample_time=None if sample_time is None else float(sample_time),
+            **stacks,
+            state_names=_labels("state_names", state_names, n, "z"),
+            input_names=_labels("input_names", input_names, stacks["B"].shape[2], "u"),
+            output_names=_labels("output_names", output_names, stacks["C"].shape[1], "y"),
+            fault_names=_labels("fault_names", fault_names, n_f, "f"),
+            sample_time=_sample_time(sample_time),
         )
-        model._check_structure(max_a22_condition)
+        model._check_structure(positive_number("max_a22_condition", max_a22_condition,
+                                               value_error=ModelError, type_error=ModelError))
         for arr in (model.E, model.A, model.B, model.C, model.D, model.Fa, model.Da, model.Fs):
             arr.setflags(write=False)
         return model
@@ -209,8 +243,9 @@ class DescriptorTSModel:
             )
         if not 0 < r < n:
             raise AssumptionError(f"E: rank r = {r} must satisfy 0 < r < n = {n} (eq. 2)")
-        for i, a22 in enumerate(self.A[:, r:, r:]):
-            cond = np.linalg.cond(a22)
+        with np.errstate(all="ignore"):  # an overflowing condition number is inf: refused
+            conds = [np.linalg.cond(a22) for a22 in self.A[:, r:, r:]]
+        for i, cond in enumerate(conds):
             if not np.isfinite(cond) or cond > max_a22_condition:
                 raise AssumptionError(
                     f"rule {i + 1}: A22 is singular or ill conditioned (condition number "
@@ -260,12 +295,23 @@ class DescriptorTSModel:
         return self.n_a + self.n_s
 
     # ------------------------------------------------------------- simulation
+    def _signal(self, name: str, value, size: int, *, allow_none: bool = True,
+                sizes: tuple[int, ...] = ()) -> np.ndarray:
+        """A finite real vector of length ``size`` (or one of ``sizes``); None: zeros."""
+        if value is None and allow_none:
+            return np.zeros(size)
+        vec = np.atleast_1d(real_array(name, value, value_error=SignalError))
+        if vec.ndim != 1 or vec.shape[0] not in (size, *sizes):
+            raise DimensionError(f"{name}: expected shape ({size},), got {vec.shape}")
+        return vec
+
     def step(self, weights, z, u, fa=None, fs=None) -> tuple[np.ndarray, np.ndarray]:
         """Solve eq. (1) for one step with given rule weights.
 
         The differential rows give ``Z1[k+1]`` directly; the algebraic rows are solved for
         ``Z2[k]`` from ``Z1[k]`` (they hold at every instant), so the returned descriptor
-        state is consistent.  ``z`` only contributes its differential part.
+        state is consistent.  ``z`` (length ``n`` or ``r``) only contributes its
+        differential part.
 
         Returns
         -------
@@ -273,25 +319,45 @@ class DescriptorTSModel:
             ``[Z1_k; Z2_k]`` with ``Z2_k`` solved from the algebraic rows.
         z1_next : ndarray, shape (r,)
             ``Z1_{k+1}``.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            An argument of the wrong length, or with NaN or inf entries.
+        AssumptionError
+            The blended ``A22`` is singular at these weights.
         """
         r = self.r
-        mu = np.asarray(weights, dtype=float)
-        fa = np.zeros(self.n_a) if fa is None else np.asarray(fa, dtype=float)
+        mu = self._signal("weights", weights, self.q, allow_none=False)
+        z1 = self._signal("z", z, self.n, allow_none=False, sizes=(r,))[:r]
+        u = self._signal("u", u, self.m, allow_none=False)
+        fa = self._signal("fa", fa, self.n_a)
         A = np.einsum("i,ijk->jk", mu, self.A)
         B = np.einsum("i,ijk->jk", mu, self.B)
         Fa = np.einsum("i,ijk->jk", mu, self.Fa)
-        z1 = np.asarray(z, dtype=float)[:r]
         rhs = -(A[r:, :r] @ z1 + B[r:] @ u + Fa[r:] @ fa)
-        z2 = np.linalg.solve(A[r:, r:], rhs)
+        try:
+            z2 = np.linalg.solve(A[r:, r:], rhs)
+        except np.linalg.LinAlgError:
+            raise AssumptionError(f"weights: the blended A22 is singular at {mu}; the "
+                                  "algebraic rows (eq. 1) have no unique solution") from None
         zc = np.concatenate([z1, z2])
         z1_next = A[:r] @ zc + B[:r] @ u + Fa[:r] @ fa
         return zc, z1_next
 
     def output(self, weights, z, u, fa=None, fs=None) -> np.ndarray:
-        """Output equation of eq. (1) for given rule weights."""
-        mu = np.asarray(weights, dtype=float)
-        fa = np.zeros(self.n_a) if fa is None else np.asarray(fa, dtype=float)
-        fs = np.zeros(self.n_s) if fs is None else np.asarray(fs, dtype=float)
+        """Output equation of eq. (1) for given rule weights.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            An argument of the wrong length, or with NaN or inf entries.
+        """
+        mu = self._signal("weights", weights, self.q, allow_none=False)
+        z = self._signal("z", z, self.n, allow_none=False)
+        u = self._signal("u", u, self.m, allow_none=False)
+        fa = self._signal("fa", fa, self.n_a)
+        fs = self._signal("fs", fs, self.n_s)
         C = np.einsum("i,ijk->jk", mu, self.C)
         D = np.einsum("i,ijk->jk", mu, self.D)
         Da = np.einsum("i,ijk->jk", mu, self.Da)

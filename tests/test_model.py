@@ -8,6 +8,7 @@ from observer import (
     AssumptionError,
     DescriptorTSModel,
     DimensionError,
+    ModelError,
     ModelFileError,
     check_assumptions,
     load_model,
@@ -67,7 +68,7 @@ def test_wrong_fault_shape_names_the_matrix():
 def test_nan_entries_rejected():
     bad = A_ok.copy()
     bad[0, 0] = np.nan
-    with pytest.raises(DimensionError, match="NaN"):
+    with pytest.raises(ModelError, match="NaN"):
         DescriptorTSModel.from_matrices(E3, bad, B_ok, C_ok)
 
 
