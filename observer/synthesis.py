@@ -49,7 +49,7 @@ from observer.diagnosis import (
     paper_obstructions,
     psi_spectral_radii,
 )
-from observer.exceptions import SynthesisError
+from observer.exceptions import ArgumentTypeError, ModelError, ParameterError, SynthesisError
 from observer.lmi import family, lmi_blocks
 from observer.lmi.core import (
     LmiFamily,
@@ -60,9 +60,17 @@ from observer.lmi.core import (
     outputs_common,
     unpack,
 )
+from observer.validation import positive_number, real_array, unit_interval
 from observer.vocabulary import METHODS, RELAXATIONS, Method, Relaxation
 
-__all__ = ["METHODS", "SynthesisResult", "lmi_blocks", "psi_spectral_radii", "synthesize"]
+__all__ = [
+    "METHODS",
+    "SynthesisResult",
+    "lmi_blocks",
+    "psi_spectral_radii",
+    "sdp_solvers",
+    "synthesize",
+]
 
 # cvxpy statuses under which a point is returned (cvxpy.settings.SOLUTION_PRESENT) and
 # those that say infeasible / unbounded, inaccurate ones included.
@@ -374,41 +382,95 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
 
 
 # ------------------------------------------------------------------------------ verify
-def _validate_vertices(aug: AugmentedModel, vertices: np.ndarray | None) -> None:
+def _validate_vertices(aug: AugmentedModel, vertices) -> np.ndarray:
     """``meanvalue`` needs the vertex matrices ``Qt(s_v)``, shape (nv, n1, n1)."""
     shape = None if vertices is None else np.shape(vertices)
-    if shape is None or len(shape) != 3 or shape[0] < 1 or shape[1:] != (aug.n1, aug.n1):
-        raise ValueError(
+    V = None if vertices is None else real_array("vertices", vertices)
+    if V is None or V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (aug.n1, aug.n1):
+        raise ParameterError(
             f"vertices: method 'meanvalue' needs the matrices Qt(s_v) of the premise's "
             f"vertices, shape (nv, {aug.n1}, {aug.n1}), got shape {shape}")
-    if not np.all(np.isfinite(vertices)):
-        raise ValueError("vertices: must be finite")
+    return V
 
 
-def _validate(aug: AugmentedModel, method: str, beta: float, margin: float, relaxation: str,
-              lipschitz_constant: float | None, vertices: np.ndarray | None) -> LmiFamily:
-    """The family of ``method``; ``ValueError`` naming the field for a bad argument."""
-    fam = family(method)
+def _choice(name: str, value, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str):
+        raise ArgumentTypeError(f"{name}: expected one of {', '.join(choices)}, got "
+                                f"{type(value).__name__} {value!r:.40}")
+    if value not in choices:
+        raise ParameterError(f"{name}: must be one of {', '.join(choices)}, got {value!r:.40}")
+    return value
+
+
+def sdp_solvers() -> tuple[str, ...]:
+    """The installed cvxpy solvers that accept semidefinite constraints."""
+    from cvxpy.constraints import PSD, SvecPSD
+    from cvxpy.reductions.solvers.defines import INSTALLED_SOLVERS, SOLVER_MAP_CONIC
+
+    return tuple(name for name in INSTALLED_SOLVERS if name in SOLVER_MAP_CONIC and (
+        {PSD, SvecPSD} & set(SOLVER_MAP_CONIC[name].SUPPORTED_CONSTRAINTS)))
+
+
+def _validate_solver(solver) -> str:
+    """``solver`` upper-cased, refused unless an installed SDP solver (no silent SCS)."""
+    if not isinstance(solver, str):
+        raise ArgumentTypeError(f"solver: expected a cvxpy solver name, got "
+                                f"{type(solver).__name__} {solver!r:.40}")
+    available = sdp_solvers()
+    if solver.upper() not in available:
+        raise ParameterError(f"solver: {solver!r:.40} is not an installed cvxpy solver of "
+                             f"semidefinite programs; choose from {', '.join(available)}")
+    return solver.upper()
+
+
+def _validate_aug(aug) -> None:
+    """An :class:`AugmentedModel` whose arrays are (still) finite: no NaN reaches cvxpy."""
+    if not isinstance(aug, AugmentedModel):
+        raise ArgumentTypeError(f"aug: expected an AugmentedModel (observer."
+                                f"augmented_model), got {type(aug).__name__}")
+    for name in ("Qt", "Rt", "Mt", "N", "Tt", "U"):
+        if not np.isfinite(getattr(aug, name)).all():
+            raise ModelError(f"aug.{name}: contains NaN or infinite entries")
+
+
+@dataclass(frozen=True)
+class _Arguments:
+    """The checked arguments of :func:`synthesize`."""
+
+    method: str
+    beta: float
+    margin: float
+    relaxation: str
+    solver: str
+    lipschitz_constant: float | None
+    vertices: np.ndarray | None
+
+
+def _validate(aug, method, beta, margin, relaxation, solver, lipschitz_constant,
+              vertices) -> _Arguments:
+    """The arguments of :func:`synthesize`, checked; typed errors naming the field."""
+    _validate_aug(aug)
+    method = _choice("method", method, METHODS)
     if method == "meanvalue":
-        _validate_vertices(aug, vertices)
-    if not 0.0 < beta < 1.0:
-        raise ValueError(f"beta: must lie in (0, 1), got {beta!r}")
-    if not margin > 0.0:
-        raise ValueError(f"margin: must be positive, got {margin!r}")
-    if relaxation not in RELAXATIONS:
-        raise ValueError(f"relaxation: must be 'none' or 'tanaka-wang', got {relaxation!r}")
-    if method == "lipschitz":
-        if lipschitz_constant is None or not lipschitz_constant > 0:
-            raise ValueError(
-                f"lipschitz_constant: method 'lipschitz' needs a positive constant, got "
-                f"{lipschitz_constant!r}"
-            )
-        if not (np.allclose(aug.Tt, aug.Tt[0]) and np.allclose(aug.U, aug.U[0])):
-            raise ValueError(
-                "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
-                "premise mismatch does not depend on the gains); use 'l2' for this model"
-            )
-    return fam
+        vertices = _validate_vertices(aug, vertices)
+    elif vertices is not None:
+        vertices = real_array("vertices", vertices)
+    beta = unit_interval("beta", beta)
+    margin = positive_number("margin", margin)
+    relaxation = _choice("relaxation", relaxation, RELAXATIONS)
+    if method == "lipschitz" and lipschitz_constant is None:
+        raise ParameterError("lipschitz_constant: method 'lipschitz' needs a positive "
+                             "constant, got None")
+    if lipschitz_constant is not None:
+        lipschitz_constant = positive_number("lipschitz_constant", lipschitz_constant)
+    if method == "lipschitz" and not (np.allclose(aug.Tt, aug.Tt[0])
+                                      and np.allclose(aug.U, aug.U[0])):
+        raise ParameterError(
+            "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
+            "premise mismatch does not depend on the gains); use 'l2' for this model"
+        )
+    return _Arguments(method, beta, margin, relaxation, _validate_solver(solver),
+                      lipschitz_constant, vertices)
 
 
 def _certified_quantities(result: SynthesisResult, lp: LmiProblem,
@@ -526,8 +588,9 @@ def synthesize(
     relaxation : {"none", "tanaka-wang"}
         Sum relaxation over ``(j, h)``; the paper's theorem uses ``"none"``.
     solver : str
-        cvxpy solver name; Clarabel by default, with a fallback to SCS (indirect) if it
-        raises.
+        Name of an installed cvxpy solver of semidefinite programs (:func:`sdp_solvers`,
+        case-insensitive); Clarabel by default.  A known solver that raises during the
+        solve is retried with SCS (indirect), and ``result.solver`` says so.
     lipschitz_constant : float, optional
         ``ell`` with ``|Delta| <= ell |gamma1|`` on the region of interest; required for
         ``"lipschitz"`` (the caller derives it from its premise and region).
@@ -542,8 +605,15 @@ def synthesize(
 
     Raises
     ------
-    ValueError
-        ``beta`` outside (0, 1), unknown method or relaxation, non-positive margin.
+    ArgumentTypeError
+        ``aug`` is no :class:`AugmentedModel`; ``method``, ``relaxation``, ``solver`` no
+        string; ``beta``, ``margin``, ``lipschitz_constant`` no real number.
+    ParameterError
+        ``beta`` outside (0, 1), ``margin`` not positive and finite, unknown method or
+        relaxation, a ``solver`` that is not an installed SDP solver of cvxpy (refused,
+        not replaced by SCS), bad ``lipschitz_constant`` or ``vertices``.
+    ModelError
+        ``aug`` holds NaN or infinite entries.
     SynthesisError
         Every solver raised.
 
@@ -552,13 +622,15 @@ def synthesize(
     Theorem, eq. (31)-(42) of the paper; method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
-    fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant, vertices)
+    args = _validate(aug, method, beta, margin, relaxation, solver, lipschitz_constant,
+                     vertices)
+    method, beta, margin, relaxation = args.method, args.beta, args.margin, args.relaxation
+    lipschitz_constant, vertices, fam = args.lipschitz_constant, args.vertices, family(method)
     if method == "paper" and (obstructions := paper_obstructions(aug, beta, None)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
-    data = {"ell": lipschitz_constant,
-            "vertices": None if vertices is None else np.asarray(vertices, dtype=float)}
+    data = {"ell": lipschitz_constant, "vertices": vertices}
     lp = build_problem(fam, aug, beta, margin, relaxation, data)
-    outcome = solve_problem(lp, solver)
+    outcome = solve_problem(lp, args.solver)
     K, s, _ = lp.shape
     result = SynthesisResult(
         method=method, beta=float(beta), margin=float(margin), relaxation=relaxation,
