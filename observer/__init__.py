@@ -22,10 +22,15 @@ from observer.decomposition import (
 )
 from observer.estimator import FuzzyObserver, ObserverTrajectory, PremiseFunction
 from observer.exceptions import (
+    ArgumentTypeError,
     AssumptionError,
     DimensionError,
+    DivergenceError,
     ModelError,
     ModelFileError,
+    ObserverError,
+    ParameterError,
+    SignalError,
     SynthesisError,
 )
 from observer.io import load_mean_value_vertices, load_model, save_model_npz
@@ -34,19 +39,24 @@ from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
 
 __all__ = [
     "METHODS",
+    "ArgumentTypeError",
     "AssumptionError",
     "AssumptionReport",
     "AugmentedModel",
     "Certificate",
     "DescriptorTSModel",
     "DimensionError",
+    "DivergenceError",
     "FuzzyObserver",
     "ModelError",
     "ModelFileError",
+    "ObserverError",
     "ObserverTrajectory",
+    "ParameterError",
     "PremiseFunction",
     "ReducedModel",
     "RuleCheck",
+    "SignalError",
     "SynthesisError",
     "SynthesisResult",
     "augment",

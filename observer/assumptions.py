@@ -12,8 +12,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from observer.decomposition import AugmentedModel, augment, decompose
-from observer.exceptions import AssumptionError
+from observer.exceptions import ArgumentTypeError, AssumptionError, ParameterError
 from observer.model import DescriptorTSModel
+from observer.validation import positive_number
 
 __all__ = [
     "AssumptionReport",
@@ -75,6 +76,19 @@ class AssumptionReport:
         return {"ok": bool(self.ok), "checks": [asdict(c) for c in self.checks]}
 
 
+def _model(value) -> DescriptorTSModel:
+    if not isinstance(value, DescriptorTSModel):
+        raise ArgumentTypeError(f"model: expected a DescriptorTSModel, got "
+                                f"{type(value).__name__}")
+    return value
+
+
+def _aug(value) -> AugmentedModel:
+    if not isinstance(value, AugmentedModel):
+        raise ArgumentTypeError(f"aug: expected an AugmentedModel, got {type(value).__name__}")
+    return value
+
+
 def _rank(M: np.ndarray, tol: float = RANK_TOL) -> int:
     s = np.linalg.svd(M, compute_uv=False)
     if s.size == 0:
@@ -89,6 +103,9 @@ def check_regularity(model: DescriptorTSModel, *, seed: int = 0) -> list[RuleChe
     ``n + 1`` random complex points, and the pencil is regular when any value is
     clearly non-zero (relative to the scale of ``|s| ||E|| + ||A||``).
     """
+    model = _model(model)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError(f"seed: expected a non-negative integer, got {seed!r:.40}")
     rng = np.random.default_rng(seed)
     n = model.n
     points = rng.normal(size=n + 1) + 1j * rng.normal(size=n + 1)
@@ -116,6 +133,7 @@ def check_impulse_observability(model: DescriptorTSModel) -> list[RuleCheck]:
     modes) the condition always holds; it is reported for completeness, as Assumption 1
     lists it.
     """
+    model = _model(model)
     n, r = model.n, model.r
     out = []
     for i in range(model.q):
@@ -162,7 +180,8 @@ def check_detectability(model: DescriptorTSModel, *, threshold: float = 1.0) -> 
     ``|z| >= threshold`` passes the PBH test on ``(Q_i, T_i)``, equivalently
     ``rank [z E - A_i; C_i] = n``.
     """
-    reduced = decompose(model)
+    threshold = positive_number("threshold", threshold)
+    reduced = decompose(_model(model))
     out = []
     for i in range(model.q):
         ok, detail = _pbh_unstable_modes(reduced.Q[i], reduced.T[i], threshold)
@@ -178,6 +197,7 @@ def check_augmented_detectability(
     Each fault adds an eigenvalue 1 to ``Qt_i``; it must be visible at the outputs,
     which asks (among others) that ``p >= n_f`` in general.
     """
+    aug, threshold = _aug(aug), positive_number("threshold", threshold)
     out = []
     for i in range(aug.q):
         ok, detail = _pbh_unstable_modes(aug.Qt[i], aug.Tt[i], threshold)
@@ -196,6 +216,7 @@ def check_blending_exact(model: DescriptorTSModel, *, rtol: float = 1e-12) -> li
     ``A22 = -T I``, ``C2 = 0``); otherwise (13) is only an approximation of (1) between
     the vertices.  One check per rule, comparing it with rule 1.
     """
+    model, rtol = _model(model), positive_number("rtol", rtol)
     r = model.r
     out = []
     for i in range(model.q):
@@ -215,7 +236,14 @@ def check_blending_exact(model: DescriptorTSModel, *, rtol: float = 1e-12) -> li
 
 
 def check_assumptions(model: DescriptorTSModel) -> AssumptionReport:
-    """All of Assumption 1, augmented detectability and exact blending, for every rule."""
+    """All of Assumption 1, augmented detectability and exact blending, for every rule.
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``model`` is no :class:`~observer.model.DescriptorTSModel`.
+    """
+    model = _model(model)
     checks = (
         check_regularity(model)
         + check_impulse_observability(model)

@@ -22,19 +22,46 @@ An ``.npz`` file holds the same keys as arrays (labels as arrays of strings).
 
 from __future__ import annotations
 
+import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import tomllib
 
-from observer.exceptions import ModelError, ModelFileError
+from observer.exceptions import ArgumentTypeError, ModelError, ModelFileError
 from observer.model import DescriptorTSModel
+from observer.validation import positive_number, real_array
 
 __all__ = ["load_mean_value_vertices", "load_model", "save_model_npz"]
 
 _MATRICES = ("E", "A", "B", "C", "Fa", "Fs", "D", "Da")
 _LABELS = ("state_names", "input_names", "output_names", "fault_names")
 _VERTICES = "mean_value_vertices"
+
+
+def _file_matrix(source: str, key: str, value) -> np.ndarray:
+    """A matrix of a model file: real, finite numbers, else one line naming file and key."""
+    return real_array(f"{source}: {key}", value, value_error=ModelFileError,
+                      type_error=ModelFileError)
+
+
+def _file_labels(source: str, key: str, value) -> list[str]:
+    """Labels of a model file: a list (TOML) or an array (npz) of strings."""
+    if isinstance(value, np.ndarray) and value.dtype.kind == "U" and value.ndim <= 1:
+        return [str(s) for s in np.atleast_1d(value).tolist()]
+    if isinstance(value, list) and all(isinstance(s, str) for s in value):
+        return list(value)
+    raise ModelFileError(f"{source}: {key}: expected an array of strings, got "
+                         f"{type(value).__name__} {value!r:.60}")
+
+
+def _file_sample_time(source: str, value) -> float:
+    """``sample_time`` of a model file: a positive, finite number of seconds."""
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf":
+        value = value.item() if value.shape == () else value
+    return positive_number(f"{source}: sample_time", value, value_error=ModelFileError,
+                           type_error=ModelFileError)
 
 
 def _from_mapping(data: dict, source: str) -> DescriptorTSModel:
@@ -44,41 +71,52 @@ def _from_mapping(data: dict, source: str) -> DescriptorTSModel:
     for key in ("E", "A", "B", "C"):
         if key not in data:
             raise ModelFileError(f"{source}: missing required matrix {key!r}")
-    kwargs = {}
-    for key in _MATRICES:
-        if key in data:
-            try:
-                kwargs[key] = np.asarray(data[key], dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise ModelFileError(f"{source}: {key}: not a numeric matrix ({exc})") from None
+    kwargs = {key: _file_matrix(source, key, data[key]) for key in _MATRICES if key in data}
     for key in _LABELS:
         if key in data:
-            kwargs[key] = [str(s) for s in np.atleast_1d(data[key]).tolist()]
+            kwargs[key] = _file_labels(source, key, data[key])
     if "sample_time" in data:
-        kwargs["sample_time"] = float(np.asarray(data["sample_time"]))
+        kwargs["sample_time"] = _file_sample_time(source, data["sample_time"])
     try:
         return DescriptorTSModel.from_matrices(**kwargs)
     except ModelError as exc:
         raise type(exc)(f"{source}: {exc}") from None
 
 
+def _model_path(path) -> Path:
+    """``path`` as an existing file; typed errors otherwise."""
+    if not isinstance(path, str | os.PathLike):
+        raise ArgumentTypeError(f"path: expected a file path, got {type(path).__name__}")
+    path = Path(path)
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError):  # a name the OS refuses (embedded NUL, too long)
+        is_file = False
+    if not is_file:
+        raise ModelFileError(f"{path}: no such model file")
+    return path
+
+
 def _read_mapping(path: str | Path) -> tuple[dict, Path]:
     """The key -> value mapping of a ``.toml`` or ``.npz`` model file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(f"{path}: no such model file")
+    path = _model_path(path)
     suffix = path.suffix.lower()
     if suffix == ".toml":
         try:
             return tomllib.loads(path.read_text()), path
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ModelFileError(f"{path}: not valid TOML ({exc})") from None
+        except OSError as exc:
+            raise ModelFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     if suffix == ".npz":
         try:
             with np.load(path, allow_pickle=False) as npz:
                 return {k: npz[k] for k in npz.files}, path
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
             raise ModelFileError(f"{path}: not a readable .npz file ({exc})") from None
+        except AttributeError:  # np.load of a plain .npy renamed .npz gives an array
+            raise ModelFileError(f"{path}: not a readable .npz file (no named arrays)"
+                                 ) from None
     raise ModelFileError(f"{path}: unsupported model file type {suffix!r} (use .toml or .npz)")
 
 
@@ -88,7 +126,10 @@ def load_model(path: str | Path) -> DescriptorTSModel:
     Raises
     ------
     ModelFileError
-        The file is missing, unreadable, or has unknown or missing keys.
+        The file is missing or unreadable; has unknown or missing keys; a matrix is not
+        real and finite (complex, strings, NaN, inf); a label is not a string;
+        ``sample_time`` is not a positive, finite number.  One line, naming the file and
+        the key.
     DimensionError, AssumptionError
         The matrices do not form a valid model (the message starts with the file name).
     """
@@ -111,24 +152,39 @@ def load_mean_value_vertices(path: str | Path, n1: int) -> np.ndarray | None:
     ModelFileError
         The key is present but not a non-empty stack of finite (n1, n1) matrices.
     """
+    if isinstance(n1, bool) or not isinstance(n1, int | np.integer) or n1 < 1:
+        raise ArgumentTypeError(f"n1: expected a positive integer, got {n1!r:.40}")
     data, path = _read_mapping(path)
     if _VERTICES not in data:
         return None
-    try:
-        V = np.asarray(data[_VERTICES], dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ModelFileError(f"{path}: {_VERTICES}: not numeric matrices ({exc})") from None
-    if V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (n1, n1) or not np.isfinite(V).all():
+    V = _file_matrix(str(path), _VERTICES, data[_VERTICES])
+    if V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (n1, n1):
         raise ModelFileError(f"{path}: {_VERTICES}: needs finite matrices of shape "
                              f"({n1}, {n1}) (Qt of eq. 16), got shape {V.shape}")
     return V
 
 
 def save_model_npz(model: DescriptorTSModel, path: str | Path) -> None:
-    """Write ``model`` as an ``.npz`` readable by :func:`load_model`."""
+    """Write ``model`` as an ``.npz`` readable by :func:`load_model`.
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``model`` is no :class:`DescriptorTSModel`, or ``path`` no file path.
+    ModelFileError
+        The file cannot be written.
+    """
+    if not isinstance(model, DescriptorTSModel):
+        raise ArgumentTypeError(f"model: expected a DescriptorTSModel, got "
+                                f"{type(model).__name__}")
+    if not isinstance(path, str | os.PathLike):
+        raise ArgumentTypeError(f"path: expected a file path, got {type(path).__name__}")
     arrays = {k: getattr(model, k) for k in _MATRICES}
     for key in _LABELS:
         arrays[key] = np.array(getattr(model, key), dtype=str)
     if model.sample_time is not None:
         arrays["sample_time"] = np.array(model.sample_time)
-    np.savez(path, **arrays)
+    try:
+        np.savez(path, **arrays)
+    except (OSError, ValueError) as exc:
+        raise ModelFileError(f"{path}: cannot write the model ({exc})") from None
