@@ -42,8 +42,19 @@ _VERTICES = "mean_value_vertices"
 
 def _file_matrix(source: str, key: str, value) -> np.ndarray:
     """A matrix of a model file: real, finite numbers, else one line naming file and key."""
+    if _has_bool(value):
+        raise ModelFileError(f"{source}: {key}: expected numbers, got true/false entries")
+    if isinstance(value, np.ndarray) and value.dtype.kind == "b":
+        raise ModelFileError(f"{source}: {key}: expected numbers, got a boolean array")
     return real_array(f"{source}: {key}", value, value_error=ModelFileError,
                       type_error=ModelFileError)
+
+
+def _has_bool(value) -> bool:
+    """Whether a nest of lists (TOML) holds a boolean anywhere."""
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, list) and any(_has_bool(v) for v in value)
 
 
 def _file_labels(source: str, key: str, value) -> list[str]:
@@ -97,6 +108,18 @@ def _model_path(path) -> Path:
     return path
 
 
+def _read_npz(path: Path) -> dict:
+    """The named arrays of an ``.npz`` file (no pickles)."""
+    try:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a .npy renamed .npz
+            raise ModelFileError(f"{path}: not a readable .npz file (no named arrays)")
+        with loaded as npz:
+            return {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise ModelFileError(f"{path}: not a readable .npz file ({exc})") from None
+
+
 def _read_mapping(path: str | Path) -> tuple[dict, Path]:
     """The key -> value mapping of a ``.toml`` or ``.npz`` model file."""
     path = _model_path(path)
@@ -109,14 +132,7 @@ def _read_mapping(path: str | Path) -> tuple[dict, Path]:
         except OSError as exc:
             raise ModelFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     if suffix == ".npz":
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                return {k: npz[k] for k in npz.files}, path
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            raise ModelFileError(f"{path}: not a readable .npz file ({exc})") from None
-        except AttributeError:  # np.load of a plain .npy renamed .npz gives an array
-            raise ModelFileError(f"{path}: not a readable .npz file (no named arrays)"
-                                 ) from None
+        return _read_npz(path), path
     raise ModelFileError(f"{path}: unsupported model file type {suffix!r} (use .toml or .npz)")
 
 
