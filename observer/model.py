@@ -233,7 +233,11 @@ class DescriptorTSModel:
 
     def _check_structure(self, max_a22_condition: float) -> None:
         n = self.n
-        r = int(round(np.trace(self.E)))
+        diagonal = np.diag(self.E)
+        if not np.isin(diagonal, (0.0, 1.0)).all():  # before r is computed from the trace
+            raise AssumptionError(
+                "E: must be diag(I_r, 0) (eq. 2), got diagonal entries other than 0 and 1")
+        r = int(np.count_nonzero(diagonal))
         expected = np.zeros((n, n))
         expected[:r, :r] = np.eye(r)
         if not np.array_equal(self.E, expected):

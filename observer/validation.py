@@ -53,13 +53,15 @@ def real_array(name: str, value, *, allow_nan: bool = False,
                          f"{type(value).__name__} {_describe(value)}")
     try:
         arr = np.asarray(value)
-    except (ValueError, TypeError, OverflowError) as exc:  # ragged nests, odd sequences
+    except OverflowError:  # an integer beyond any float among floats
+        raise value_error(f"{name}: an entry is too large for a float") from None
+    except (ValueError, TypeError) as exc:  # ragged nests, odd sequences
         raise type_error(f"{name}: not a rectangular array of real numbers ({exc})") from None
     if arr.dtype.kind == "c":
         raise type_error(f"{name}: complex entries are not accepted (the model is real); "
                          "pass the real part explicitly if that is meant")
     if arr.dtype.kind == "O":
-        arr = _object_to_float(name, arr, type_error)
+        arr = _object_to_float(name, arr, type_error, value_error)
     elif arr.dtype.kind not in _REAL_KINDS:
         raise type_error(f"{name}: expected real numbers, got an array of dtype {arr.dtype}")
     with np.errstate(over="ignore"):  # huge integers become inf, refused just below
@@ -72,14 +74,20 @@ def real_array(name: str, value, *, allow_nan: bool = False,
     return arr
 
 
-def _object_to_float(name: str, arr: np.ndarray, type_error: type[Exception]) -> np.ndarray:
+def _object_to_float(name: str, arr: np.ndarray, type_error: type[Exception],
+                     value_error: type[Exception]) -> np.ndarray:
     """An object array of numbers (Fractions, huge ints, Decimals) as float64."""
     if any(isinstance(v, complex | np.complexfloating) for v in arr.flat):
         raise type_error(f"{name}: complex entries are not accepted (the model is real)")
+    if any(isinstance(v, str | bytes | bool | np.bool_) or v is None for v in arr.flat):
+        raise type_error(f"{name}: expected real numbers, got strings, booleans or None "
+                         "among the entries")
     try:
         with np.errstate(over="ignore"):
             return arr.astype(np.float64)
-    except (TypeError, ValueError, OverflowError):
+    except OverflowError:
+        raise value_error(f"{name}: an entry is too large for a float") from None
+    except (TypeError, ValueError):
         kinds = sorted({type(v).__name__ for v in arr.flat})
         raise type_error(f"{name}: expected real numbers, got entries of type(s) "
                          f"{', '.join(kinds[:4])}") from None
