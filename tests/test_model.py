@@ -1,15 +1,21 @@
 """Construction and validation of DescriptorTSModel, and model files."""
 
+import dataclasses
+import warnings
+
 import numpy as np
 import pytest
 from model_factory import random_model
 
 from observer import (
+    ArgumentTypeError,
     AssumptionError,
     DescriptorTSModel,
     DimensionError,
     ModelError,
     ModelFileError,
+    SignalError,
+    augmented_model,
     check_assumptions,
     load_model,
     save_model_npz,
@@ -160,3 +166,102 @@ def test_bad_model_files_name_the_file(tmp_path, text, match):
 def test_missing_model_file():
     with pytest.raises(ModelFileError, match="no such model file"):
         load_model("does/not/exist.toml")
+
+
+# ------------------------------------------------------------- bad matrices (issue 10)
+@pytest.mark.parametrize("key", ["E", "A", "B", "C"])
+@pytest.mark.parametrize(
+    "make_bad",
+    [
+        lambda m: np.asarray(m) * (1 + 1j),                 # complex
+        lambda m: np.asarray(m) + 0j,                       # complex, zero imaginary part
+        lambda m: {"value": np.asarray(m).tolist()},        # a mapping
+        lambda m: "[[1, 0], [0, 0]]",                       # a string
+        lambda m: np.asarray(m).astype(str),                # an array of strings
+        lambda m: [[*np.asarray(m).tolist()[0], 1.0], *np.asarray(m).tolist()[1:]],  # ragged
+        lambda m: np.where(np.eye(*np.shape(m)) > 0, np.nan, m),    # NaN on the diagonal
+        lambda m: np.full(np.shape(m), np.inf),            # inf
+    ],
+    ids=["complex", "complex-zero-imag", "dict", "str", "strings", "ragged", "nan", "inf"],
+)
+def test_non_real_or_non_finite_matrix_is_refused_naming_it(key, make_bad):
+    args = {"E": E3, "A": A_ok, "B": B_ok, "C": C_ok}
+    args[key] = make_bad(args[key])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning of a silent cast
+        with pytest.raises(ModelError, match=f"^{key}:"):
+            DescriptorTSModel.from_matrices(**args)
+
+
+def test_e_with_huge_diagonal_is_an_assumption_error():
+    # found by the fuzzer: the rank r was taken from trace(E) = 2e300 before E was checked
+    with pytest.raises(AssumptionError, match="diag"):
+        DescriptorTSModel.from_matrices(E3 * 1e300, A_ok, B_ok, C_ok)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -0.01, 0.0, "0.01", True, [0.01], 1j])
+def test_sample_time_must_be_a_positive_finite_number(value):
+    with pytest.raises(ModelError, match=r"^sample_time:"):
+        DescriptorTSModel.from_matrices(E3, A_ok, B_ok, C_ok, sample_time=value)
+
+
+@pytest.mark.parametrize("value", ["abc", 3, [1, 2, 3], [None, "b", "c"]])
+def test_labels_must_be_a_sequence_of_strings(value):
+    with pytest.raises(ModelError, match=r"^state_names:"):
+        DescriptorTSModel.from_matrices(E3, A_ok, B_ok, C_ok, state_names=value)
+
+
+def test_no_rule_or_no_output_is_a_dimension_error():
+    with pytest.raises(DimensionError, match="at least one rule"):
+        DescriptorTSModel.from_matrices(E3, np.zeros((0, 3, 3)), B_ok, C_ok)
+    with pytest.raises(DimensionError, match="at least one output"):
+        DescriptorTSModel.from_matrices(E3, A_ok, B_ok, np.zeros((0, 3)))
+
+
+def test_elimination_overflow_is_a_model_error():
+    # A12 A22^-1 A21 ~ 1e200 * 1e200 overflows although every entry is finite (eq. 8-10)
+    big = A_ok.copy()
+    big[:2, 2] = 1e200
+    big[2, :2] = 1e200
+    model = DescriptorTSModel.from_matrices(E3, big, B_ok, C_ok)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning: overflow
+        with pytest.raises(ModelError, match="overflows"):
+            augmented_model(model)
+
+
+def test_hand_built_augmented_model_is_checked():
+    aug = augmented_model(random_model(5))
+    with pytest.raises(ModelError, match=r"^aug\.Qt:"):
+        dataclasses.replace(aug, Qt=np.where(np.ones_like(aug.Qt) > 0, np.nan, aug.Qt))
+    with pytest.raises(DimensionError, match=r"^aug\.Tt:"):
+        dataclasses.replace(aug, Tt=aug.Tt[:, :, :-1])
+    with pytest.raises(ModelError, match=r"^aug\.r:"):
+        dataclasses.replace(aug, r=-1)
+
+
+# ------------------------------------------------------------------ step and output
+def test_step_and_output_refuse_bad_signals():
+    model = DescriptorTSModel.from_matrices(E3, np.stack([A_ok, A_ok]), B_ok, C_ok)
+    good = {"weights": [0.5, 0.5], "z": np.zeros(3), "u": [1.0]}
+    for name, bad, error in [("weights", [np.nan, 1.0], SignalError),
+                             ("weights", [1.0], DimensionError),
+                             ("z", [np.inf, 0, 0], SignalError),
+                             ("u", [np.nan], SignalError),
+                             ("u", "1", ArgumentTypeError)]:
+        args = {**good, name: bad}
+        for fn in (model.step, model.output):
+            with pytest.raises(error, match=f"^{name}:"):
+                fn(args["weights"], args["z"], args["u"])
+
+
+def test_step_with_a_singular_blended_a22_is_an_assumption_error():
+    # A22 = -1 and +1 in the two rules: each is invertible, the 50/50 blend is 0
+    A2 = A_ok.copy()
+    A2[2, 2] = 1.0
+    model = DescriptorTSModel.from_matrices(E3, np.stack([A_ok, A2]), B_ok, C_ok)
+    with pytest.raises(AssumptionError, match="blended A22"):
+        model.step([0.5, 0.5], np.zeros(3), [0.0])
+    zc, _ = model.step([1.0, 0.0], np.ones(3), [0.0])
+    # the algebraic row of rule 1 holds at the returned state: A21 z1 + A22 z2 + B2 u = 0
+    np.testing.assert_allclose(A_ok[2] @ zc, 0.0, atol=1e-15)
