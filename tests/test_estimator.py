@@ -3,11 +3,20 @@ error dynamics (27)-(28) that every LMI of the synthesis rests on."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from model_factory import random_model, tanh_premise
 
-from observer import DimensionError, FuzzyObserver, augmented_model
+from observer import (
+    DimensionError,
+    DivergenceError,
+    FuzzyObserver,
+    ParameterError,
+    SignalError,
+    augmented_model,
+)
 from observer.decomposition import pairwise_difference
 
 
@@ -228,3 +237,94 @@ def test_error_dynamics_identity_27_28():
     assert size < 100.0  # the absolute tolerance above is meaningful
     # The premise really was mismatched (otherwise Theta and Xi were never exercised).
     assert mismatch > 0.05
+
+
+# ----------------------------------------------------- bad arguments (issue 10)
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_gains_are_refused(aug, gains, bad):
+    W = gains.copy()
+    W[1, 2, 0] = bad
+    with pytest.raises(ParameterError, match=r"^gains:"):
+        FuzzyObserver(aug, W, tanh_premise)
+
+
+def test_wrong_kinds_of_argument_are_type_errors(aug, gains):
+    with pytest.raises(TypeError, match=r"^aug:"):
+        FuzzyObserver({"Qt": aug.Qt}, gains, tanh_premise)
+    with pytest.raises(TypeError, match=r"^premise:"):
+        FuzzyObserver(aug, gains, "tanh")
+    with pytest.raises(TypeError, match=r"^gains:"):
+        FuzzyObserver(aug, gains.astype(complex), tanh_premise)
+
+
+@pytest.mark.parametrize(
+    ("name", "index", "value"),
+    [("u", (3, 0), np.nan), ("u", (0, 1), np.inf), ("y", (5, 2), np.inf),
+     ("y", (0, 0), -np.inf), ("x1_initial", (1,), np.nan), ("x1_initial", (0,), np.inf)],
+)
+def test_non_finite_records_are_refused_naming_them(aug, gains, name, index, value):
+    obs = FuzzyObserver(aug, gains, tanh_premise)
+    u, y = record(aug, N=10)
+    args = {"u": u, "y": y, "x1_initial": np.zeros(aug.n1)}
+    args[name] = args[name].copy()
+    args[name][index] = value
+    with pytest.raises(SignalError, match=f"^{name}:"):
+        obs.run(**args)
+    if name != "x1_initial":
+        k = index[0]
+        with pytest.raises(SignalError, match=f"^{name}:"):
+            obs.step(np.zeros(aug.n1), args["u"][k], args["y"][k])
+
+
+def test_nan_in_y_is_not_sampled_but_not_an_error(aug, gains):
+    obs = FuzzyObserver(aug, gains, tanh_premise)
+    u, y = record(aug, N=10)
+    y[:, 1] = np.nan
+    traj = obs.run(u, y)
+    assert np.isfinite(traj.x1).all() and np.isfinite(traj.x1_next).all()
+
+
+@pytest.mark.parametrize("rows", [9, 11])
+def test_measured_weights_of_the_wrong_length_are_refused(aug, gains, rows):
+    obs = FuzzyObserver(aug, gains, tanh_premise)
+    u, y = record(aug, N=10)
+    with pytest.raises(DimensionError, match=r"^weights:"):
+        obs.run(u, y, weights=np.tile([0.5, 0.5], (rows, 1)))
+
+
+def test_non_convex_measured_weights_are_refused_before_the_loop(aug, gains):
+    calls = []
+    obs = FuzzyObserver(aug, gains, lambda x1, u: calls.append(1) or tanh_premise(x1, u))
+    u, y = record(aug, N=10)
+    weights = np.tile([0.5, 0.5], (10, 1))
+    weights[7] = [np.nan, 1.0]
+    with pytest.raises(SignalError, match=r"convex.*sample 7"):
+        obs.run(u, y, weights=weights)
+    assert not calls  # measured-premise mode never calls the premise
+
+
+def test_premise_of_the_wrong_shape_is_a_dimension_error(aug, gains):
+    obs = FuzzyObserver(aug, gains, lambda x1, u: np.array([1.0]))
+    u, y = record(aug, N=5)
+    with pytest.raises(DimensionError, match="premise returned shape"):
+        obs.run(u, y)
+
+
+def test_overflowing_estimate_raises_divergence_error_at_the_first_bad_sample(aug):
+    """Gains of 1e100 blow the estimate up by ~1e100 per step; the error names the first
+    sample whose estimate is not finite, which repeated step() calls find independently."""
+    W = np.full((aug.q, aug.n1, aug.p), 1e100)
+    obs = FuzzyObserver(aug, W, lambda x1, u: np.array([0.5, 0.5]))
+    u, y = record(aug, N=20)
+    x, first_bad = np.zeros(aug.n1), None
+    for k in range(20):
+        try:
+            x = obs.step(x, u[k], y[k])[0]
+        except DivergenceError:
+            first_bad = k + 1  # step k's result is the estimate of sample k + 1
+            break
+    assert first_bad is not None and first_bad < 20
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning: overflow on the way
+        with pytest.raises(DivergenceError, match=f"at sample {first_bad} "):
+            obs.run(u, y)
