@@ -427,3 +427,99 @@ def test_load_model_from_a_fuzzed_npz(data):
 @pytest.mark.parametrize("path", [None, 3, ["m.toml"], "", "\0bad.toml", "/no/such.npz"])
 def test_load_model_refuses_what_is_not_a_model_path(path):
     refused(load_model, path)
+
+
+# ------------------------------------------------------------ one case per class
+def test_unknown_solver_is_refused_not_replaced_by_scs():
+    for name in ("NO_SUCH_SOLVER", "OSQP", "MOSEK_TYPO"):  # OSQP: installed, but no SDP
+        error = refused(synthesize, TINY, "decay", 0.9, solver=name)
+        assert str(error).startswith("solver:") and "CLARABEL" in str(error)
+    result = synthesize(TINY, "decay", 0.9, solver="scs")  # names are case-insensitive
+    assert result.solver == "SCS"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [({"beta": "0.9"}, "beta"), ({"beta": True}, "beta"), ({"beta": 10**400}, "beta"),
+     ({"margin": INF}, "margin"), ({"margin": "1e-4"}, "margin"),
+     ({"method": None}, "method"), ({"relaxation": 2}, "relaxation"),
+     ({"solver": None}, "solver"), ({"lipschitz_constant": NAN}, "lipschitz_constant")],
+)
+def test_synthesize_names_the_bad_argument(kwargs, field):
+    assert str(refused(synthesize, TINY, **kwargs)).startswith(f"{field}:")
+
+
+def test_synthesize_refuses_nan_model_data_before_cvxpy():
+    assert str(refused(synthesize, _tiny_with_nan())).startswith("aug.Qt:")
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("process_cov", np.diag([1e-4, -1e-3])), ("process_cov", [[1e-4, 1.0], [0.0, 1e-3]]),
+     ("measurement_cov", [[0.0]]), ("measurement_cov", [[NAN]]), ("A", FA * 1j)],
+)
+def test_filters_refuse_bad_matrices(name, value):
+    args = {"A": FA, "B": FB, "C": FC, "D": FD, "process_cov": FQ, "measurement_cov": FR}
+    error = refused(SteadyStateKalmanFilter, **{**args, name: value})
+    assert str(error).startswith(name)
+    if name != "A":
+        ekf_args = {"process_cov": FQ, "measurement_cov": FR, name: value}
+        refused(ExtendedKalmanFilter, _linear(FA, FB), _linear(FC, FD), **ekf_args)
+
+
+def test_filters_refuse_bad_records_and_accept_nan_outputs():
+    kf = SteadyStateKalmanFilter(FA, FB, FC, FD, FQ, FR)
+    ekf = ExtendedKalmanFilter(_linear(FA, FB), _linear(FC, FD), FQ, FR)
+    y = FY.copy()
+    y[2] = np.nan
+    assert_clean(kf.run(FU, y, np.zeros(2)))
+    assert_clean(ekf.run(FU, y, np.zeros(2), np.eye(2)))
+    y[3] = np.inf
+    u = FU.copy()
+    u[1] = np.nan
+    for bad in ({"y": y}, {"u": u}, {"x_initial": [NAN, 0.0]}):
+        args = {"u": FU, "y": FY, "x_initial": np.zeros(2), **bad}
+        assert str(refused(kf.run, **args)).startswith(next(iter(bad)))
+        assert str(refused(ekf.run, P_initial=np.eye(2), **args)).startswith(next(iter(bad)))
+
+
+def test_filter_without_a_stabilising_dare_solution_is_a_parameter_error():
+    # an unstable mode (|z| = 2) that the output cannot see: no stabilising solution
+    A = np.diag([0.5, 2.0])
+    refused(SteadyStateKalmanFilter, A, FB, [[1.0, 0.0]], FD, FQ, FR)
+
+
+# ------------------------------------------- functions in files this branch does not own
+# observer/certify.py and observer/lmi/ are outside this branch: their argument checks
+# are still to be written.  strict xfail: the day they are, these tests XPASS and fail,
+# and the marks must go.
+_CERTIFY_GAP = "certify.py / lmi/ do not check their arguments yet (issue 10)"
+
+
+@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
+def test_certified_decay_refuses_bad_arguments():
+    from observer import certified_decay
+
+    W = synthesize(TINY, "decay", 0.9).gains
+    refused(certified_decay, TINY, W * np.nan, TINY.Qt)
+    refused(certified_decay, TINY, W, TINY.Qt * 1j)
+    refused(certified_decay, TINY, W, TINY.Qt, margin=INF)
+
+
+@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
+def test_largest_certified_region_refuses_bad_arguments():
+    from observer import largest_certified_region
+
+    W = synthesize(TINY, "decay", 0.9).gains
+    refused(largest_certified_region, TINY, W, lambda region: TINY.Qt, NAN, region_max=1.0)
+    refused(largest_certified_region, TINY, W, lambda region: "Qt", 0.95, region_max=1.0)
+
+
+@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
+def test_lmi_blocks_refuses_bad_arguments():
+    from observer import lmi_blocks
+
+    values = {"P": np.eye(TINY.n1), "L": np.zeros((TINY.q, TINY.n1, TINY.p))}
+    refused(lmi_blocks, "decay", TINY, "0.9", values)
+    refused(lmi_blocks, "decay", TINY, 0.9, {})
+    refused(lmi_blocks, "decay", TINY, NAN, values)
