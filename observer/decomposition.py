@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from observer.exceptions import ArgumentTypeError, DimensionError, ModelError
+from observer.exceptions import ArgumentTypeError, AssumptionError, DimensionError, ModelError
 from observer.model import DescriptorTSModel
 from observer.validation import real_array
 
@@ -154,8 +154,12 @@ def decompose(model: DescriptorTSModel) -> ReducedModel:
     if not isinstance(model, DescriptorTSModel):
         raise ArgumentTypeError(f"model: expected a DescriptorTSModel, got "
                                 f"{type(model).__name__}")
-    with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
-        reduced = _eliminate(model)
+    try:
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            reduced = _eliminate(model)
+    except np.linalg.LinAlgError:  # a model built without from_matrices' A22 check
+        raise AssumptionError("model: an A22_i is singular; the algebraic variables "
+                              "cannot be eliminated (eq. 8)") from None
     for name in ("Q", "R", "S", "M", "N", "P", "T", "U", "V"):
         if not np.isfinite(getattr(reduced, name)).all():
             raise ModelError(f"model: eliminating the algebraic variables (eq. 8-10) "

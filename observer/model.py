@@ -154,6 +154,30 @@ class DescriptorTSModel:
     fault_names: tuple[str, ...] = field(default=())
     sample_time: float | None = None
 
+    def __post_init__(self) -> None:
+        """Types and shapes of a model built directly (``from_matrices`` also checks the
+        structure of eq. 2); typed errors, so no NaN or odd object reaches the maths."""
+        for name in ("E", "A", "B", "C", "D", "Fa", "Da", "Fs"):
+            arr = _matrix(name, getattr(self, name), required=True)
+            if arr.ndim != (2 if name == "E" else 3):
+                raise DimensionError(f"{name}: expected {2 if name == 'E' else 3} "
+                                     f"dimensions, got shape {arr.shape}")
+            object.__setattr__(self, name, arr)
+        q = _common_rule_count(self.A, (self.B, self.C, self.D, self.Fa, self.Da, self.Fs))
+        given = {k: getattr(self, k) for k in ("B", "C", "Fa", "Fs", "D", "Da")}
+        _shaped_stacks(given, self.A, q)
+        n = self.A.shape[1]
+        if self.E.shape != (n, n):
+            raise DimensionError(f"E: expected shape {(n, n)}, got {self.E.shape}")
+        counts = {"state_names": n, "input_names": self.B.shape[2],
+                  "output_names": self.C.shape[1],
+                  "fault_names": self.Fa.shape[2] + self.Fs.shape[2]}
+        for label, count in counts.items():
+            given_names = getattr(self, label)
+            if given_names != ():  # the dataclass default: no labels
+                object.__setattr__(self, label, _labels(label, given_names, count, ""))
+        object.__setattr__(self, "sample_time", _sample_time(self.sample_time))
+
     # ------------------------------------------------------------------ build
     @classmethod
     def from_matrices(
@@ -204,7 +228,7 @@ class DescriptorTSModel:
         AssumptionError
             ``E`` is not ``diag(I_r, 0)``, or an ``A22_i`` is singular or ill conditioned.
         """
-        given = {key: _matrix(key, value, key in "ABC") for key, value in
+        given = {key: _matrix(key, value, key in ("A", "B", "C")) for key, value in
                  (("A", A), ("B", B), ("C", C), ("Fa", Fa), ("Fs", Fs), ("D", D), ("Da", Da))}
         A_arr = _stack("A", given["A"], None)
         q = _common_rule_count(A_arr, given.values())

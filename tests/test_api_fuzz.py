@@ -159,6 +159,7 @@ C3 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.3]])
 FA3 = np.array([[0.0], [1.0], [0.0]])
 FS3 = np.array([[0.0], [1.0]])
 MODEL_ARGS = {"E": E3, "A": A3, "B": B3, "C": C3, "Fa": FA3, "Fs": FS3}
+MODEL = DescriptorTSModel.from_matrices(**MODEL_ARGS)
 
 #: 2 rules, r = 3, n = 5, m = 2, p = 3, one fault of each kind (module fixture of
 #: test_estimator.py, the same seed).
@@ -200,9 +201,6 @@ def test_from_matrices_refuses_non_finite_or_non_real_matrices(data):
     refused(DescriptorTSModel.from_matrices, **kwargs)
 
 
-MODEL = DescriptorTSModel.from_matrices(**MODEL_ARGS)
-
-
 @fuzz(100)
 @given(st.data())
 def test_model_step_and_output(data):
@@ -223,6 +221,18 @@ def test_augmented_model_built_by_hand(data):
     fields["r"] = data.draw(st.sampled_from([1, 0, -1, 1.5, "1", True, None]), label="r")
     fields["n_f"] = data.draw(st.sampled_from([1, 2, -1, None]), label="n_f")
     returns_clean_or_typed(AugmentedModel, **fields)
+
+
+@fuzz(60)
+@given(st.data())
+def test_descriptor_model_built_by_hand(data):
+    fields = {name: data.draw(mutation(getattr(MODEL, name)), label=name)
+              for name in ("E", "A", "B", "C", "D", "Fa", "Da", "Fs")}
+    fields["state_names"] = data.draw(st.sampled_from([(), ("a", "b", "c"), ("a",), "abc"]))
+    fields["sample_time"] = data.draw(st.sampled_from([None, 0.01, NAN, -1.0, "x"]))
+    kind, model = returns_clean_or_typed(DescriptorTSModel, **fields)
+    if kind == "ok":
+        returns_clean_or_typed(augmented_model, model)
 
 
 @fuzz(10)

@@ -265,3 +265,17 @@ def test_step_with_a_singular_blended_a22_is_an_assumption_error():
     zc, _ = model.step([1.0, 0.0], np.ones(3), [0.0])
     # the algebraic row of rule 1 holds at the returned state: A21 z1 + A22 z2 + B2 u = 0
     np.testing.assert_allclose(A_ok[2] @ zc, 0.0, atol=1e-15)
+
+
+def test_model_built_without_from_matrices_is_checked_too():
+    good = DescriptorTSModel.from_matrices(E3, A_ok, B_ok, C_ok)
+    fields = {k: getattr(good, k) for k in ("E", "A", "B", "C", "D", "Fa", "Da", "Fs")}
+    with pytest.raises(ModelError, match=r"^A:"):
+        DescriptorTSModel(**{**fields, "A": np.full((1, 3, 3), np.nan)})
+    with pytest.raises(DimensionError, match=r"^B:"):
+        DescriptorTSModel(**{**fields, "B": np.zeros((1, 2, 1))})
+    singular = A_ok.copy()
+    singular[2, 2] = 0.0  # A22 = 0: from_matrices refuses it; a direct build does not
+    model = DescriptorTSModel(**{**fields, "A": singular[None]})
+    with pytest.raises(AssumptionError, match="A22"):
+        augmented_model(model)
