@@ -42,6 +42,12 @@ class RuleCheck:
 
     def __post_init__(self) -> None:
         # numpy comparisons give numpy.bool_, which json cannot write: store plain types
+        if not isinstance(self.ok, bool | np.bool_):
+            raise ArgumentTypeError(f"ok: expected a bool, got {self.ok!r:.40}")
+        if isinstance(self.rule, bool) or not isinstance(self.rule, int | np.integer):
+            raise ArgumentTypeError(f"rule: expected an integer, got {self.rule!r:.40}")
+        if not (isinstance(self.condition, str) and isinstance(self.detail, str)):
+            raise ArgumentTypeError("condition, detail: expected strings")
         object.__setattr__(self, "ok", bool(self.ok))
         object.__setattr__(self, "rule", int(self.rule))
 
@@ -55,6 +61,12 @@ class AssumptionReport:
     """All rule checks; ``ok`` when every one holds."""
 
     checks: tuple[RuleCheck, ...]
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.checks, tuple | list)
+                and all(isinstance(c, RuleCheck) for c in self.checks)):
+            raise ArgumentTypeError("checks: expected RuleCheck entries")
+        object.__setattr__(self, "checks", tuple(self.checks))
 
     @property
     def ok(self) -> bool:

@@ -28,10 +28,12 @@ from hypothesis import strategies as st
 from model_factory import random_model, tanh_premise
 
 from observer import (
+    AssumptionReport,
     AugmentedModel,
     DescriptorTSModel,
     FuzzyObserver,
     ObserverError,
+    RuleCheck,
     augmented_model,
     check_assumptions,
     load_model,
@@ -240,6 +242,18 @@ def test_descriptor_model_built_by_hand(data):
 def test_model_functions_refuse_what_is_not_a_model(value):
     refused(augmented_model, value)
     refused(check_assumptions, value)
+
+
+@fuzz(40)
+@given(rule=st.sampled_from([1, np.int64(2), "1", 1.5, None, True]),
+       ok=st.sampled_from([True, np.bool_(False), 1, "yes", None]),
+       checks=st.sampled_from([(), [], 5, "ab", [None]]))
+def test_assumption_report_records(rule, ok, checks):
+    kind, check = returns_clean_or_typed(RuleCheck, rule, "condition", ok, "detail")
+    if kind == "ok":
+        assert type(check.rule) is int and type(check.ok) is bool
+        returns_clean_or_typed(AssumptionReport, (check,))
+    returns_clean_or_typed(AssumptionReport, checks)
 
 
 # ------------------------------------------------------------------ FuzzyObserver
