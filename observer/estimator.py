@@ -255,7 +255,12 @@ class FuzzyObserver:
             for k in range(N):
                 X1[k] = x
                 if weights is None:
-                    MU[k] = _premise_row(premise(x, u[k]), q, k)
+                    mu = premise(x, u[k])
+                    # fast path: a float64 (q,) array is checked for convexity below
+                    if not (type(mu) is np.ndarray and mu.shape == (q,)
+                            and mu.dtype == np.float64):
+                        mu = _premise_row(mu, q, k)
+                    MU[k] = mu
                     if not np.isfinite(MU[k]).all():
                         done = k + 1
                         break  # reported below, as step() would
