@@ -9,6 +9,11 @@ Typical use::
     result = synthesize(aug, method="decay", beta=0.9)
     obs = FuzzyObserver(aug, result.gains, premise)
     traj = obs.run(u, y)                         # eq. (17)
+
+A bad argument of any public function raises a subclass of :class:`ObserverError` (each
+also a built-in ``ValueError``, ``TypeError``, ``RuntimeError`` or ``FloatingPointError``,
+see :mod:`observer.exceptions`) whose message starts with the argument's name; no NaN is
+returned silently.
 """
 
 from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
