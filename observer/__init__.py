@@ -9,6 +9,11 @@ Typical use::
     result = synthesize(aug, method="decay", beta=0.9)
     obs = FuzzyObserver(aug, result.gains, premise)
     traj = obs.run(u, y)                         # eq. (17)
+
+A bad argument of any public function raises a subclass of :class:`ObserverError` (each
+also a built-in ``ValueError``, ``TypeError``, ``RuntimeError`` or ``FloatingPointError``,
+see :mod:`observer.exceptions`) whose message starts with the argument's name; no NaN is
+returned silently.
 """
 
 from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
@@ -23,10 +28,15 @@ from observer.decomposition import (
 )
 from observer.estimator import FuzzyObserver, ObserverTrajectory, PremiseFunction
 from observer.exceptions import (
+    ArgumentTypeError,
     AssumptionError,
     DimensionError,
+    DivergenceError,
     ModelError,
     ModelFileError,
+    ObserverError,
+    ParameterError,
+    SignalError,
     SynthesisError,
 )
 from observer.io import load_mean_value_vertices, load_model, save_model_npz
@@ -35,19 +45,24 @@ from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
 
 __all__ = [
     "METHODS",
+    "ArgumentTypeError",
     "AssumptionError",
     "AssumptionReport",
     "AugmentedModel",
     "Certificate",
     "DescriptorTSModel",
     "DimensionError",
+    "DivergenceError",
     "FuzzyObserver",
     "ModelError",
     "ModelFileError",
+    "ObserverError",
     "ObserverTrajectory",
+    "ParameterError",
     "PremiseFunction",
     "ReducedModel",
     "RuleCheck",
+    "SignalError",
     "SynthesisError",
     "SynthesisResult",
     "augment",

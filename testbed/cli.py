@@ -456,14 +456,16 @@ def _quiet_libraries() -> None:
 
 def _classify(exc: BaseException) -> tuple[int | None, str]:
     """``(exit code, message prefix)`` of an exception, by its type; ``None``: a bug."""
-    from observer.exceptions import ModelError, SynthesisError
+    from observer.exceptions import DivergenceError, ObserverError, SynthesisError
 
     if isinstance(exc, RunFailed):
         return EXIT_FAIL, ""
-    if isinstance(exc, BadInput | ModelError | OSError | tomllib.TOMLDecodeError):
-        return EXIT_BAD_INPUT, "error: "
     if isinstance(exc, SynthesisError):
         return EXIT_FAIL, "solver failure: "
+    if isinstance(exc, DivergenceError):
+        return EXIT_FAIL, "the estimate diverged: "
+    if isinstance(exc, BadInput | ObserverError | OSError | tomllib.TOMLDecodeError):
+        return EXIT_BAD_INPUT, "error: "
     if hasattr(exc, "exit_status"):
         return exit_code(exc), "error: "
     return None, ""

@@ -94,9 +94,23 @@ def test_home_keyframe_is_an_equilibrium(path):
     np.testing.assert_allclose(data.qacc, 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("path", MJCF_FILES, ids=_ids(MJCF_FILES))
+#: Files that are plants only: they hold effects the T-S model does not have, on purpose.
+PLANT_ONLY = {"flexible_joint_robot_worn.xml": "friction loss is not in the T-S model"}
+MODEL_FILES = [p for p in MJCF_FILES if p.name not in PLANT_ONLY]
+
+
+@pytest.mark.parametrize("path", MODEL_FILES, ids=_ids(MODEL_FILES))
 def test_passes_the_form_check_of_the_observer_s_model(path):
-    # Every shipped file may serve as the observer's nominal model ([model] mjcf).
+    # Every shipped file but the plant-only ones may serve as the observer's model.
     from testbed.robot_model import check_model_form
 
     check_model_form(mujoco.MjModel.from_xml_path(str(path)), source=path.name)
+
+
+@pytest.mark.parametrize("name", sorted(PLANT_ONLY))
+def test_a_plant_only_file_is_refused_as_the_observer_s_model(name):
+    from testbed.errors import PlantModelError
+    from testbed.robot_model import check_model_form
+
+    with pytest.raises(PlantModelError, match=PLANT_ONLY[name]):
+        check_model_form(mujoco.MjModel.from_xml_path(str(MJCF_DIR / name)), source=name)
