@@ -1,7 +1,7 @@
 """Region against certified decay on the robot for decay, l2 and meanvalue gains (issue 9).
 
 For each design it prints the best decay certified with the unmeasured premise (the
-mean-value LMI in P only, method.md section 9) on |thl|, |thl_hat| <= region, for a list
+mean-value LMI in P only, docs/method.md section 9) on |thl|, |thl_hat| <= region, for a list
 of regions, and the largest region with decay beta and with any decay < 1.  Then the
 design side: for meanvalue gains designed at each region, the decay they certify, and the
 largest region for which a meanvalue design at b = 1 - 1e-6 exists (bisection).

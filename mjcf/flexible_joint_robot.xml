@@ -1,6 +1,6 @@
 <!--
   Single-link flexible joint robot: a motor rotor and a link on one hinge axis, coupled by a
-  torsional spring.  Equations of motion reproduced by this file (method.md section 8):
+  torsional spring.  Equations of motion reproduced by this file (docs/method.md section 8):
 
       J_m thm'' = -k (thm - thl) - B_v thm' + K_tau u
       J_l thl'' =  k (thm - thl) - m g h sin(thl)
@@ -12,7 +12,7 @@
   <compiler angle="radian" autolimits="true"/>
 
   <!-- Reference: RK4 at 1 ms reproduces the ODE to ~1e-10 rad (tests/test_plant.py). -->
-  <!-- Reference: gravity g = 9.81 m/s^2, method.md section 8. -->
+  <!-- Reference: gravity g = 9.81 m/s^2, docs/method.md section 8. -->
   <option timestep="0.001" integrator="RK4" gravity="0 0 -9.81">
     <!-- Contacts are irrelevant for this robot; the floor of scene.xml is only scenery. -->
     <flag contact="disable"/>
@@ -51,8 +51,8 @@
            1e-8 kg m^2) and the armature is J_m minus that: 3.7e-3 - 1e-8 = 3.69999e-3. -->
       <body name="rotor">
         <inertial pos="0 0 0" mass="0.001" diaginertia="1e-8 1e-8 1e-8"/>
-        <!-- Reference: J_m = 3.7e-3 kg m^2 (armature + rotor axis inertia), method.md section 8. -->
-        <!-- Reference: B_v = 4.6e-2 N m s/rad, method.md section 8. -->
+        <!-- Reference: J_m = 3.7e-3 kg m^2 (armature + rotor axis inertia), docs/method.md section 8. -->
+        <!-- Reference: B_v = 4.6e-2 N m s/rad, docs/method.md section 8. -->
         <joint name="motor" armature="3.69999e-3" damping="4.6e-2"/>
         <geom name="rotor_disk" class="rotor" size="0.025 0.008" pos="0 -0.03 0"
               quat="0.70710678 0.70710678 0 0"/>
@@ -64,8 +64,8 @@
       <!-- Link: a sibling of the rotor (not its child) so that its angle is absolute and the
            mass matrix is diag(J_m, J_l). -->
       <body name="link">
-        <!-- Reference: m = 0.21 kg, h = 0.155 m, method.md section 8. -->
-        <!-- Reference: J_l = 9.3e-3 kg m^2 about the axis (method.md section 8):
+        <!-- Reference: m = 0.21 kg, h = 0.155 m, docs/method.md section 8. -->
+        <!-- Reference: J_l = 9.3e-3 kg m^2 about the axis (docs/method.md section 8):
              I_com_axis = J_l - m h^2 = 9.3e-3 - 0.21 * 0.155^2 = 4.25475e-3 kg m^2. -->
         <inertial pos="0 0 -0.155" mass="0.21" diaginertia="4.25475e-3 4.25475e-3 1e-5"/>
         <joint name="link"/>
@@ -81,7 +81,7 @@
   <tendon>
     <!-- Torsional spring: length = thm - thl, force -k (thm - thl) along the tendon, i.e.
          -k (thm - thl) on the motor and +k (thm - thl) on the link; rest length 0. -->
-    <!-- Reference: k = 0.18 N m/rad, method.md section 8. -->
+    <!-- Reference: k = 0.18 N m/rad, docs/method.md section 8. -->
     <fixed name="spring" stiffness="0.18" springlength="0" damping="0">
       <joint joint="motor" coef="1"/>
       <joint joint="link" coef="-1"/>
@@ -90,7 +90,7 @@
 
   <actuator>
     <!-- ctrl = u + fa in volts; torque K_tau ctrl on the motor joint.  No control limits. -->
-    <!-- Reference: K_tau = 0.08 N m/V, method.md section 8. -->
+    <!-- Reference: K_tau = 0.08 N m/V, docs/method.md section 8. -->
     <motor name="motor" joint="motor" gear="0.08" ctrllimited="false"/>
   </actuator>
 

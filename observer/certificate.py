@@ -3,7 +3,7 @@
 Every block is assembled at the point and its largest eigenvalue compared with the margin
 asked of the solver; the Lyapunov matrices' smallest eigenvalues are compared with their
 normalisation (``>= I``).  A point that fails is no certificate, whatever a solver's
-status said (method.md section 6, "Numerics").
+status said (docs/method.md section 6, "Numerics").
 """
 
 from __future__ import annotations

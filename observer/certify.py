@@ -1,7 +1,7 @@
 """Certificates for gains that are already fixed (any method): the best decay certified on a
 region, and the largest region certified at a given decay.
 
-Both rest on the mean-value LMI in ``P`` only (:mod:`observer.lmi.given_gains`, method.md
+Both rest on the mean-value LMI in ``P`` only (:mod:`observer.lmi.given_gains`, docs/method.md
 section 9): ``[[-b^2 P, (P A)'], [P A, -P]] < 0`` for ``A = Qt(s_v) - W_j Tt_h`` at every
 vertex ``s_v`` of the region and every ``(j, h)``.  For fixed ``b`` it is a feasibility
 problem in ``P``; the best decay is found by bisection on ``b`` (feasibility is monotone in

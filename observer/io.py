@@ -12,7 +12,7 @@ TOML layout (matrices as nested arrays; per-rule matrices as ``[rule][row][col]`
     Fa = [[0], [1], [0]]                    # optional
     Fs = [[1]]                              # optional
     # D, Da optional (zero)
-    # optional, for method "meanvalue" (method.md section 9): the reduced augmented
+    # optional, for method "meanvalue" (docs/method.md section 9): the reduced augmented
     # matrices Qt(s_v) of eq. (16), shape (n1, n1) with n1 = r + n_faults, at the vertices
     # of the range of the premise-dependent part (its Jacobian) on your region
     mean_value_vertices = [ [[...], ...], [[...], ...] ]

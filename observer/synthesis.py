@@ -5,11 +5,11 @@ Six methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI fami
 
 ``"paper"``
     Theorem (31) of the paper, for every ``(i, j, h)``.  It cannot be satisfied for any
-    model with an input or a fault (``../shared/notes/method.md`` section 6); the result
+    model with an input or a fault (``docs/method.md`` section 6); the result
     says why, computed from the matrices.
 ``"decay"``
     A common ``P > 0`` and ``L_j`` for all ``(j, h)``: exact decay rate ``b`` of the error
-    when the premise is known (method.md section 7).
+    when the premise is known (docs/method.md section 7).
 ``"lipschitz"``
     The premise mismatch as Lipschitz in the error on a stated region (S-procedure).
 ``"noise"``
@@ -22,7 +22,7 @@ Six methods (``method=``, :data:`observer.vocabulary.METHODS`), each an LMI fami
     The unmeasured premise through the differential mean value theorem: one ``P`` for
     every vertex ``Qt(s_v)`` (stated by the caller) and every rule gain; decay rate ``b``
     of the error with weights from the estimate while the trajectory stays in the
-    region the vertices cover (method.md section 9).
+    region the vertices cover (docs/method.md section 9).
 
 :func:`synthesize` is a pipeline: build (the family's affine map and one cvxpy problem)
 -> solve (Clarabel, SCS if it raises) -> verify (:func:`observer.certificate.check_point`:
@@ -533,7 +533,7 @@ def synthesize(
         ``"lipschitz"`` (the caller derives it from its premise and region).
     vertices : ndarray (nv, n1, n1), optional
         ``Qt(s_v)`` at the vertices of the premise-dependent part's range on the region
-        of interest; required for ``"meanvalue"`` (method.md section 9; for the robot
+        of interest; required for ``"meanvalue"`` (docs/method.md section 9; for the robot
         :func:`testbed.robot_certificates.mean_value_vertices`).
 
     Returns
@@ -549,7 +549,7 @@ def synthesize(
 
     References
     ----------
-    Theorem, eq. (31)-(42) of the paper; method.md sections 6-7; K. Tanaka, H. O. Wang,
+    Theorem, eq. (31)-(42) of the paper; docs/method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
     fam = _validate(aug, method, beta, margin, relaxation, lipschitz_constant, vertices)

@@ -13,7 +13,7 @@ prediction ``x_{k|k-1}`` from the outputs ``y_0 .. y_{k-1}`` (the fuzzy observer
 
 ``ekf``
     Extended Kalman filter (:class:`observer.filters.ExtendedKalmanFilter`) on the
-    nonlinear ODE of method.md section 8, stepped over ``T`` with the input held by
+    nonlinear ODE of docs/method.md section 8, stepped over ``T`` with the input held by
     classical RK4 with :data:`RK4_SUBSTEPS` substeps (one-step error below 1e-9 relative
     to an adaptive reference at ``rtol = 1e-12`` on the robot, see the tests); its
     Jacobian is the exact derivative of that RK4 map (the stages differentiated by the

@@ -2,7 +2,7 @@
 
 :func:`apply_perturbation` changes a compiled :class:`mujoco.MjModel` in place from a
 scenario's ``[plant.perturb]`` (:class:`testbed.scenario.PerturbConfig`): multiplicative
-factors on the physical parameters of method.md section 8, each acting on its parameter
+factors on the physical parameters of docs/method.md section 8, each acting on its parameter
 alone, and the effects the T-S model does not have (Coulomb friction, extra viscous damping,
 actuator saturation) through MuJoCo's own fields.  The observer's model is built from a
 separate compiled model and is never touched here.  The delays of ``PerturbConfig`` are

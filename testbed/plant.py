@@ -9,7 +9,7 @@ Timing convention.  ``set_input(u_k, fa_k)`` holds ``ctrl = u_k + fa_k`` over th
 ``advance(n)`` physics steps (a zero-order hold).  Between two advances the state is that
 at ``t_k``; :meth:`descriptor_state` then returns
 ``z_k = [thm, thl, wm, wl, am, al]`` with the accelerations produced by the input applied
-from ``t_k`` on, as in the algebraic rows 5-6 of the descriptor model (method.md
+from ``t_k`` on, as in the algebraic rows 5-6 of the descriptor model (docs/method.md
 section 8).  Call :meth:`set_input` before :meth:`descriptor_state` for a consistent ``z_k``.
 
 MuJoCo facts this module relies on: after ``mj_step`` the arrays computed by
@@ -232,7 +232,7 @@ class FlexibleJointPlant:
         """Motor and link angular accelerations (rad/s^2) at the current state and ctrl.
 
         Runs ``mj_forward`` (no integration), so the values are the right-hand side of
-        the ODE of method.md section 8 at the current state with the current input.
+        the ODE of docs/method.md section 8 at the current state with the current input.
         """
         self._forward()
         qacc = self.data.qacc

@@ -1,6 +1,6 @@
 """The robot's mean-value (DMVT) vertices as a function of the region, and its certificates.
 
-Structure assumed (method.md section 9), and checked by :func:`check_mean_value_structure`
+Structure assumed (docs/method.md section 9), and checked by :func:`check_mean_value_structure`
 on the model actually built (from the MJCF), never taken as constants:
 
 * two rules, the sector values ``rho = 0`` and ``rho = 1`` of ``sin(thl) = rho thl``
@@ -40,7 +40,7 @@ __all__ = [
 
 #: The issue's default region: ``|thl| <= pi / 2``.
 DEFAULT_REGION_RAD = math.pi / 2
-#: Beyond ``pi`` the sector description of the rules fails (method.md section 8).
+#: Beyond ``pi`` the sector description of the rules fails (docs/method.md section 8).
 MAX_REGION_RAD = math.pi
 _LINK = STATE_NAMES.index("link_angle")
 #: Entries of matrices built from the same numbers agree to rounding (~1e-16 relative).

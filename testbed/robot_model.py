@@ -1,4 +1,4 @@
-"""The flexible joint robot as a discrete-time T-S descriptor model (method.md section 8).
+"""The flexible joint robot as a discrete-time T-S descriptor model (docs/method.md section 8).
 
 Everything here is derived from a compiled MuJoCo model, read by the names of its elements
 (joints ``motor`` and ``link``, tendon ``spring``, actuator ``motor``), in three separate
@@ -15,7 +15,7 @@ pieces:
 :meth:`RobotParameters.from_mujoco` is the check followed by the reader, so the observer's
 model and the simulated plant share one source of truth.
 
-The continuous-time model (method.md section 8, the robot of the paper's section 4) is
+The continuous-time model (docs/method.md section 8, the robot of the paper's section 4) is
 
 .. math::
 
@@ -197,7 +197,7 @@ def _spring_coefficients(model: mujoco.MjModel, ids: RobotElements) -> dict[int,
 
 @dataclass(frozen=True)
 class RobotParameters:
-    """Physical parameters of the single-link flexible joint robot (method.md section 8).
+    """Physical parameters of the single-link flexible joint robot (docs/method.md section 8).
 
     Attributes
     ----------
@@ -259,7 +259,7 @@ class RobotParameters:
         ------
         testbed.errors.PlantModelError
             A named element is missing or the model is not of the form of the ODE of
-            method.md section 8 (one line, see :func:`check_model_form`).
+            docs/method.md section 8 (one line, see :func:`check_model_form`).
         """
         check_model_form(model, source=source)
         return read_robot_parameters(model)
@@ -383,7 +383,7 @@ def read_unmodelled_effects(model: mujoco.MjModel) -> UnmodelledEffects:
 
 
 def check_model_form(model: mujoco.MjModel, *, source: object = None) -> None:
-    """Check that a compiled model is of the form the T-S model assumes (method.md section 8).
+    """Check that a compiled model is of the form the T-S model assumes (docs/method.md section 8).
 
     The observer's nominal model must pass this; a plant need not.  Checked: both joints
     hinges without joint springs or nonlinear damping, no unmodelled effect
@@ -544,7 +544,7 @@ def _full_mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 def continuous_dynamics(
     params: RobotParameters, state, u, fa=0.0
 ) -> np.ndarray:
-    """Right-hand side of the robot's ODE (method.md section 8).
+    """Right-hand side of the robot's ODE (docs/method.md section 8).
 
     Parameters
     ----------
@@ -620,7 +620,7 @@ def robot_ts_model(
         ``T`` in seconds (0.012 in the paper).
     outputs : sequence of str
         State names (from :data:`STATE_NAMES`) measured, in order; ``C`` selects them.
-        Default: motor angle, link angle, motor velocity (method.md section 8).
+        Default: motor angle, link angle, motor velocity (docs/method.md section 8).
     sensor_fault_output : str or None
         The output that carries the additive sensor fault ``fs`` (``Fs`` is its unit
         column); ``None`` for no sensor fault.  The seed: ``Fs = (0 1 0)'``.
@@ -642,7 +642,7 @@ def robot_ts_model(
 
     References
     ----------
-    Eq. (1), (43) of the seed paper; method.md section 8 for the reconstructed parameters.
+    Eq. (1), (43) of the seed paper; docs/method.md section 8 for the reconstructed parameters.
     """
     T = float(sample_time)
     if not (math.isfinite(T) and T > 0.0):

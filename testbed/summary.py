@@ -220,7 +220,7 @@ class EstimatorSummary(JsonSection):
 
 @dataclass
 class CertificateSummary(JsonSection):
-    """What is proven for this run's gains with the premise NOT measured (method.md s. 9).
+    """What is proven for this run's gains with the premise NOT measured (docs/method.md section 9).
 
     The mean-value (DMVT) certificate: one quadratic Lyapunov function decaying at rate
     ``decay`` while ``|thl|, |thl_hat| <= region_rad``. ``certified`` is False (with a

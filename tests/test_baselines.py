@@ -20,7 +20,7 @@ from testbed.baselines import (
 )
 from testbed.robot_model import RobotParameters, continuous_dynamics, robot_ts_model
 
-# The reference robot of method.md section 8.
+# The reference robot of docs/method.md section 8.
 PARAMS = RobotParameters(motor_inertia=3.7e-3, link_inertia=9.3e-3, stiffness=0.18,
                          damping=4.6e-2, gear=0.08, mass=0.21, com_distance=0.155,
                          gravity=9.81)

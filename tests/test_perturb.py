@@ -1,6 +1,6 @@
 """Perturbations of the plant's compiled model (testbed.perturb) against hand-computed values.
 
-References: the robot's parameters of method.md section 8 (those of the MJCF); each scale
+References: the robot's parameters of docs/method.md section 8 (those of the MJCF); each scale
 factor must change its parameter alone, both as read back from the compiled model and as
 MuJoCo simulates it (its accelerations against the ODE with the expected parameters).
 """
@@ -32,7 +32,7 @@ from testbed.robot_model import (
 )
 from testbed.scenario import PERTURBABLE_PARAMETERS, PerturbConfig
 
-# Reference: method.md section 8 (the values written in mjcf/flexible_joint_robot.xml).
+# Reference: docs/method.md section 8 (the values written in mjcf/flexible_joint_robot.xml).
 NOMINAL = RobotParameters(**REFERENCE)
 # Read back after the compiler and the parallel-axis sum: a few float roundings (~1e-16
 # relative); 1e-12 allows them and catches any real change of a parameter.
@@ -65,7 +65,7 @@ def test_each_factor_changes_exactly_its_parameter(key, factor):
 @pytest.mark.parametrize("key", sorted(SCALED_FIELD))
 def test_mujoco_simulates_the_scaled_parameter(key):
     # What matters is the physics: MuJoCo's accelerations at a state and input equal the
-    # ODE of method.md section 8 with the expected parameters.  The ODE's own terms are
+    # ODE of docs/method.md section 8 with the expected parameters.  The ODE's own terms are
     # evaluated in a different order than MuJoCo's (rounding ~1e-15 relative to the largest
     # torque); 1e-10 of the acceleration scale separates that from a 10 % change.
     plant = FlexibleJointPlant(perturbation=PerturbConfig(scale={key: 1.1}))

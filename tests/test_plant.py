@@ -1,4 +1,4 @@
-"""The MuJoCo plant against the ODE of method.md section 8, and its named-access contract."""
+"""The MuJoCo plant against the ODE of docs/method.md section 8, and its named-access contract."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
 from testbed.robot_model import RobotParameters
 
-# Reference parameters: method.md section 8 (reconstructed from the seed's printed entries).
+# Reference parameters: docs/method.md section 8 (reconstructed from the seed's printed entries).
 J_M, J_L, K, B_V, K_TAU, M, H, G = 3.7e-3, 9.3e-3, 0.18, 4.6e-2, 0.08, 0.21, 0.155, 9.81
 T_SAMPLE = 0.012
 STEPS_PER_SAMPLE = 12
@@ -21,7 +21,7 @@ SCENE = Path(__file__).resolve().parents[1] / "mjcf" / "scene.xml"
 
 
 def ode(_t, x, u):
-    """method.md section 8: J_m thm'' = -k(thm-thl) - B_v thm' + K_tau (u+fa); J_l thl'' = ..."""
+    """docs/method.md section 8: J_m thm'' = -k(thm-thl) - B_v thm' + K_tau (u+fa); ..."""
     thm, thl, wm, wl = x
     return [
         wm,

@@ -1,4 +1,4 @@
-"""The observer's robot model, derived from the compiled MJCF, against method.md section 8."""
+"""The observer's robot model, derived from the compiled MJCF, against docs/method.md section 8."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from testbed.robot_model import (
     sector_weights,
 )
 
-# Reference: method.md section 8.
+# Reference: docs/method.md section 8.
 REFERENCE = {
     "motor_inertia": 3.7e-3,
     "link_inertia": 9.3e-3,
@@ -79,7 +79,7 @@ def decompose(model: DescriptorTSModel):
 
 
 def continuous_matrix(p: RobotParameters, rho: float) -> np.ndarray:
-    """A_c on Z1 = [thm, thl, wm, wl] written out from the ODE of method.md section 8."""
+    """A_c on Z1 = [thm, thl, wm, wl] written out from the ODE of docs/method.md section 8."""
     return np.array([
         [0, 0, 1, 0],
         [0, 0, 0, 1],
@@ -92,7 +92,7 @@ def continuous_matrix(p: RobotParameters, rho: float) -> np.ndarray:
 
 # ----------------------------------------------------------------- parameters
 def test_parameters_from_the_compiled_model(params):
-    # The MJCF holds the values of method.md; what the compiler and the parallel-axis sum
+    # The MJCF holds the values of docs/method.md; what the compiler and the parallel-axis sum
     # (J_l = I_com + m h^2, J_m = armature + 1e-8) do is a few float roundings (~1e-16
     # relative), so rel 1e-9 is generous yet would catch any wrong digit in the file.
     for key, value in REFERENCE.items():

@@ -1,7 +1,7 @@
-"""The observer on the paper's robot (section 4; method.md section 8).
+"""The observer on the paper's robot (section 4; docs/method.md section 8).
 
 1. The augmented matrices (15)-(16) of the robot, against values worked out by hand from
-   the physical parameters of method.md section 8 and the entries the seed prints.
+   the physical parameters of docs/method.md section 8 and the entries the seed prints.
 2. The decay observer (beta = 0.9) on the robot's own Euler T-S model, with the
    premise computed from the estimate: every fault step is estimated to within 5 % in
    at most 0.3 s (the paper's "about 0.3 s").
@@ -23,7 +23,7 @@ from testbed.robot_model import (
     sector_weights,
 )
 
-# method.md section 8.
+# docs/method.md section 8.
 T = 0.012
 J_M, J_L, K, B_V, K_TAU = 3.7e-3, 9.3e-3, 0.18, 4.6e-2, 0.08
 MGH = 0.21 * 9.81 * 0.155

@@ -45,7 +45,7 @@ def test_outputs_are_the_plant_state_plus_faults(paper_run):
 
 
 def test_true_weights_reproduce_the_sine_exactly(paper_run):
-    """mu_1 rho_1 + mu_2 rho_2 = sin(thl)/thl: the sector model is exact (method.md 8)."""
+    """mu_1 rho_1 + mu_2 rho_2 = sin(thl)/thl: the sector is exact (docs/method.md section 8)."""
     rec = paper_run.record
     thl = rec.z_true[:, 1]
     np.testing.assert_allclose(rec.mu_true[:, 1] * thl, np.sin(thl), rtol=1e-12, atol=1e-15)
@@ -56,7 +56,7 @@ def test_sampled_accelerations_are_the_ode_at_the_sample(paper_run):
     """z5, z6 at t_k equal the ODE's right-hand side at (z1..z4)_k with u_k + fa_k applied.
 
     This is what the algebraic rows of eq. (43) say; MuJoCo's qacc and the ODE of
-    method.md 8 are independent computations (rtol 1e-9: floating-point only).
+    docs/method.md section 8 are independent computations (rtol 1e-9: floating-point only).
     """
     import mujoco
 

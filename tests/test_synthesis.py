@@ -1,5 +1,5 @@
 """LMI synthesis: the assembled blocks against the paper's (28)-(31), (38)-(40) and
-method.md section 7 built independently here, the verdicts on the robot, and the
+docs/method.md section 7 built independently here, the verdicts on the robot, and the
 self-check of the solver's answer."""
 
 from __future__ import annotations
@@ -497,7 +497,7 @@ def _random_decisions(aug, seed):
 def test_lipschitz_blocks_match_the_s_procedure_condition(robot_aug):
     """Schur complement of the block w.r.t. -P equals the S-procedure matrix.
 
-    [[psi'P psi - b^2 P + tau ell^2 I, psi'P], [P psi, P - tau I]] (method.md section 7).
+    [[psi'P psi - b^2 P + tau ell^2 I, psi'P], [P psi, P - tau I]] (docs/method.md section 7).
     """
     _model, aug = robot_aug
     n1 = aug.n1

@@ -65,7 +65,7 @@ def lmi_blocks(
     lipschitz_constant : float, optional
         ``ell`` of the ``lipschitz`` family.
     vertices : ndarray (nv, n1, n1), optional
-        ``Qt(s_v)`` of the ``meanvalue`` family (method.md section 9).
+        ``Qt(s_v)`` of the ``meanvalue`` family (docs/method.md section 9).
 
     Returns
     -------
@@ -77,7 +77,7 @@ def lmi_blocks(
 
     References
     ----------
-    Eq. (28)-(31) and (38)-(42) of the paper; method.md sections 6-7.
+    Eq. (28)-(31) and (38)-(42) of the paper; docs/method.md sections 6-7.
     """
     fam = family(method)
     data = {"ell": lipschitz_constant, "vertices": vertices}

@@ -1,6 +1,6 @@
 """Decay rate with the premise known: a common ``P > 0`` and ``L_j`` with
 ``[[-b^2 P, (P Qt_j - L_j Tt_h)'], [P Qt_j - L_j Tt_h, -P]] < 0`` for all ``(j, h)``
-(method.md section 7)."""
+(docs/method.md section 7)."""
 
 from __future__ import annotations
 

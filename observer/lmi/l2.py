@@ -4,7 +4,7 @@ minimal attenuation ``kappa``: ``V+ - b^2 V <= kappa^2 |w|^2`` for all ``(i, j, 
     [[-b^2 P, 0, (P psi)'], [0, -kappa^2 I, (P Gamma)'], [P psi, P Gamma, -P]] < 0
     P Gamma = [L_j dTt_ih - P dQt_ij, L_j dU_ih - P dRt_ij]
 
-(method.md section 7).
+(docs/method.md section 7).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The unmeasured premise through the differential mean value theorem (method.md section 9).
+"""The unmeasured premise through the differential mean value theorem (docs/method.md section 9).
 
 With weights from the estimate and rules that reproduce the nonlinearity exactly, the
 error obeys ``e+ = (Qt(s) - sum_j mu_j(hat) W_j Tt) e`` with ``s`` in a polytope whose

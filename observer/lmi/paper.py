@@ -1,5 +1,5 @@
 """The paper's Theorem (31): blocks built from (28)-(30) and (38)-(40) with ``L_j = Y1 W_j``
-and a Schur complement, one for every ``(i, j, h)`` (method.md section 6)."""
+and a Schur complement, one for every ``(i, j, h)`` (docs/method.md section 6)."""
 
 from __future__ import annotations
 
