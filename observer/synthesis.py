@@ -338,6 +338,7 @@ class SolveOutcome:
     solver: str
     compile_time_s: float
     solve_time_s: float
+    note: str | None = None
 
 
 def _returned_point(lp: LmiProblem, problem) -> np.ndarray | None:
@@ -352,17 +353,61 @@ def _check(lp: LmiProblem, x: np.ndarray):
                        relaxation=lp.relaxation, data=lp.check_data)
 
 
-def _solve_attenuation(lp: LmiProblem, solver: str) -> tuple[np.ndarray | None, Any, str]:
-    """Minimise ``kappa^2`` once; where that point misses the margin (or Clarabel raised
-    at the boundary), one feasibility solve at a slightly larger ``kappa^2``."""
+#: Bisection on ``kappa^2`` when the one-shot minimisation gave no point: stop when the
+#: bracket is within this ratio (1.21 on kappa^2 is 10 % on kappa), at most this many solves.
+BISECTION_RATIO, BISECTION_SOLVES = 1.21, 14
+
+
+def _solve_attenuation(lp: LmiProblem, solver: str
+                       ) -> tuple[np.ndarray | None, Any, str, str | None]:
+    """Minimise ``kappa^2`` once; where that point misses the margin, one feasibility solve
+    at a slightly larger ``kappa^2``; where the minimisation gave no point at all (Clarabel
+    raises near the boundary), a bisection on ``kappa^2`` over feasibility problems, said
+    in the returned note (the fourth item), so a bound is never reported as a minimum."""
     x = _returned_point(lp, lp.problem) if _solve(lp.problem, solver) else None
     if x is not None and _check(lp, x).blocks_hold:
-        return x, lp.problem, solver
+        return x, lp.problem, solver, None
     if x is not None:
         gamma = float(lp.values(x)[lp.family.attenuation][0, 0])
         lp.kappa_bound.value = max(GAMMA_SLACK * gamma, 0.0) + lp.margin
+        used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
+        return _returned_point(lp, lp.feasibility), lp.feasibility, used, None
+    return _bisect_attenuation(lp, solver)
+
+
+def _feasible_at(lp: LmiProblem, solver: str, gamma: float) -> tuple[np.ndarray | None, str]:
+    """A verified point with ``kappa^2 <= gamma`` (None: none found) and the solver used."""
+    lp.kappa_bound.value = gamma
     used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
-    return _returned_point(lp, lp.feasibility), lp.feasibility, used
+    x = _returned_point(lp, lp.feasibility)
+    return (x if x is not None and _check(lp, x).blocks_hold else None), used
+
+
+def _bisect_attenuation(lp: LmiProblem, solver: str
+                        ) -> tuple[np.ndarray | None, Any, str, str | None]:
+    """The smallest ``kappa^2`` within :data:`BISECTION_RATIO` by geometric bisection."""
+    hi = float(lp.kappa_bound.value)
+    x, used = _feasible_at(lp, solver, hi)
+    if x is None:
+        return None, lp.feasibility, used, None
+    hi = float(lp.values(x)[lp.family.attenuation][0, 0]) + lp.margin
+    lo, n = 0.0, 1
+    while n < BISECTION_SOLVES and (lo == 0.0 or hi / lo > BISECTION_RATIO):
+        mid = hi / 100.0 if lo == 0.0 else float(np.sqrt(lo * hi))
+        y, used = _feasible_at(lp, solver, mid)
+        n += 1
+        if y is None:
+            lo = mid
+        else:
+            x, hi = y, float(lp.values(y)[lp.family.attenuation][0, 0]) + lp.margin
+    lp.kappa_bound.value = hi
+    _feasible_at(lp, solver, hi)  # leave the feasibility problem at the returned point's
+    below = (f"no certified point was found at kappa = {np.sqrt(lo):.4g} (the reported "
+             f"kappa is within {100 * (np.sqrt(hi / lo) - 1):.0f} % of it)" if lo
+             else "the bisection found no lower end")
+    note = (f"the one-shot minimisation of kappa^2 returned no point, so kappa^2 was "
+            f"bisected over {n} feasibility solves: {below}")
+    return x, lp.feasibility, used, note
 
 
 def _compile_time(*problems) -> float:
@@ -373,8 +418,9 @@ def _compile_time(*problems) -> float:
 def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
     """One solve (with fallback); see :func:`_solve_attenuation` for the kappa families."""
     t1 = time.perf_counter()
+    note = None
     if lp.family.attenuation:
-        x, answered, used = _solve_attenuation(lp, solver)
+        x, answered, used, note = _solve_attenuation(lp, solver)
     else:
         used = _solve_with_fallback(lp.problem, lp.family.name, solver)
         answered = lp.problem
@@ -382,7 +428,7 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
     compile_time = _compile_time(lp.problem, lp.feasibility)
     elapsed = time.perf_counter() - t1
     return SolveOutcome(x, str(answered.status), used, compile_time,
-                        max(elapsed - compile_time, 0.0))
+                        max(elapsed - compile_time, 0.0), note)
 
 
 # ------------------------------------------------------------------------------ verify
@@ -675,6 +721,8 @@ def synthesize(
     if outcome.status not in _KNOWN_STATUSES:
         result.findings.append(
             f"unrecognised solver status {outcome.status!r}: treated as no solution")
+    if outcome.note is not None:
+        result.findings.append(outcome.note)
     values, problems = verify(lp, outcome, result)
     explain(result, lp, values, problems)
     return result

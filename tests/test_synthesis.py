@@ -574,3 +574,18 @@ def test_noise_design_trades_speed_for_less_noise_on_the_robot(robot_aug):
         energies[name] = energy
     assert energies["noise"] < energies["decay"]
     assert energies["noise"] <= slow.kappa**2 * float(np.sum(v**2))
+
+
+def test_a_failed_one_shot_minimisation_is_bisected_and_said(robot_aug):
+    """noise at beta 0.9 on the robot: Clarabel returns no point for min kappa^2. The
+    bisection fallback must then report a certified kappa, say so in the findings, and
+    land within 10 % of the lowest kappa it could not certify (BISECTION_RATIO)."""
+    import re
+
+    res = synthesize(robot_aug[1], "noise", 0.9)
+    assert res.feasible, res.reason
+    notes = [f for f in res.findings if "bisected" in f]
+    if not notes:  # the one-shot minimisation worked on this machine: nothing to check
+        pytest.skip("the one-shot minimisation returned a point here")
+    lower = float(re.search(r"at kappa = ([0-9.e+-]+)", notes[0]).group(1))
+    assert lower < res.kappa <= 1.1 * lower
