@@ -2,9 +2,10 @@
 
 :mod:`testbed.recording` logs every signal of a :class:`~testbed.record.RunRecord` under
 the paths built here, and :func:`default_blueprint` lays them out so that
-``rerun runs/<scenario>/<scenario>.rrd`` opens ready to read: grouped time-series views
-(faults, errors, weights, residuals, angles, velocities, accelerations, input and
-outputs), the robot in 3D, the run metadata and the fault events.
+``rerun runs/<scenario>/<scenario>.rrd`` opens ready to read: time-series views (one per
+fault and per state, every estimator in it: the T-S observer and the baselines; then the
+rule weights, residuals, input and outputs), the robot in 3D, the run metadata and the
+fault events.
 
 Both modules use the same path functions, so a renamed signal cannot leave an empty
 view behind.
@@ -23,8 +24,12 @@ __all__ = [
     "ROBOT_PATH",
     "SAMPLE_TIMELINE",
     "SIM_TIMELINE",
+    "TS_ESTIMATOR",
     "default_blueprint",
     "entity_path",
+    "error_path",
+    "estimate_path",
+    "estimators",
     "state_groups",
 ]
 
@@ -60,6 +65,83 @@ def entity_path(*parts: str) -> str:
         The entity path, e.g. ``"plant/state/motor_angle"``.
     """
     return "/".join(rr.escape_entity_path_part(str(p)) for p in parts)
+
+
+TS_ESTIMATOR = "ts"
+"""Name of the paper's T-S observer among the estimators (``summary.json``'s
+``estimators.ts``); its estimates and errors keep their historical paths."""
+
+_KINDS = ("state", "fault")
+_RESERVED_ESTIMATOR_NAMES = (TS_ESTIMATOR, *_KINDS)
+
+
+def estimators(record: RunRecord) -> list[str]:
+    """The estimators a record holds: the T-S observer first, then its baselines.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run; only ``baselines`` is read (its keys, in insertion order).
+
+    Returns
+    -------
+    list of str
+        ``["ts", *record.baselines]``, e.g. ``["ts", "ekf", "kalman"]``.
+
+    Raises
+    ------
+    ValueError
+        If a baseline is named ``"ts"``, ``"state"`` or ``"fault"`` (its paths would be
+        mistaken for the T-S observer's).
+    """
+    reserved = [name for name in record.baselines if name in _RESERVED_ESTIMATOR_NAMES]
+    if reserved:
+        raise ValueError(f"RunRecord.baselines: {reserved[0]!r} is reserved "
+                         f"(names {list(_RESERVED_ESTIMATOR_NAMES)} are not baselines)")
+    return [TS_ESTIMATOR, *record.baselines]
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in _KINDS:
+        raise ValueError(f"kind must be one of {list(_KINDS)}, got {kind!r}")
+
+
+def estimate_path(estimator: str, kind: str, name: str) -> str:
+    """Entity path of one estimator's estimate of one state or fault.
+
+    Parameters
+    ----------
+    estimator : str
+        ``"ts"`` (the T-S observer) or a baseline's name (``"ekf"``, ``"kalman"``).
+    kind : {"state", "fault"}
+    name : str
+        The state or fault name, e.g. ``"link_angle"`` or ``"fa"``.
+
+    Returns
+    -------
+    str
+        ``observer/<kind>/<name>`` for the T-S observer, ``estimate/<estimator>/<kind>/<name>``
+        for a baseline.
+    """
+    _check_kind(kind)
+    if estimator == TS_ESTIMATOR:
+        return entity_path("observer", kind, name)
+    return entity_path("estimate", estimator, kind, name)
+
+
+def error_path(estimator: str, kind: str, name: str) -> str:
+    """Entity path of one estimator's error (estimate - true) on one state or fault.
+
+    Returns
+    -------
+    str
+        ``error/<kind>/<name>`` for the T-S observer, ``error/<estimator>/<kind>/<name>``
+        for a baseline (parameters as :func:`estimate_path`).
+    """
+    _check_kind(kind)
+    if estimator == TS_ESTIMATOR:
+        return entity_path("error", kind, name)
+    return entity_path("error", estimator, kind, name)
 
 
 def _state_kind(name: str, unit: str) -> str:
@@ -132,17 +214,19 @@ def _series_view(name: str, contents: list[str], end: float | None) -> rrb.TimeS
 def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
     """Build the layout stored in the ``.rrd`` of a run.
 
-    Three tabs on the left: *Faults & errors* (injected vs estimated faults, fault
-    estimation errors, rule weights from the true state vs from the estimate, output
-    residuals), *States* (angles, velocities and accelerations, true vs estimate, and
-    the state errors) and *Input & outputs*. On the right: the robot in 3D (when
-    ``has_3d``), the metadata document and the fault event log. The time panel opens
-    on the ``sim_time`` timeline; all time axes are linked.
+    Four tabs on the left: *Faults & errors* (per fault: injected vs every estimator's
+    estimate, and every estimator's error; then the rule weights from the true state vs
+    from the estimate, and the output residuals), *States* (per state: true vs every
+    estimator's estimate), *State errors* (per state: every estimator's error) and
+    *Input & outputs*. One view per fault and per state, so each plot has one unit and
+    the estimators (:func:`estimators`) are told apart by colour. On the right: the robot
+    in 3D (when ``has_3d``), the metadata document and the fault event log. The time
+    panel opens on the ``sim_time`` timeline; all time axes are linked.
 
     Parameters
     ----------
     record : RunRecord
-        The run whose signals are laid out (names only).
+        The run whose signals are laid out (names and the baselines' names only).
     has_3d : bool
         Whether ``robot/`` holds geometry (an MJCF was given to the recorder).
 
@@ -155,6 +239,7 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
     tabs = rrb.Tabs(
         rrb.Grid(*_fault_tab(record, end), grid_columns=2, name="Faults & errors"),
         rrb.Grid(*_state_tab(record, end), grid_columns=2, name="States"),
+        rrb.Grid(*_state_error_tab(record, end), grid_columns=2, name="State errors"),
         rrb.Vertical(*_io_tab(record, end), name="Input & outputs"),
         active_tab=0,
     )
@@ -172,19 +257,23 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
 
 
 def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
-    """Faults injected vs estimated, their errors, the rule weights, the output residuals."""
+    """Per fault: injected vs estimates; per fault: the errors; rule weights; residuals."""
+    names = estimators(record)
     return [
         _series_view(
-            "Faults: injected vs estimate",
-            [entity_path("fault", "injected", f) for f in record.fault_names]
-            + [entity_path("observer", "fault", f) for f in record.fault_names],
+            f"{f}: injected vs estimate",
+            [entity_path("fault", "injected", f)] + [estimate_path(e, "fault", f) for e in names],
             end,
-        ),
+        )
+        for f in record.fault_names
+    ] + [
         _series_view(
-            "Fault estimation error (estimate - true)",
-            [entity_path("error", "fault", f) for f in record.fault_names],
+            f"{f} estimation error (estimate - true)",
+            [error_path(e, "fault", f) for e in names],
             end,
-        ),
+        )
+        for f in record.fault_names
+    ] + [
         _series_view(
             "Rule weights: from true state vs from estimate",
             [entity_path("weights", "true") + "/**", entity_path("weights", "estimate") + "/**"],
@@ -198,27 +287,35 @@ def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]
     ]
 
 
+def _states_in_group_order(record: RunRecord) -> list[str]:
+    """State names grouped by kind (:func:`state_groups`): angles, velocities, ..."""
+    return [record.state_names[i] for idx in state_groups(record).values() for i in idx]
+
+
 def _state_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
-    """One view per kind of state (true vs estimate), then the state errors."""
-    state_tab = []
-    for group, idx in state_groups(record).items():
-        names = [record.state_names[i] for i in idx]
-        state_tab.append(
-            _series_view(
-                f"{group.capitalize()}: true vs estimate",
-                [entity_path("plant", "state", s) for s in names]
-                + [entity_path("observer", "state", s) for s in names],
-                end,
-            )
-        )
-    state_tab.append(
+    """One view per state, true vs every estimator's estimate, grouped by kind."""
+    names = estimators(record)
+    return [
         _series_view(
-            "State estimation error (estimate - true)",
-            [entity_path("error", "state", s) for s in record.state_names],
+            f"{s}: true vs estimate",
+            [entity_path("plant", "state", s)] + [estimate_path(e, "state", s) for e in names],
             end,
         )
-    )
-    return state_tab
+        for s in _states_in_group_order(record)
+    ]
+
+
+def _state_error_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """One view per state: every estimator's error, grouped by kind."""
+    names = estimators(record)
+    return [
+        _series_view(
+            f"{s} estimation error (estimate - true)",
+            [error_path(e, "state", s) for e in names],
+            end,
+        )
+        for s in _states_in_group_order(record)
+    ]
 
 
 def _io_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:

@@ -3,21 +3,31 @@
 Everything comes from a :class:`~testbed.record.RunRecord`; the layout is
 :func:`testbed.blueprint.default_blueprint`. Entity paths mirror the signals::
 
-    plant/state/<state>       true descriptor state (MuJoCo)
-    observer/state/<state>    estimate
-    fault/injected/<fault>    injected fault, as the observer should see it
-    observer/fault/<fault>    fault estimate
-    error/state/<state>       estimate - true
-    error/fault/<fault>       estimate - true
-    plant/output/<output>     measured output y (gaps where a sample was dropped)
-    observer/output/<output>  output estimate y_est
-    residual/<output>         y_est - y (gaps where y is NaN)
-    weights/true/rule_<i>     rule weights from the true state
-    weights/estimate/rule_<i> rule weights from the estimate (what the observer uses)
-    input/<input>             applied input u
-    events                    fault onsets and ends (text log)
-    meta                      run metadata (markdown)
-    robot/<body>/<geom>       MuJoCo geometry, body poses per sample
+    plant/state/<state>                  true descriptor state (MuJoCo)
+    observer/state/<state>               T-S observer's estimate
+    fault/injected/<fault>               injected fault, as the observer should see it
+    observer/fault/<fault>               T-S observer's fault estimate
+    error/state/<state>                  T-S estimate - true
+    error/fault/<fault>                  T-S estimate - true
+    estimate/<baseline>/state/<state>    a baseline's estimate (``record.baselines``)
+    estimate/<baseline>/fault/<fault>    a baseline's fault estimate
+    error/<baseline>/state/<state>       the baseline's estimate - true
+    error/<baseline>/fault/<fault>       the baseline's estimate - true
+    plant/output/<output>                measured output y (gaps where a sample was dropped)
+    observer/output/<output>             output estimate y_est
+    residual/<output>                    y_est - y (gaps where y is NaN)
+    weights/true/rule_<i>                rule weights from the true state
+    weights/estimate/rule_<i>            rule weights from the estimate (what the observer uses)
+    input/<input>                        applied input u
+    events                               fault onsets and ends (text log)
+    meta                                 run metadata (markdown)
+    robot/<body>/<geom>                  MuJoCo geometry, body poses per sample
+
+Each estimator (the T-S observer ``ts`` and the baselines, e.g. ``ekf``, ``kalman``) has
+one colour in every view (:data:`ESTIMATOR_COLOURS`) and its name in every legend
+(:data:`ESTIMATOR_LABELS`); true and injected signals are light grey and thicker. When
+``record.meta`` holds the summary's ``plant`` and ``model`` sections, the metadata
+document tabulates the plant's parameters against the model's and their mismatch.
 
 Two timelines: ``sim_time`` (a duration timeline, seconds of simulation) and
 ``sample`` (the observer sample index ``k``). Series are sent column-wise with
@@ -44,12 +54,16 @@ from testbed.blueprint import (
     ROBOT_PATH,
     SAMPLE_TIMELINE,
     SIM_TIMELINE,
+    TS_ESTIMATOR,
     default_blueprint,
     entity_path,
+    error_path,
+    estimate_path,
+    estimators,
 )
 from testbed.record import RunRecord
 
-__all__ = ["write_recording"]
+__all__ = ["ESTIMATOR_COLOURS", "ESTIMATOR_LABELS", "estimator_styles", "write_recording"]
 
 # Tableau-10, as 8-bit RGB: one hue per signal within a view.
 _PALETTE: tuple[tuple[int, int, int], ...] = (
@@ -67,6 +81,19 @@ _PALETTE: tuple[tuple[int, int, int], ...] = (
 _TRUE_WIDTH = 2.5
 _EST_WIDTH = 1.5
 
+_TRUE_COLOUR = (200, 200, 200)
+"""True states and injected faults: light grey (the viewer's background is dark), thick."""
+
+ESTIMATOR_COLOURS: dict[str, tuple[int, int, int]] = {
+    TS_ESTIMATOR: _PALETTE[0],
+    "ekf": _PALETTE[1],
+    "kalman": _PALETTE[2],
+}
+"""One colour per estimator, in every view: T-S blue, EKF orange, Kalman green."""
+
+ESTIMATOR_LABELS: dict[str, str] = {TS_ESTIMATOR: "T-S", "ekf": "EKF", "kalman": "Kalman"}
+"""How the legends name each estimator."""
+
 
 def _colour(i: int) -> tuple[int, int, int]:
     return _PALETTE[i % len(_PALETTE)]
@@ -83,9 +110,10 @@ def _label(name: str, unit: str | None, tag: str = "") -> str:
     return f"{text} [{unit}]" if unit else text
 
 
-def _matrix(record: RunRecord, field: str, names: Sequence[str]) -> np.ndarray:
-    """Return ``record.<field>`` as a float ``(N, len(names))`` array, or raise."""
-    arr = np.asarray(getattr(record, field), dtype=float)
+def _checked(values: object, record: RunRecord, field: str, names: Sequence[str]
+             ) -> np.ndarray:
+    """Return ``values`` as a float ``(N, len(names))`` array, or raise naming ``field``."""
+    arr = np.asarray(values, dtype=float)
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.shape != (record.n_samples, len(names)):
@@ -94,6 +122,11 @@ def _matrix(record: RunRecord, field: str, names: Sequence[str]) -> np.ndarray:
             f"({record.n_samples}, {len(names)}) from t and its {len(names)} names"
         )
     return arr
+
+
+def _matrix(record: RunRecord, field: str, names: Sequence[str]) -> np.ndarray:
+    """Return ``record.<field>`` as a float ``(N, len(names))`` array, or raise."""
+    return _checked(getattr(record, field), record, field, names)
 
 
 @dataclass(frozen=True)
@@ -134,29 +167,77 @@ def _true_and_estimate(path_true: str, path_est: str, true: np.ndarray, est: np.
             _Series(path_est, est, label_est, _lighten(hue), _EST_WIDTH)]
 
 
+def estimator_styles(record: RunRecord) -> dict[str, tuple[str, tuple[int, int, int]]]:
+    """Legend name and colour of every estimator of a record, the same in every view.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run; the estimators are :func:`testbed.blueprint.estimators`.
+
+    Returns
+    -------
+    dict of str to (str, (int, int, int))
+        ``name -> (legend name, 8-bit RGB)``, e.g. ``"ts" -> ("T-S", (31, 119, 180))``;
+        a baseline without a fixed style gets its own name and the next unused colour.
+    """
+    used = set(ESTIMATOR_COLOURS.values())
+    spare = iter([c for c in _PALETTE if c not in used])
+    styles = {}
+    for name in estimators(record):
+        colour = ESTIMATOR_COLOURS.get(name) or next(spare, _PALETTE[-1])
+        styles[name] = (ESTIMATOR_LABELS.get(name, name), colour)
+    return styles
+
+
+def _estimates(record: RunRecord, m: dict[str, np.ndarray]
+               ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every estimator's ``(z_est, f_est)``, the T-S observer's first, shapes checked."""
+    out = {TS_ESTIMATOR: (m["z_est"], m["f_est"])}
+    for name, (z_est, f_est) in record.baselines.items():
+        out[name] = (_checked(z_est, record, f"baselines[{name!r}] z_est", record.state_names),
+                     _checked(f_est, record, f"baselines[{name!r}] f_est", record.fault_names))
+    return out
+
+
+def _estimator_specs(record: RunRecord, m: dict[str, np.ndarray]) -> list[_Series]:
+    """Per state and per fault: the true (or injected) signal, then every estimator's
+    estimate and error (estimate - true), in the estimator's colour."""
+    styles = estimator_styles(record)
+    estimates = _estimates(record, m)
+    specs: list[_Series] = []
+    for kind, names, units, true, true_path, tag in (
+        ("state", record.state_names, record.state_units, m["z_true"], ("plant", "state"),
+         "true"),
+        ("fault", record.fault_names, record.fault_units, m["f_true"], ("fault", "injected"),
+         "injected"),
+    ):
+        column = 0 if kind == "state" else 1
+        units = tuple(units) + (None,) * len(names)
+        for i, name in enumerate(names):
+            specs.append(_Series(entity_path(*true_path, name), true[:, i],
+                                 _label(name, units[i], tag), _TRUE_COLOUR, _TRUE_WIDTH))
+            for est, arrays in estimates.items():
+                label, colour = styles[est]
+                values = arrays[column][:, i]
+                specs += [
+                    _Series(estimate_path(est, kind, name), values,
+                            _label(name, units[i], f"est {label}"), colour, _EST_WIDTH),
+                    _Series(error_path(est, kind, name), values - true[:, i],
+                            _label(f"e_{name}", units[i], label), colour, _EST_WIDTH),
+                ]
+    return specs
+
+
 def _series_specs(record: RunRecord) -> list[_Series]:
     """Every time series of the record, in the order it is sent.
 
-    Per state and per fault: true (or injected), estimate, error; per output: measured,
-    estimate, residual; per rule: weight from the true state and from the estimate; per
-    input: the applied value.
+    States and faults as :func:`_estimator_specs`; per output: measured, estimate,
+    residual; per rule: weight from the true state and from the estimate; per input: the
+    applied value. Outputs, weights and residuals are the T-S observer's alone.
     """
     m = _signal_matrices(record)
-    specs: list[_Series] = []
-    for names, units, true, est, true_path, tag, kind in (
-        (record.state_names, record.state_units, m["z_true"], m["z_est"], ("plant", "state"),
-         "true", "state"),
-        (record.fault_names, record.fault_units, m["f_true"], m["f_est"], ("fault", "injected"),
-         "injected", "fault"),
-    ):
-        units = tuple(units) + (None,) * len(names)
-        for i, name in enumerate(names):
-            specs += _true_and_estimate(
-                entity_path(*true_path, name), entity_path("observer", kind, name),
-                true[:, i], est[:, i], _label(name, units[i], tag), _label(name, units[i], "est"),
-                _colour(i))
-            specs.append(_Series(entity_path("error", kind, name), est[:, i] - true[:, i],
-                                 _label(f"e_{name}", units[i]), _colour(i), _EST_WIDTH))
+    specs = _estimator_specs(record, m)
     y, y_est = m["y"], m["y_est"]
     for i, name in enumerate(record.output_names):
         # outputs are measured states: they carry the state's unit
@@ -254,20 +335,25 @@ def _fmt_meta(value: object) -> str:
 
 
 def _meta_markdown(record: RunRecord) -> str:
-    """Markdown summary of ``record.meta``, the labels and the fault windows."""
+    """Markdown summary of ``record.meta``, the labels, the fault windows, the estimators
+    and, when the meta holds them, the plant's parameters against the model's."""
     meta = dict(record.meta)
     title = meta.get("scenario") or "run"
     lines = [f"# {title}", ""]
-    big = {k: v for k, v in meta.items() if isinstance(v, (dict, list)) and len(json.dumps(v)) > 80}
+    tabled = _plant_vs_model_keys(meta)
+    big = {k: v for k, v in meta.items() if isinstance(v, (dict, list)) and len(json.dumps(v)) > 80
+           and k not in tabled}
     lines += ["| key | value |", "| --- | --- |"]
     for key, value in meta.items():
-        if key not in big:
+        if key not in big and key not in tabled:
             lines.append(f"| {key} | {_fmt_meta(value).replace('|', '/')} |")
+    styles = estimator_styles(record)
     lines += [
         f"| samples | {record.n_samples} |",
         f"| states | {', '.join(record.state_names)} |",
         f"| faults | {', '.join(record.fault_names)} |",
         f"| outputs | {', '.join(record.output_names)} |",
+        f"| estimators | {', '.join(label for label, _ in styles.values())} |",
         "",
     ]
     if record.windows:
@@ -282,9 +368,62 @@ def _meta_markdown(record: RunRecord) -> str:
             for w in record.windows
         ]
         lines.append("")
+    if tabled:
+        lines += _plant_vs_model_markdown(meta["plant"], meta["model"])
     for key, value in big.items():
         lines += [f"## {key}", "", "```json", json.dumps(value, indent=1), "```", ""]
     return "\n".join(lines)
+
+
+def _plant_vs_model_keys(meta: dict) -> tuple[str, ...]:
+    """``("plant", "model")`` when both are summary sections with ``parameters``, else ()."""
+    sections = [meta.get(key) for key in ("plant", "model")]
+    if all(isinstance(sec, dict) and isinstance(sec.get("parameters"), dict)
+           for sec in sections):
+        return ("plant", "model")
+    return ()
+
+
+def _fmt_mismatch(value: object) -> str:
+    """A relative mismatch as a signed percentage, bold when non-zero."""
+    if value is None:
+        return "undefined (model 0)"
+    if not isinstance(value, (int, float)):
+        return str(value)
+    if value == 0.0:
+        return "0"
+    return f"**{100.0 * value:+.3g} %**"
+
+
+def _plant_vs_model_markdown(plant: dict, model: dict) -> list[str]:
+    """The plant's parameters (what MuJoCo simulates) against the observer's model's.
+
+    ``plant`` and ``model`` are the ``summary.json`` sections (``PlantSummary``,
+    ``ModelSummary``): ``parameters`` each, ``mismatch`` in the model's, the effects the
+    model lacks in ``plant["unmodelled"]`` and the scenario's ``[plant.perturb]`` in
+    ``plant["perturb"]``.
+    """
+    plant_params, model_params = plant["parameters"], model["parameters"]
+    mismatch = model.get("mismatch") or {}
+    lines = ["## Plant vs model", "",
+             f"plant: `{plant.get('mjcf', '?')}`, model: `{model.get('mjcf', '?')}`", "",
+             "| parameter | plant (MuJoCo) | model (observer) | mismatch |",
+             "| --- | --- | --- | --- |"]
+    for key in dict.fromkeys([*model_params, *plant_params]):
+        lines.append(f"| {key} | {_fmt_meta(plant_params.get(key, '-'))} | "
+                     f"{_fmt_meta(model_params.get(key, '-'))} | "
+                     f"{_fmt_mismatch(mismatch.get(key, '-'))} |")
+    lines.append("")
+    unmodelled = {k: v for k, v in (plant.get("unmodelled") or {}).items() if v}
+    if unmodelled:
+        lines += ["Unmodelled in the plant (the T-S model has none of these):", "",
+                  "| effect | value |", "| --- | --- |"]
+        lines += [f"| {k} | {_fmt_meta(v)} |" for k, v in unmodelled.items()]
+        lines.append("")
+    if plant.get("perturb"):
+        lines += ["`[plant.perturb]`:", "", "```json", json.dumps(plant["perturb"], indent=1),
+                  "```", ""]
+    return lines
 
 
 def _log_meta(rec: rr.RecordingStream, record: RunRecord) -> None:

@@ -119,7 +119,7 @@ def test_dropped_samples_are_gaps(chunks, record):
 def test_series_style_is_static_with_units(chunks):
     names = _static(chunks, "plant/state/motor_velocity", "SeriesLines:names")
     assert names == ["motor_velocity true [rad/s]"]
-    assert _static(chunks, "observer/fault/fa", "SeriesLines:names") == ["fa est [V]"]
+    assert _static(chunks, "observer/fault/fa", "SeriesLines:names") == ["fa est T-S [V]"]
     assert len(_static(chunks, "plant/state/motor_velocity", "SeriesLines:colors")) == 1
 
 
@@ -150,8 +150,8 @@ def test_blueprint_is_stored(rrd):
         if "ViewBlueprint:display_name" in batch.schema.names:
             names += [v[0] for v in batch.column("ViewBlueprint:display_name").to_pylist()]
             classes += [v[0] for v in batch.column("ViewBlueprint:class_identifier").to_pylist()]
-    assert "Faults: injected vs estimate" in names
-    assert "Angles: true vs estimate" in names
+    assert "fa: injected vs estimate" in names
+    assert "link_angle: true vs estimate" in names
     assert "Rule weights: from true state vs from estimate" in names
     assert {"TimeSeries", "3D", "TextDocument", "TextLog"} <= set(classes)
 
@@ -215,31 +215,240 @@ def test_rrd_verify_cli(rrd):
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_every_time_series_view_shows_logged_entities(tmp_path):
+def _time_series_views(node):
+    import rerun.blueprint as rrb
+
+    if isinstance(node, rrb.TimeSeriesView):
+        yield node
+    for child in getattr(node, "contents", None) or []:
+        if not isinstance(child, str):
+            yield from _time_series_views(child)
+
+
+def _logged(path: Path) -> set[str]:
+    return {str(c.entity_path).lstrip("/") for c in RrdReader(path).stream().collect().stream()}
+
+
+@pytest.mark.parametrize("with_baselines", [False, True])
+def test_every_time_series_view_shows_logged_entities(tmp_path, with_baselines):
     """Each content expression of the default blueprint matches a logged series.
 
     (A regression: an escaped ``**`` once made the rule-weights view match nothing.)
     """
     import fnmatch
 
-    import rerun.blueprint as rrb
-
     from testbed.blueprint import default_blueprint
 
-    record = make_record()
-    path = write_recording(record, tmp_path / "bp.rrd")
-    logged = {str(c.entity_path).lstrip("/") for c in RrdReader(path).stream().collect().stream()}
-
-    def views(node):
-        if isinstance(node, rrb.TimeSeriesView):
-            yield node
-        for child in getattr(node, "contents", None) or []:
-            if not isinstance(child, str):
-                yield from views(child)
-
-    found = list(views(default_blueprint(record, has_3d=False).root_container))
-    assert len(found) >= 8
+    record = _with_baselines(make_record()) if with_baselines else make_record()
+    logged = _logged(write_recording(record, tmp_path / "bp.rrd"))
+    found = list(_time_series_views(default_blueprint(record, has_3d=False).root_container))
+    # one view per fault estimate and error, per state estimate and error, 2 T-S only
+    # (weights, residuals), 2 input/output
+    n_faults, n_states = len(record.fault_names), len(record.state_names)
+    assert len(found) == 2 * n_faults + 2 * n_states + 4
     for view in found:
         for expr in view.contents:
             pattern = expr.replace("/**", "/*")
             assert any(fnmatch.fnmatch(p, pattern) for p in logged), (view.name, expr)
+
+
+# --- baselines: every estimator under its own path, in the T-S observer's views -----------
+
+BASELINES = ("ekf", "kalman")
+
+
+def _with_baselines(record):
+    """The record with two synthetic baselines whose values are easy to tell apart:
+    ``ekf`` = T-S estimate + 0.01 (states) and 0.9 x T-S (faults); ``kalman`` = true +
+    0.02 with a NaN block in its fs estimate (a gap)."""
+    import dataclasses
+
+    kalman_f = record.f_true + 0.02
+    kalman_f[10:15, 1] = np.nan
+    return dataclasses.replace(record, baselines={
+        "ekf": (record.z_est + 0.01, 0.9 * record.f_est),
+        "kalman": (record.z_true + 0.02, kalman_f),
+    })
+
+
+@pytest.fixture(scope="module")
+def record_b(record):
+    return _with_baselines(record)
+
+
+@pytest.fixture(scope="module")
+def chunks_b(record_b, tmp_path_factory) -> list:
+    path = write_recording(record_b, tmp_path_factory.mktemp("rrd_b") / "run.rrd")
+    return list(RrdReader(path).stream().collect().stream())
+
+
+@pytest.mark.parametrize(
+    ("entity", "expected"),
+    [
+        ("estimate/ekf/fault/fa", lambda r: 0.9 * r.f_est[:, 0]),
+        ("estimate/ekf/state/link_angle", lambda r: r.z_est[:, 1] + 0.01),
+        ("error/ekf/fault/fs", lambda r: 0.9 * r.f_est[:, 1] - r.f_true[:, 1]),
+        ("error/ekf/state/motor_velocity", lambda r: r.z_est[:, 2] + 0.01 - r.z_true[:, 2]),
+        ("estimate/kalman/state/motor_angle", lambda r: r.z_true[:, 0] + 0.02),
+        ("estimate/kalman/fault/fa", lambda r: r.f_true[:, 0] + 0.02),
+        # the T-S observer's paths and values are unchanged by the baselines
+        ("observer/fault/fs", lambda r: r.f_est[:, 1]),
+        ("error/fault/fa", lambda r: r.f_est[:, 0] - r.f_true[:, 0]),
+    ],
+)
+def test_baseline_series_equal_record(chunks_b, record, entity, expected):
+    # the same float64 arithmetic on both sides: exact equality is expected.
+    np.testing.assert_array_equal(_scalars(chunks_b, entity), expected(record))
+
+
+def test_baseline_errors_are_estimate_minus_true_with_gaps(chunks_b, record):
+    # kalman = true + 0.02 everywhere it is finite: its error is 0.02 up to rounding of
+    # (x + 0.02) - x in float64 (|x| < 1: a few ulps of 1, far below 1e-12).
+    error = _scalars(chunks_b, "error/kalman/fault/fs")
+    gap = np.zeros(N_SAMPLES, dtype=bool)
+    gap[10:15] = True
+    assert np.isnan(error[gap]).all() and np.isfinite(error[~gap]).all()
+    np.testing.assert_allclose(error[~gap], 0.02, rtol=0, atol=1e-12)
+    rows = _temporal(chunks_b, "estimate/kalman/fault/fs", "Scalars:scalars")["values"]
+    assert [len(r) == 0 for r in rows] == gap.tolist()
+
+
+def _rgba(rgb) -> int:
+    r, g, b = rgb
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+def test_one_colour_and_legend_name_per_estimator(chunks_b, record):
+    from testbed.blueprint import error_path, estimate_path
+    from testbed.recording import ESTIMATOR_COLOURS
+
+    legend = {"ts": "T-S", "ekf": "EKF", "kalman": "Kalman"}
+    colours = {}
+    for est in ("ts", *BASELINES):
+        paths = [f(est, "fault", n) for n in record.fault_names
+                 for f in (estimate_path, error_path)]
+        paths += [f(est, "state", n) for n in record.state_names
+                  for f in (estimate_path, error_path)]
+        seen = {_static(chunks_b, p, "SeriesLines:colors")[0] for p in paths}
+        assert seen == {_rgba(ESTIMATOR_COLOURS[est])}, est
+        colours[est] = seen.pop()
+        for p in paths:
+            (name,) = _static(chunks_b, p, "SeriesLines:names")
+            assert legend[est] in name.split(), (p, name)
+    assert len(set(colours.values())) == 3
+    assert _static(chunks_b, "estimate/ekf/fault/fa", "SeriesLines:names") == ["fa est EKF [V]"]
+    assert _static(chunks_b, "error/kalman/state/link_angle", "SeriesLines:names") == [
+        "e_link_angle Kalman [rad]"]
+    # the true signal is neither estimator's colour
+    injected = _static(chunks_b, "fault/injected/fa", "SeriesLines:colors")[0]
+    assert injected not in colours.values()
+
+
+def test_fault_and_error_views_show_every_estimator(record_b):
+    from testbed.blueprint import default_blueprint
+
+    views = {v.name: list(v.contents)
+             for v in _time_series_views(default_blueprint(record_b, has_3d=False).root_container)}
+    for f in record_b.fault_names:
+        assert views[f"{f}: injected vs estimate"] == [
+            f"fault/injected/{f}", f"observer/fault/{f}", f"estimate/ekf/fault/{f}",
+            f"estimate/kalman/fault/{f}"]
+        assert views[f"{f} estimation error (estimate - true)"] == [
+            f"error/fault/{f}", f"error/ekf/fault/{f}", f"error/kalman/fault/{f}"]
+    for s in record_b.state_names:
+        assert views[f"{s}: true vs estimate"] == [
+            f"plant/state/{s}", f"observer/state/{s}", f"estimate/ekf/state/{s}",
+            f"estimate/kalman/state/{s}"]
+        assert views[f"{s} estimation error (estimate - true)"] == [
+            f"error/state/{s}", f"error/ekf/state/{s}", f"error/kalman/state/{s}"]
+
+
+def _todays_entities(record) -> set[str]:
+    """The entities a record without baselines had before baselines existed (the module
+    docstring's layout, written out by hand)."""
+    out = {"meta", "events", "__properties", "__properties/run"}
+    for s in record.state_names:
+        out |= {f"plant/state/{s}", f"observer/state/{s}", f"error/state/{s}"}
+    for f in record.fault_names:
+        out |= {f"fault/injected/{f}", f"observer/fault/{f}", f"error/fault/{f}"}
+    for y in record.output_names:
+        out |= {f"plant/output/{y}", f"observer/output/{y}", f"residual/{y}"}
+    for i in range(record.mu_true.shape[1]):
+        out |= {f"weights/true/rule_{i + 1}", f"weights/estimate/rule_{i + 1}"}
+    return out | {f"input/{u}" for u in record.input_names}
+
+
+def test_no_baselines_gives_todays_entities(record, tmp_path):
+    assert record.baselines == {}
+    logged = _logged(write_recording(record, tmp_path / "plain.rrd"))
+    assert logged == _todays_entities(record)
+
+
+def test_baselines_add_only_their_own_entities(record, record_b, tmp_path):
+    logged = _logged(write_recording(record_b, tmp_path / "b.rrd"))
+    added = logged - _todays_entities(record)
+    assert _todays_entities(record) <= logged
+    expected = {f"{root}/{b}/{kind}/{name}" for root in ("estimate", "error") for b in BASELINES
+                for kind, names in (("state", record.state_names), ("fault", record.fault_names))
+                for name in names}
+    assert added == expected
+
+
+def test_meta_lists_the_estimators(chunks_b):
+    doc = _static(chunks_b, "meta", "TextDocument:text")[0]
+    assert "| estimators | T-S, EKF, Kalman |" in doc
+
+
+@pytest.mark.parametrize(
+    ("baselines", "match"),
+    [
+        ({"ts": None}, "'ts' is reserved"),
+        ({"ekf": "wrong shape"}, r"baselines\['ekf'\] z_est has shape"),
+    ],
+)
+def test_bad_baselines_raise_and_write_nothing(record, tmp_path, baselines, match):
+    import dataclasses
+
+    if "ekf" in baselines:
+        baselines = {"ekf": (record.z_est[:, :2], record.f_est)}
+    else:
+        baselines = {"ts": (record.z_est, record.f_est)}
+    with pytest.raises(ValueError, match=match):
+        write_recording(dataclasses.replace(record, baselines=baselines), tmp_path / "bad.rrd")
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- mismatch: the plant's parameters against the model's, in the metadata document -------
+
+
+def test_meta_tabulates_plant_against_model(record, tmp_path):
+    import dataclasses
+
+    # Plant mass 10 % above the model's, stiffness 10 % below; a link friction the model
+    # lacks. The mismatch column is the runner's (plant - model) / |model|, here given.
+    plant = {"mjcf": "mjcf/heavy.xml", "parameters": {"mass": 0.231, "stiffness": 1.8,
+                                                      "gear": 1.0},
+             "unmodelled": {"link_frictionloss": 0.01, "motor_frictionloss": 0.0,
+                            "ctrl_range": None},
+             "perturb": {"scale": {"link_mass": 1.1}}}
+    model = {"mjcf": "mjcf/robot.xml", "parameters": {"mass": 0.21, "stiffness": 2.0,
+                                                      "gear": 1.0},
+             "mismatch": {"mass": 0.1, "stiffness": -0.1, "gear": 0.0}}
+    meta = {**record.meta, "plant": plant, "model": model}
+    path = write_recording(dataclasses.replace(record, meta=meta), tmp_path / "mm.rrd")
+    chunks = list(RrdReader(path).stream().collect().stream())
+    doc = _static(chunks, "meta", "TextDocument:text")[0]
+    assert "## Plant vs model" in doc
+    assert "| mass | 0.231 | 0.21 | **+10 %** |" in doc
+    assert "| stiffness | 1.8 | 2 | **-10 %** |" in doc
+    assert "| gear | 1 | 1 | 0 |" in doc
+    assert "| link_frictionloss | 0.01 |" in doc
+    assert "motor_frictionloss" not in doc and "ctrl_range" not in doc  # zero / absent
+    assert '"link_mass": 1.1' in doc
+    # the sections are tabled, not also dumped as JSON blocks
+    assert "## plant" not in doc and "## model" not in doc
+
+
+def test_meta_without_plant_and_model_has_no_mismatch_table(chunks):
+    doc = _static(chunks, "meta", "TextDocument:text")[0]
+    assert "Plant vs model" not in doc
