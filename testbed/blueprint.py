@@ -191,10 +191,12 @@ def state_groups(record: RunRecord) -> dict[str, list[int]]:
 
 
 def _series_view(name: str, contents: list[str], end: float | None) -> rrb.TimeSeriesView:
-    """One time-series view over explicit entities, time axis linked to the others.
+    """One time-series view over explicit entities, its x axis opening on the whole run.
 
-    The x axis opens on the whole run ``[0, end]`` s (not a window that follows the time
-    cursor).
+    The x axis opens on ``[0, end]`` s. Rerun ignores ``view_range`` on an axis linked
+    to the global one (``LinkToGlobal``: a window of about 60 s centred on the time
+    cursor, i.e. the last 30 s of a run plus empty space when the viewer opens), so the
+    axes are independent: zooming one view leaves the others as they are.
     """
     view_range = None
     if end is not None:
@@ -206,7 +208,7 @@ def _series_view(name: str, contents: list[str], end: float | None) -> rrb.TimeS
         origin="/",
         contents=contents,
         name=name,
-        axis_x=rrb.TimeAxis(link="LinkToGlobal", view_range=view_range),
+        axis_x=rrb.TimeAxis(link="Independent", view_range=view_range),
         plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
     )
 
@@ -221,7 +223,8 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
     *Input & outputs*. One view per fault and per state, so each plot has one unit and
     the estimators (:func:`estimators`) are told apart by colour. On the right: the robot
     in 3D (when ``has_3d``), the metadata document and the fault event log. The time
-    panel opens on the ``sim_time`` timeline; all time axes are linked.
+    panel opens on the ``sim_time`` timeline; every time axis opens on the whole run
+    (:func:`_series_view`).
 
     Parameters
     ----------

@@ -452,3 +452,21 @@ def test_meta_tabulates_plant_against_model(record, tmp_path):
 def test_meta_without_plant_and_model_has_no_mismatch_table(chunks):
     doc = _static(chunks, "meta", "TextDocument:text")[0]
     assert "Plant vs model" not in doc
+
+
+def test_every_time_axis_opens_on_the_whole_run(rrd, record):
+    """Each time-series view stores an independent x axis over ``[0, t[-1]]`` (Rerun
+    ignores the range of an axis linked to the global one)."""
+    reader = RrdReader(rrd)
+    (blueprint,) = reader.blueprints()
+    links, ranges = [], []
+    for chunk in reader.stream(store=blueprint).collect().stream():
+        batch = chunk.to_record_batch()
+        if "TimeAxis:link" in batch.schema.names:
+            links += [v[0] for v in batch.column("TimeAxis:link").to_pylist()]
+            ranges += [v[0] for v in batch.column("TimeAxis:view_range").to_pylist()]
+    n_views = 2 * len(record.fault_names) + 2 * len(record.state_names) + 4
+    assert len(links) == len(ranges) == n_views
+    independent = 1  # rerun.blueprint.components.LinkAxis.Independent
+    assert set(links) == {independent}
+    assert all(r == {"start": 0, "end": round(record.t[-1] * 1e9)} for r in ranges)
