@@ -25,7 +25,8 @@ Everything comes from a :class:`~testbed.record.RunRecord`; the layout is
 
 Each estimator (the T-S observer ``ts`` and the baselines, e.g. ``ekf``, ``kalman``) has
 one colour in every view (:data:`ESTIMATOR_COLOURS`) and its name in every legend
-(:data:`ESTIMATOR_LABELS`); true and injected signals are light grey and thicker. When
+(:data:`ESTIMATOR_LABELS`); true and injected signals are translucent light grey and
+thicker. When
 ``record.meta`` holds the summary's ``plant`` and ``model`` sections, the metadata
 document tabulates the plant's parameters against the model's and their mismatch.
 
@@ -81,8 +82,10 @@ _PALETTE: tuple[tuple[int, int, int], ...] = (
 _TRUE_WIDTH = 2.5
 _EST_WIDTH = 1.5
 
-_TRUE_COLOUR = (200, 200, 200)
-"""True states and injected faults: light grey (the viewer's background is dark), thick."""
+_TRUE_COLOUR = (200, 200, 200, 150)
+"""True states and injected faults: light grey (the viewer's background is dark), thick
+and translucent: Rerun (0.41, as observed) draws a view's series in entity-path order,
+so ``plant/state/...`` lies over every estimate of a state, which must show through it."""
 
 ESTIMATOR_COLOURS: dict[str, tuple[int, int, int]] = {
     TS_ESTIMATOR: _PALETTE[0],
@@ -136,7 +139,7 @@ class _Series:
     path: str
     values: np.ndarray
     label: str
-    colour: tuple[int, int, int]
+    colour: tuple[int, ...]  # 8-bit RGB or RGBA
     width: float
 
 
