@@ -343,7 +343,8 @@ def _meta_markdown(record: RunRecord) -> str:
     meta = dict(record.meta)
     title = meta.get("scenario") or "run"
     lines = [f"# {title}", ""]
-    tabled = _plant_vs_model_keys(meta)
+    scored = ("estimators",) if _is_estimators_section(meta.get("estimators")) else ()
+    tabled = _plant_vs_model_keys(meta) + scored
     big = {k: v for k, v in meta.items() if isinstance(v, (dict, list)) and len(json.dumps(v)) > 80
            and k not in tabled}
     lines += ["| key | value |", "| --- | --- |"]
@@ -371,8 +372,10 @@ def _meta_markdown(record: RunRecord) -> str:
             for w in record.windows
         ]
         lines.append("")
-    if tabled:
+    if "plant" in tabled:
         lines += _plant_vs_model_markdown(meta["plant"], meta["model"])
+    if scored:
+        lines += _estimators_markdown(record, meta["estimators"])
     for key, value in big.items():
         lines += [f"## {key}", "", "```json", json.dumps(value, indent=1), "```", ""]
     return "\n".join(lines)
@@ -385,6 +388,56 @@ def _plant_vs_model_keys(meta: dict) -> tuple[str, ...]:
            for sec in sections):
         return ("plant", "model")
     return ()
+
+
+def _is_estimators_section(section: object) -> bool:
+    """Whether ``section`` is the summary's ``estimators`` (name -> EstimatorSummary dict)."""
+    return isinstance(section, dict) and bool(section) and all(
+        isinstance(m, dict) and {"slowest_settle_s", "peak_transient_error", "signals"} <= set(m)
+        for m in section.values())
+
+
+def _fmt_metric(value: object) -> str:
+    """A metric to 4 significant digits; ``-`` when absent (e.g. never settled)."""
+    if value is None:
+        return "-"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{float(value):.4g}"
+    return str(value)
+
+
+def _estimators_markdown(record: RunRecord, section: dict) -> list[str]:
+    """Every estimator's headline metrics, one row each (the summary's ``estimators``).
+
+    Per fault: the peak error after a fault change (any fault's), the largest error after
+    settling and the RMSE; per estimator: the slowest settle, the time to converge from
+    the initial estimate and the measured cost per sample.
+    """
+    units = dict(zip(record.fault_names, tuple(record.fault_units) + ("",) *
+                     len(record.fault_names), strict=False))
+    faults = record.fault_names
+
+    def per_fault(title: str) -> list[str]:
+        return [f"{title} {f} [{units[f]}]" if units[f] else f"{title} {f}" for f in faults]
+
+    header = ["estimator", "slowest settle [s]", "converged after [s]",
+              *per_fault("peak transient error"), *per_fault("max error after settling"),
+              *per_fault("RMSE"), "cost per sample [µs]"]
+    lines = ["## Estimators", "", "| " + " | ".join(header) + " |",
+             "|" + " --- |" * len(header)]
+    for name, m in section.items():
+        signals = m.get("signals") or {}
+        row = [ESTIMATOR_LABELS.get(name, name),
+               _fmt_metric(m.get("slowest_settle_s")),
+               _fmt_metric((m.get("convergence") or {}).get("all")),
+               *[_fmt_metric(m["peak_transient_error"].get(f)) for f in faults],
+               *[_fmt_metric((signals.get(f) or {}).get("max_abs_error_after_settling"))
+                 for f in faults],
+               *[_fmt_metric((signals.get(f) or {}).get("rmse")) for f in faults],
+               _fmt_metric(m.get("cost_per_sample_us"))]
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    return lines
 
 
 def _fmt_mismatch(value: object) -> str:

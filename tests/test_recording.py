@@ -470,3 +470,32 @@ def test_every_time_axis_opens_on_the_whole_run(rrd, record):
     independent = 1  # rerun.blueprint.components.LinkAxis.Independent
     assert set(links) == {independent}
     assert all(r == {"start": 0, "end": round(record.t[-1] * 1e9)} for r in ranges)
+
+
+def _estimator_metrics(settle, converged, peak, after, rmse, cost) -> dict:
+    """One ``EstimatorSummary`` dict (the summary's schema) with the given headline values."""
+    return {"events": [], "peak_transient_error": dict(zip(("fa", "fs"), peak, strict=True)),
+            "slowest_settle_s": settle, "convergence": {"per_fault": {}, "all": converged},
+            "signals": {f: {"rmse": r, "max_abs_error_after_settling": a}
+                        for f, a, r in zip(("fa", "fs"), after, rmse, strict=True)},
+            "cost_per_sample_us": cost}
+
+
+def test_meta_tabulates_every_estimators_metrics(record_b, tmp_path):
+    import dataclasses
+
+    section = {
+        "ts": _estimator_metrics(0.3, 0.5, (1.7, 0.2), (0.01, 0.002), (0.05, 0.004), 12.5),
+        "ekf": _estimator_metrics(None, 1.25, (0.3, 0.05), (0.007, 0.003), (0.011, 0.0015),
+                                  846.3),
+    }
+    meta = {**record_b.meta, "estimators": section}
+    path = write_recording(dataclasses.replace(record_b, meta=meta), tmp_path / "est.rrd")
+    doc = _static(list(RrdReader(path).stream().collect().stream()), "meta",
+                  "TextDocument:text")[0]
+    assert ("| estimator | slowest settle [s] | converged after [s] | peak transient error fa "
+            "[V] | peak transient error fs [rad] |") in doc
+    assert "| T-S | 0.3 | 0.5 | 1.7 | 0.2 | 0.01 | 0.002 | 0.05 | 0.004 | 12.5 |" in doc
+    # never settled: "-"; 4 significant digits
+    assert "| EKF | - | 1.25 | 0.3 | 0.05 | 0.007 | 0.003 | 0.011 | 0.0015 | 846.3 |" in doc
+    assert "## estimators" not in doc  # tabled, not dumped as JSON
