@@ -377,8 +377,21 @@ def _meta_markdown(record: RunRecord) -> str:
     if scored:
         lines += _estimators_markdown(record, meta["estimators"])
     for key, value in big.items():
-        lines += [f"## {key}", "", "```json", json.dumps(value, indent=1), "```", ""]
+        lines += [f"## {key}", "", "```json", _compact_json(value), "```", ""]
     return "\n".join(lines)
+
+
+def _compact_json(value: object, indent: str = "") -> str:
+    """JSON with each list of scalars on one line (a gain matrix reads row by row)."""
+    inner = indent + " "
+    if isinstance(value, list) and value and any(isinstance(v, (list, dict)) for v in value):
+        rows = ",\n".join(inner + _compact_json(v, inner) for v in value)
+        return f"[\n{rows}\n{indent}]"
+    if isinstance(value, dict) and value:
+        rows = ",\n".join(f"{inner}{json.dumps(str(k))}: {_compact_json(v, inner)}"
+                          for k, v in value.items())
+        return f"{{\n{rows}\n{indent}}}"
+    return json.dumps(value)
 
 
 def _plant_vs_model_keys(meta: dict) -> tuple[str, ...]:

@@ -499,3 +499,13 @@ def test_meta_tabulates_every_estimators_metrics(record_b, tmp_path):
     # never settled: "-"; 4 significant digits
     assert "| EKF | - | 1.25 | 0.3 | 0.05 | 0.007 | 0.003 | 0.011 | 0.0015 | 846.3 |" in doc
     assert "## estimators" not in doc  # tabled, not dumped as JSON
+
+
+def test_meta_json_blocks_read_back_with_one_gain_row_a_line(chunks, record):
+    import json
+    import re
+
+    doc = _static(chunks, "meta", "TextDocument:text")[0]
+    (block,) = re.findall(r"## gains\n\n```json\n(.*?)\n```", doc, flags=re.S)
+    assert json.loads(block) == record.meta["gains"]
+    assert "  [0.1, 0.2]," in block.splitlines()
