@@ -501,11 +501,17 @@ def test_meta_tabulates_every_estimators_metrics(record_b, tmp_path):
     assert "## estimators" not in doc  # tabled, not dumped as JSON
 
 
-def test_meta_json_blocks_read_back_with_one_gain_row_a_line(chunks, record):
+def test_meta_json_blocks_read_back_with_one_gain_row_a_line(record, tmp_path):
+    import dataclasses
     import json
     import re
 
-    doc = _static(chunks, "meta", "TextDocument:text")[0]
+    # two rules of a 3 x 2 gain: long enough (> 80 characters of JSON) for its own block
+    gains = [[[0.125, -2.5], [3.0, 4.0], [1e-07, 6.0]], [[7.0, 8.0], [9.0, 10.0], [11.0, 12.0]]]
+    path = write_recording(dataclasses.replace(record, meta={**record.meta, "gains": gains}),
+                           tmp_path / "gains.rrd")
+    doc = _static(list(RrdReader(path).stream().collect().stream()), "meta",
+                  "TextDocument:text")[0]
     (block,) = re.findall(r"## gains\n\n```json\n(.*?)\n```", doc, flags=re.S)
-    assert json.loads(block) == record.meta["gains"]
-    assert "  [0.1, 0.2]," in block.splitlines()
+    assert json.loads(block) == gains
+    assert "  [0.125, -2.5]," in block.splitlines()
