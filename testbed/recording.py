@@ -26,9 +26,9 @@ Everything comes from a :class:`~testbed.record.RunRecord`; the layout is
 Each estimator (the T-S observer ``ts`` and the baselines, e.g. ``ekf``, ``kalman``) has
 one colour in every view (:data:`ESTIMATOR_COLOURS`) and its name in every legend
 (:data:`ESTIMATOR_LABELS`); true and injected signals are translucent light grey and
-thicker. When
-``record.meta`` holds the summary's ``plant`` and ``model`` sections, the metadata
-document tabulates the plant's parameters against the model's and their mismatch.
+thicker. Given the run's summary (``write_recording(..., summary=...)``), the metadata
+document tabulates the plant's parameters against the model's with their mismatch, and
+every estimator's metrics.
 
 Two timelines: ``sim_time`` (a duration timeline, seconds of simulation) and
 ``sample`` (the observer sample index ``k``). Series are sent column-wise with
@@ -41,9 +41,10 @@ from __future__ import annotations
 import json
 import os
 import uuid
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -337,10 +338,16 @@ def _fmt_meta(value: object) -> str:
     return str(value)
 
 
-def _meta_markdown(record: RunRecord) -> str:
+_SUMMARY_SECTIONS = ("plant", "model", "estimators")
+"""The ``summary.json`` sections the metadata document tabulates."""
+
+
+def _meta_markdown(record: RunRecord, summary: Mapping[str, Any] | None = None) -> str:
     """Markdown summary of ``record.meta``, the labels, the fault windows, the estimators
-    and, when the meta holds them, the plant's parameters against the model's."""
-    meta = dict(record.meta)
+    and, when ``summary`` (or the meta) holds them, the plant's parameters against the
+    model's and every estimator's metrics."""
+    meta = {**record.meta, **{k: summary[k] for k in _SUMMARY_SECTIONS
+                              if summary and summary.get(k) is not None}}
     title = meta.get("scenario") or "run"
     lines = [f"# {title}", ""]
     scored = ("estimators",) if _is_estimators_section(meta.get("estimators")) else ()
@@ -495,11 +502,12 @@ def _plant_vs_model_markdown(plant: dict, model: dict) -> list[str]:
     return lines
 
 
-def _log_meta(rec: rr.RecordingStream, record: RunRecord) -> None:
-    """Metadata as a static markdown document and as recording properties."""
+def _log_meta(rec: rr.RecordingStream, record: RunRecord,
+              summary: Mapping[str, Any] | None) -> None:
+    """Metadata as a static markdown document and ``record.meta`` as recording properties."""
     rec.log(
         META_PATH,
-        rr.TextDocument(_meta_markdown(record), media_type=rr.MediaType.MARKDOWN),
+        rr.TextDocument(_meta_markdown(record, summary), media_type=rr.MediaType.MARKDOWN),
         static=True,
         strict=True,
     )
@@ -648,6 +656,7 @@ def write_recording(
     path: str | Path,
     *,
     mjcf_path: str | Path | None = None,
+    summary: Mapping[str, Any] | None = None,
     application_id: str = "ts_observer_testbed",
 ) -> Path:
     """Write a run to a Rerun ``.rrd`` file with its default blueprint.
@@ -667,6 +676,11 @@ def write_recording(
         MJCF model of the plant. When given, its geoms are logged under
         ``robot/<body>/<geom>`` and the body poses at every sample, computed from
         ``record.qpos`` with ``mujoco.mj_kinematics``; the blueprint then shows a 3D view.
+    summary : mapping, optional
+        The run's ``summary.json`` (``RunSummary.to_dict()``). Its ``plant`` and ``model``
+        sections become a plant-vs-model table with the relative mismatch per parameter,
+        its ``estimators`` a table of every estimator's metrics, in the metadata
+        document; the same keys in ``record.meta`` are used when no summary is given.
     application_id : str, optional
         Rerun application id, which also keys the viewer's stored blueprint.
 
@@ -702,7 +716,7 @@ def write_recording(
                 make_active=True,
                 make_default=True,
             )
-            _log_meta(rec, record)
+            _log_meta(rec, record, summary)
             _log_signals(rec, record, indexes)
             _log_events(rec, record)
             if mjcf_path is not None:

@@ -422,7 +422,6 @@ def test_bad_baselines_raise_and_write_nothing(record, tmp_path, baselines, matc
 
 
 def test_meta_tabulates_plant_against_model(record, tmp_path):
-    import dataclasses
 
     # Plant mass 10 % above the model's, stiffness 10 % below; a link friction the model
     # lacks. The mismatch column is the runner's (plant - model) / |model|, here given.
@@ -434,8 +433,8 @@ def test_meta_tabulates_plant_against_model(record, tmp_path):
     model = {"mjcf": "mjcf/robot.xml", "parameters": {"mass": 0.21, "stiffness": 2.0,
                                                       "gear": 1.0},
              "mismatch": {"mass": 0.1, "stiffness": -0.1, "gear": 0.0}}
-    meta = {**record.meta, "plant": plant, "model": model}
-    path = write_recording(dataclasses.replace(record, meta=meta), tmp_path / "mm.rrd")
+    summary = {"plant": plant, "model": model, "estimators": None}  # as RunSummary.to_dict()
+    path = write_recording(record, tmp_path / "mm.rrd", summary=summary)
     chunks = list(RrdReader(path).stream().collect().stream())
     doc = _static(chunks, "meta", "TextDocument:text")[0]
     assert "## Plant vs model" in doc
@@ -445,8 +444,11 @@ def test_meta_tabulates_plant_against_model(record, tmp_path):
     assert "| link_frictionloss | 0.01 |" in doc
     assert "motor_frictionloss" not in doc and "ctrl_range" not in doc  # zero / absent
     assert '"link_mass": 1.1' in doc
-    # the sections are tabled, not also dumped as JSON blocks
-    assert "## plant" not in doc and "## model" not in doc
+    # the sections are tabled, not also dumped as JSON blocks; no estimators: no table
+    assert "## plant" not in doc and "## model" not in doc and "## Estimators" not in doc
+    # the summary is not copied into the recording's properties (record.meta only)
+    with pytest.raises(AssertionError, match="no static"):
+        _static(chunks, "__properties/run", "plant")
 
 
 def test_meta_without_plant_and_model_has_no_mismatch_table(chunks):
