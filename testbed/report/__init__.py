@@ -61,7 +61,7 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     every run's fault estimates and errors. The claims are those of
     :mod:`testbed.report.claims`.
     """
-    from testbed.report.figures import main_figure, run_figures
+    from testbed.report.figures import estimator_figures, main_figure, run_figures
 
     runs = load_runs([Path(d) for d in run_dirs])
     out = Path(out_dir) if out_dir is not None else runs[0].directory
@@ -71,7 +71,7 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
         raise BadInputError(f"{out}: cannot create the report folder: "
                             f"{exc.strerror or exc}") from None
     for run in runs:
-        run.figures = run_figures(run, out)
+        run.figures = estimator_figures(run, out) + run_figures(run, out)
     main_figure(runs, out / "main.png")
     report = out / "report.md"
     report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))

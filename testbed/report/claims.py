@@ -5,7 +5,8 @@ Claims checked (numbers as in the report's table):
 1. Theorem (31) is feasible with β = 0.5 (read from ``paper_theorem``).
 2. The estimates catch up in about 0.3 s (the settle times of every fault event).
 3. The observer is valid with unmeasured premise variables (the run's verdict, its
-   sector flag, and the largest rule-weight mismatch ``max |μ_true - μ_est|``).
+   sector flag, the largest rule-weight mismatch ``max |μ_true - μ_est|``, and whether
+   the gains' mean-value certificate covers the run: :mod:`testbed.report.certificate`).
 
 Nothing here reads a file or draws: a claim is a function of :class:`RunEvidence`.
 """
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from testbed.report.certificate import certificate_finding
 from testbed.report.text import fmt, missing, verdict
 from testbed.summary import RunSummary, SynthesisSummary
 
@@ -151,18 +153,30 @@ def settling_claim(run: RunEvidence) -> ClaimRow:
 
 
 def premise_claim(run: RunEvidence) -> ClaimRow:
-    """Claim 3 for one run: the observer with weights from its own estimate."""
+    """Claim 3 for one run: the observer with weights from its own estimate.
+
+    When the summary has a certificate, the measured column says what it proves and the
+    verdict of a passing run says whether a proof covers it (a pass outside the proven
+    region is evidence from this run only).
+    """
     s, mismatch = run.summary, run.weight_mismatch
+    proof = certificate_finding(s)
     measured = (f"weights computed from the estimate; max |μ_true - μ_est| = {fmt(mismatch)}; "
                 f"run {verdict(s.passed)}; sector |θ_l| ≤ π held: {fmt(s.sector_ok)}")
+    if proof.status != "absent":
+        measured += f"; certificate: {proof.text}"
     if not s.synthesis.feasible or mismatch is None:
         outcome = "n/a: no observer estimate in this run"
     elif not s.sector_ok:
         outcome = "**not covered**: the run left the sector"
-    elif s.passed:
+    elif not s.passed:
+        outcome = "**not reproduced**: the run failed its checks"
+    elif proof.covered:
+        outcome = "holds in this run, and a proof covers the whole run"
+    elif proof.status == "absent":
         outcome = "holds in this run"
     else:
-        outcome = "**not reproduced**: the run failed its checks"
+        outcome = "holds in this run, not covered by a proof"
     return ClaimRow("3", "Valid with unmeasured premise variables", run.tag, measured, outcome)
 
 

@@ -18,7 +18,7 @@ from testbed.report.runs import ReportRun
 from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
 from testbed.summary import FaultEvent
 
-__all__ = ["main_figure", "run_figures"]
+__all__ = ["estimator_figures", "main_figure", "region_decay_figure", "run_figures"]
 
 _DPI = 110
 _FAULT_COLOURS = ("tab:red", "tab:purple", "tab:olive", "tab:cyan")
@@ -40,15 +40,21 @@ def _new_figure(
     faster to render than matplotlib's constrained layout, which is kept for the one
     figure whose content varies most (``main.png``).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout=None if margins else "constrained")
-    FigureCanvasAgg(fig)
+    fig = _blank_figure(figsize, constrained=not margins)
     axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
     if margins:
         fig.subplots_adjust(**margins)
     return fig, axes
+
+
+def _blank_figure(figsize: tuple[float, float], *, constrained: bool = False):
+    """A figure without axes on the Agg canvas (matplotlib's constrained layout, or none)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained" if constrained else None)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _shade(ax, windows: list[FaultWindow], fault_names: tuple[str, ...], only: str | None = None):
@@ -330,4 +336,185 @@ def main_figure(runs: list[ReportRun], path: Path) -> None:
         "T-S descriptor observer on the MuJoCo flexible-joint robot: fault estimation", fontsize=12
     )
     _figure_legend(fig, axes, ncols=3)
+    _save(fig, path)
+
+
+# ----------------------------------------------------------------- estimators overlaid
+
+_ESTIMATOR_COLOURS = {"ts": "tab:blue", "ekf": "tab:orange", "kalman": "tab:green"}
+_ESTIMATOR_STYLES = {"ts": "-", "ekf": "--", "kalman": ":"}
+
+
+def _fault_estimates(run: ReportRun, j: int) -> dict[str, np.ndarray]:
+    """Column ``j`` of every estimator's fault estimate: the T-S observer's, the baselines'."""
+    rec = run.record
+    out = {"ts": rec.f_est[:, j]}
+    for name, (_z, f_est) in rec.baselines.items():
+        out[name] = np.asarray(f_est)[:, j]
+    return out
+
+
+def _event_settles(run: ReportRun, event: FaultEvent) -> list[float]:
+    """Settle times of ``event`` for every estimator that settled after it."""
+    times = [] if missing(event.settle_time_s) else [event.settle_time_s]
+    for e in (run.summary.estimators or {}).values():
+        times += [ev.settle_time_s for ev in e.events
+                  if (ev.name, ev.event, ev.onset_s) == (event.name, event.event, event.time_s)
+                  and not missing(ev.settle_time_s)]
+    return times
+
+
+def _overlay(ax, t: np.ndarray, true: np.ndarray, estimates: dict[str, np.ndarray],
+             sel: np.ndarray | slice, *, labels: bool) -> None:
+    ax.plot(t[sel], true[sel], color="black", lw=1.8, label="injected fault" if labels else None)
+    for name, est in estimates.items():
+        ax.plot(t[sel], est[sel], color=_ESTIMATOR_COLOURS.get(name, "tab:gray"),
+                ls=_ESTIMATOR_STYLES.get(name, "-."), lw=1.2,
+                label=f"{name} estimate" if labels else None)
+    ax.grid(alpha=0.3)
+
+
+def _zoom_panel(ax, run: ReportRun, j: int, event: FaultEvent, title: str, *,
+                clip: bool) -> None:
+    """Fault ``j`` (its truth, every estimate, its band) around one fault change.
+
+    With ``clip`` the y axis shows the step's scale (one step either side of the truth),
+    so settling into the band stays visible under a transient many steps high; the
+    clipped peak is written on the panel.
+    """
+    rec = run.record
+    t = np.asarray(rec.t, dtype=float)
+    settles = _event_settles(run, event)
+    span = max([0.6, 2.0 * CLAIMED_SETTLE_S] + [1.5 * s for s in settles])
+    sel = (t >= event.time_s - 0.2 * span) & (t <= event.time_s + span)
+    true = rec.f_true[:, j]
+    own = [f for f in run.summary.faults if f.name == rec.fault_names[j]]
+    band = own[0].band if own and not missing(own[0].band) else 0.0
+    if band > 0:
+        unit = unit_text(rec.fault_units, j)
+        ax.fill_between(t[sel], true[sel] - band, true[sel] + band, color="tab:green",
+                        alpha=0.15, lw=0, label=f"settling band ±{band:.3g} {unit}".rstrip())
+    estimates = _fault_estimates(run, j)
+    _overlay(ax, t, true, estimates, sel, labels=False)
+    ax.axvline(event.time_s, color="gray", lw=1.0, ls=":")
+    if clip and not missing(event.magnitude) and event.magnitude != 0:
+        step = abs(event.magnitude)
+        lo, hi = float(np.min(true[sel])) - step, float(np.max(true[sel])) + step
+        peak = {k: (float(np.min(v[sel])), float(np.max(v[sel]))) for k, v in estimates.items()}
+        out = [k for k, (vmin, vmax) in peak.items() if vmin < lo or vmax > hi]
+        if out:
+            ax.set_ylim(lo, hi)
+            ax.text(0.99, 0.04, "clipped: " + ", ".join(
+                f"{k} spans [{peak[k][0]:.3g}, {peak[k][1]:.3g}]" for k in out),
+                transform=ax.transAxes, fontsize=7.5, ha="right", va="bottom", color="0.3")
+    ax.set(title=title, xlabel="time [s]", xlim=(t[sel][0], t[sel][-1]))
+    ax.title.set_fontsize(9)
+
+
+def _zoom_events(run: ReportRun, name: str) -> tuple[FaultEvent | None, FaultEvent | None]:
+    """The first change of fault ``name`` and the first change of another fault."""
+    own = [f for f in run.summary.faults if f.name == name]
+    other = [f for f in run.summary.faults if f.name != name]
+    return (min(own, key=lambda f: f.time_s) if own else None,
+            min(other, key=lambda f: f.time_s) if other else None)
+
+
+def _estimator_figure(path: Path, run: ReportRun, j: int) -> str:
+    """Fault ``j`` of one run: every estimator over the run, and two zooms; the caption."""
+    rec, name = run.record, run.record.fault_names[j]
+    unit = unit_text(rec.fault_units, j)
+    own, other = _zoom_events(run, name)
+    fig = _blank_figure((11.0, 7.0))
+    grid = fig.add_gridspec(2, 2, left=0.085, right=0.985, top=0.9, bottom=0.13, hspace=0.42,
+                            wspace=0.16)
+    top = fig.add_subplot(grid[0, :])
+    t, true = np.asarray(rec.t, dtype=float), rec.f_true[:, j]
+    estimates = _fault_estimates(run, j)
+    _shade(top, rec.windows, rec.fault_names, only=name)
+    _overlay(top, t, true, estimates, slice(None), labels=True)
+    _clip_overlay(top, true, estimates, unit)
+    kind = fault_kind(rec.fault_channel(name))
+    top.set(title=f"{kind.capitalize()} {name}: every estimator over the run",
+            xlabel="time [s]", ylabel=f"{name} [{unit}]" if unit else name, xlim=(t[0], t[-1]))
+    zooms = [(own, f"settling after {name} {own.event} at t = {own.time_s:.4g} s")
+             if own else None,
+             (other, f"cross-coupling: {name} after {other.name} {other.event} at "
+                     f"t = {other.time_s:.4g} s") if other else None]
+    for col, zoom in enumerate(zooms):
+        ax = fig.add_subplot(grid[1, col])
+        if zoom is None:
+            ax.set_axis_off()
+            continue
+        _zoom_panel(ax, run, j, *zoom, clip=col == 0)
+        if col == 0:
+            ax.set_ylabel(f"{name} [{unit}]" if unit else name)
+    fig.suptitle(f"{run.tag}: {name} estimated by {', '.join(estimates)}", fontsize=11,
+                 y=0.975)
+    _figure_legend(fig, fig.axes, ncols=len(estimates) + 2, fixed=True)
+    _save(fig, path)
+    return (f"Estimators compared on {kind} {name}: the whole run, the settling after its "
+            "first change and the cross-coupling after the other fault's first change")
+
+
+def _clip_overlay(ax, true: np.ndarray, estimates: dict[str, np.ndarray], unit: str) -> None:
+    """Clip the whole-run panel to the fault's scale when transient peaks dwarf it."""
+    scale = float(np.nanmax(np.abs(true))) or 1.0
+    peaks = {k: float(np.nanmax(np.abs(v))) for k, v in estimates.items() if np.isfinite(v).any()}
+    if peaks and max(peaks.values()) > 2.0 * scale:
+        ax.set_ylim(-1.0 * scale, 2.0 * scale)
+        worst = max(peaks, key=peaks.get)
+        ax.text(0.01, 0.96, f"axis clipped: {worst}'s transient peaks reach "
+                f"{peaks[worst]:.3g} {unit} (see the zooms)", transform=ax.transAxes,
+                fontsize=8, va="top", color="0.3")
+
+
+def estimator_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
+    """One overlay figure per fault when the record holds baseline estimates (else none)."""
+    if not run.record.baselines:
+        return []
+    figures = []
+    for j, name in enumerate(run.record.fault_names):
+        file = f"{run.label}_estimators_{slug(name)}.png"
+        figures.append((_estimator_figure(out_dir / file, run, j), file))
+    return figures
+
+
+# ------------------------------------------------------------ region against decay
+
+def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]],
+                        path: Path, *, beta: float | None = None,
+                        title: str = "Certified decay against the region") -> None:
+    """The best certified decay of each design's gains against the region (issue 9).
+
+    Parameters
+    ----------
+    curves : dict
+        ``design name -> (regions_deg, decays)``; a decay of None (nothing certified on
+        that region) is left out of the curve and marked at the top of the axes.
+    path : Path
+        The PNG written.
+    beta : float, optional
+        A decay drawn as a reference line (the designs' target).
+    title : str
+    """
+    fig, axes = _new_figure((8.0, 4.8), margins={"left": 0.1, "right": 0.98, "top": 0.9,
+                                                 "bottom": 0.24})
+    ax = axes[0, 0]
+    for k, (name, (regions, decays)) in enumerate(curves.items()):
+        colour = _RUN_COLOURS[k % len(_RUN_COLOURS)]
+        r = np.asarray(regions, dtype=float)
+        d = np.array([np.nan if v is None else v for v in decays], dtype=float)
+        ax.plot(r, d, color=colour, marker="o", ms=3, lw=1.4, label=name)
+        lost = r[np.isnan(d)]
+        if lost.size:
+            ax.plot([lost.min()], [1.0], color=colour, marker="x", ms=8, mew=2, ls="none")
+    ax.axhline(1.0, color="black", lw=1.0, label="decay 1 (no convergence proven)")
+    if beta is not None:
+        ax.axhline(beta, color="gray", lw=1.0, ls="--", label=f"target decay {beta:g}")
+    ax.set(xlabel="region |θl|, |θ̂l| ≤ … [deg]", ylabel="best certified decay per sample",
+           title=title)
+    ax.text(0.01, 0.03, "x: first region where nothing is certified", transform=ax.transAxes,
+            fontsize=8, color="0.3")
+    ax.grid(alpha=0.3)
+    _figure_legend(fig, axes, ncols=3, fixed=True)
     _save(fig, path)

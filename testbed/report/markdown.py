@@ -18,6 +18,7 @@ from testbed.report.claims import (
     max_weight_mismatch,
 )
 from testbed.report.runs import ReportRun
+from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
 from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
 from testbed.summary import RunSummary, SynthesisSummary
 
@@ -87,13 +88,16 @@ def _signal_lines(s: RunSummary) -> list[str]:
     lines = ["### Signal metrics", ""]
     if not s.signals:
         return lines + ["No signal metrics in summary.json.", ""]
-    rows = [[f"`{name}`", fmt(m.rmse), fmt(m.max_abs_error_after_settling), fmt(m.bound),
-             verdict(m.passed)] for name, m in s.signals.items()]
-    return lines + table(["signal", "RMSE", "max |error| after settling", "bound", "result"], rows)
+    rows = [[f"`{name}`", fmt(m.rmse), fmt(m.max_abs_error_after_settling),
+             fmt(m.mean_error_after_settling), fmt(m.bound), verdict(m.passed)]
+            for name, m in s.signals.items()]
+    return lines + table(["signal", "RMSE", "max |error| after settling",
+                          "mean error (bias) after settling", "bound", "result"], rows)
 
 
 def run_section(run: ReportRun, out_dir: Path) -> list[str]:
-    """The ``## Run`` section of one run: overview, synthesis, faults, signals, figures."""
+    """The ``## Run`` section of one run: overview, synthesis, faults, signals, the
+    estimators compared, the certificate, plant against model, figures."""
     lines = [f"## Run `{run.label}`", ""]
     lines += table(["item", "value"], _overview_rows(run, out_dir))
     if run.recording is not None:
@@ -104,6 +108,9 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
     units = {name: unit_text(rec.fault_units, j) for j, name in enumerate(rec.fault_names)}
     lines += _fault_lines(run.summary, units)
     lines += _signal_lines(run.summary)
+    lines += estimator_lines(run.summary, units)
+    lines += certificate_lines(run.summary)
+    lines += plant_model_lines(run.summary)
     lines += ["### Figures", ""]
     for caption, file in run.figures:
         lines += [f"**{cell(caption)}**", "", f"![{cell(caption)}]({file})", ""]
