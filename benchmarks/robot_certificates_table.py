@@ -5,22 +5,31 @@ mean-value LMI in P only, method.md section 9) on |thl|, |thl_hat| <= region, fo
 of regions, and the largest region with decay beta and with any decay < 1.  Then the
 design side: for meanvalue gains designed at each region, the decay they certify, and the
 largest region for which a meanvalue design at b = 1 - 1e-6 exists (bisection).
-A measurement, not a test; run ``python benchmarks/robot_certificates_table.py``.
+A measurement, not a test; run ``python benchmarks/robot_certificates_table.py [OUT_DIR]``.
+
+It also writes, into ``OUT_DIR`` (default ``docs/``), ``region_decay.png`` (the best
+certified decay of each design against the region, every 5 degrees) and
+``region_decay.md`` (the table above, and the figures behind it).
 """
 
 from __future__ import annotations
 
 import math
+import sys
+import time
+from pathlib import Path
 
 import mujoco
 
 from observer import augmented_model, synthesize
 from observer.certify import ANY_DECAY, certified_decay, largest_certified_region
 from testbed.plant import DEFAULT_MJCF
+from testbed.report.figures import region_decay_figure
 from testbed.robot_certificates import mean_value_vertices, vertices_of_region
 from testbed.robot_model import RobotParameters, robot_ts_model
 
 REGIONS_DEG = (10, 30, 60, 90, 105, 120, 135, 150, 180)
+CURVE_DEG = tuple(range(5, 181, 5))
 BETA = 0.9
 
 
@@ -29,7 +38,12 @@ def robot_aug():
     return augmented_model(robot_ts_model(params))
 
 
-def table_for(aug, name: str, gains) -> None:
+def _deg(c) -> str:
+    return f"{math.degrees(c.region):.1f}" if c.certified else "none"
+
+
+def table_for(aug, name: str, gains) -> str:
+    """One markdown row: the best decay on each of REGIONS_DEG, the two largest regions."""
     cells = []
     for deg in REGIONS_DEG:
         c = certified_decay(aug, gains, mean_value_vertices(aug, math.radians(deg)))
@@ -38,11 +52,18 @@ def table_for(aug, name: str, gains) -> None:
                                   region_max=math.pi)
     anyd = largest_certified_region(aug, gains, vertices_of_region(aug), ANY_DECAY,
                                     region_max=math.pi)
+    row = f"| {name:<18} | " + " | ".join(cells) + f" | {_deg(at)} | {_deg(anyd)} |"
+    print(row, flush=True)
+    return row
 
-    def deg(c):
-        return f"{math.degrees(c.region):.1f}" if c.certified else "none"
 
-    print(f"| {name:<18} | " + " | ".join(cells) + f" | {deg(at)} | {deg(anyd)} |", flush=True)
+def decay_curve(aug, gains) -> list[float | None]:
+    """The best certified decay on every region of CURVE_DEG (None: not certified)."""
+    out = []
+    for deg in CURVE_DEG:
+        c = certified_decay(aug, gains, mean_value_vertices(aug, math.radians(deg)))
+        out.append(c.decay if c.certified else None)
+    return out
 
 
 def largest_designable_region(aug, tol: float = 1e-3) -> float:
@@ -54,12 +75,8 @@ def largest_designable_region(aug, tol: float = 1e-3) -> float:
     return lo
 
 
-def main() -> None:
-    aug = robot_aug()
-    print(f"best certified decay on |thl|, |thl_hat| <= region (deg); last two columns: "
-          f"largest region (deg) at b = {BETA:g} and at any b < 1")
-    print("| gains              | " + " | ".join(f"{d}" for d in REGIONS_DEG)
-          + f" | region b={BETA:g} | region b<1 |")
+def designs_of(aug) -> list[tuple[str, object]]:
+    """decay and l2 at BETA; meanvalue designed on 90 and 120 deg at the first feasible b."""
     designs = [("decay b=0.9", synthesize(aug, "decay", BETA)),
                ("l2 b=0.9", synthesize(aug, "l2", BETA))]
     for deg in (90, 120):
@@ -69,11 +86,37 @@ def main() -> None:
             if res.feasible:
                 designs.append((f"meanvalue {deg}d b={beta:g}", res))
                 break
-    for name, res in designs:
-        table_for(aug, name, res.gains)
-    print(f"largest region with a meanvalue design at any b < 1: "
-          f"{math.degrees(largest_designable_region(aug)):.1f} deg")
+    return designs
+
+
+def main(out_dir: Path) -> None:
+    start = time.perf_counter()
+    aug = robot_aug()
+    head = (f"best certified decay on |thl|, |thl_hat| <= region (deg); last two columns: "
+            f"largest region (deg) at b = {BETA:g} and at any b < 1")
+    header = ("| gains              | " + " | ".join(f"{d}" for d in REGIONS_DEG)
+              + f" | region b={BETA:g} | region b<1 |")
+    rule = "|" + "---|" * (len(REGIONS_DEG) + 3)
+    print(head, header, rule, sep="\n")
+    designs = designs_of(aug)
+    rows = [table_for(aug, name, res.gains) for name, res in designs]
+    designable = math.degrees(largest_designable_region(aug))
+    tail = f"largest region with a meanvalue design at any b < 1: {designable:.1f} deg"
+    print(tail, flush=True)
+    curves = {name: (list(CURVE_DEG), decay_curve(aug, res.gains)) for name, res in designs}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    region_decay_figure(curves, out_dir / "region_decay.png", beta=BETA,
+                        title="Robot: best certified decay (mean-value LMI, premise from "
+                              "the estimate)")
+    elapsed = time.perf_counter() - start
+    (out_dir / "region_decay.md").write_text("\n".join(
+        [f"Written by `python benchmarks/robot_certificates_table.py` in {elapsed:.0f} s "
+         "(wall clock, a shared machine).", "", head + ":", "", header, rule, *rows, "",
+         tail + ".", "", "![Best certified decay against the region](region_decay.png)",
+         ""]))
+    print(f"{out_dir / 'region_decay.png'}, {out_dir / 'region_decay.md'} "
+          f"({elapsed:.0f} s)")
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parents[1] / "docs")
