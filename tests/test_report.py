@@ -166,3 +166,76 @@ def test_zoom_uses_the_metrics_band_and_names_the_event(tmp_path, monkeypatch):
     ys = band.get_path().transformed(band.get_patch_transform()).vertices[:, 1]
     np.testing.assert_allclose([ys.min(), ys.max()], [-0.0123, 0.0123], rtol=1e-12)
     assert "run: fa end at t =" in fig.get_suptitle()
+
+
+def _with_baseline(record, tmp_path, name="run"):
+    """``record`` with an ``ekf`` baseline (the T-S estimate delayed by 5 samples and, at
+    the first sample of the fs onset, a spike of 40 x the fa step in its fa estimate), and
+    a summary whose ``estimators`` are the metrics of both, as the runner computes them."""
+    import dataclasses
+
+    from testbed.metrics import estimator_metrics
+    from testbed.scenario import BoundsConfig
+    from testbed.summary import EstimatorSummary
+
+    f_ekf = np.vstack([record.f_est[:1].repeat(5, axis=0), record.f_est[:-5]])
+    fs_onset = next(w.onset_s for w in record.windows if w.name == "fs")
+    k = int(np.searchsorted(record.t, fs_onset - 1e-9))
+    f_ekf[k, 0] += 40 * 0.3
+    record = dataclasses.replace(record, baselines={"ekf": (record.z_est.copy(), f_ekf)})
+    summary = make_run_summary(record)
+    bounds = BoundsConfig()
+    summary.estimators = {
+        est: EstimatorSummary.from_dict(estimator_metrics(
+            record.t, record.f_true, f, record.z_true, record.z_est, record.windows, bounds,
+            fault_names=record.fault_names, state_names=record.state_names,
+            cost_per_sample_us=cost), source="test")
+        for est, f, cost in (("ts", record.f_est, 20.0), ("ekf", f_ekf, 100.0))}
+    return write_typed_run_dir(tmp_path / name, record, summary), record
+
+
+def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
+    from testbed.report import figures
+
+    drawn = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    run, record = _with_baseline(with_channels(make_record(N_SAMPLES, seed=3)), tmp_path)
+    text = write_report([run]).read_text()
+    for fault in ("fa", "fs"):
+        assert f"run_estimators_{fault}.png" in _figure_links(text)
+        fig = drawn[f"run_estimators_{fault}.png"]
+        top, settle, cross = fig.axes
+        labels = top.get_legend_handles_labels()[1]
+        assert labels[-3:] == ["injected fault", "ts estimate", "ekf estimate"]
+        assert settle.get_title().startswith(f"settling after {fault} onset")
+        assert cross.get_title().startswith(f"cross-coupling: {fault} after")
+        j = record.fault_names.index(fault)
+        # the overlay draws the record's own arrays: truth, the T-S and the EKF estimate
+        truth, ts, ekf = (line.get_ydata() for line in top.get_lines()[:3])
+        np.testing.assert_array_equal(truth, record.f_true[:, j])
+        np.testing.assert_array_equal(ts, record.f_est[:, j])
+        np.testing.assert_array_equal(ekf, record.baselines["ekf"][1][:, j])
+    # fa: the EKF's 12 V spike (40 x the 0.3 V step) clips the whole-run axis to the
+    # fault's scale, [-1, 2] x 0.3 V, and says so.
+    top = drawn["run_estimators_fa.png"].axes[0]
+    np.testing.assert_allclose(top.get_ylim(), (-0.3, 0.6), rtol=1e-12)
+    assert any("ekf's transient peaks reach" in t.get_text() for t in top.texts)
+    # the report's comparison table has both estimators and the cross-coupling row
+    section = text.split("### Estimators compared", 1)[1].split("### Certificate", 1)[0]
+    assert "| metric | ts (T-S observer (paper)) | ekf (extended Kalman filter) |" in section
+    assert "| fa: peak error after the other faults' changes (cross-coupling) |" in section
+    assert "**ts**" in section.split("fa: cross-coupling peak", 1)[1]
+
+
+def test_no_overlay_without_baselines(runs):
+    text = runs["report"].read_text()
+    assert "_estimators_" not in text
+
+
+def test_older_summary_sections_say_what_is_missing(runs):
+    """The fixture's summaries have no estimators, certificate or model section."""
+    text = runs["report"].read_text()
+    decay = text.split("## Run `paper_decay`", 1)[1].split("## Run `paper_l2`", 1)[0]
+    assert "summary.json has no estimators section" in decay
+    assert "No certificate in summary.json: written before runs certified their gains" in decay
+    assert "summary.json has no model section (an older run)" in decay
