@@ -147,8 +147,8 @@ def test_findings_name_the_winner_of_each_metric(summary):
     by_metric = {f.split(":")[0] if not f.startswith(("fa", "fs")) else
                  ":".join(f.split(":")[:2]): f for f in findings}
     # ts is slowest at 0.26 s, ekf at 1.17 s, kalman never settled after the fs onset.
-    assert by_metric["slowest settling after a fault change"] == (
-        "slowest settling after a fault change: **ts** (0.26 s); ekf 1.17 s, "
+    assert by_metric["settle time (the slowest fault change)"] == (
+        "settle time (the slowest fault change): **ts** (0.26 s); ekf 1.17 s, "
         "kalman never settled")
     assert "**ekf** (0 s)" in by_metric["time to converge from the initial estimate"]
     # error after settling: ts 0.005 against 0.007 for both baselines.
@@ -172,7 +172,7 @@ def test_comparison_table_bold_best_and_never(summary):
     assert lines[0] == ("| metric | ts (T-S observer (paper)) | ekf (extended Kalman filter) | "
                         "kalman (steady-state Kalman filter) |")
     rows = {line.split(" | ")[0][2:]: line for line in lines[2:] if line}
-    assert rows["slowest settle after a fault change"].endswith(
+    assert rows["settle time (the slowest fault change)"].endswith(
         "| **0.26 s** | 1.17 s | never (1 change(s)) |")
     assert rows["fa: bias after settling (mean error)"].endswith(
         "| -0.002 V | **0.001 V** | 0.003 V |")
@@ -304,3 +304,11 @@ def test_plant_differs_parameters_side_by_side(summary):
 def test_plant_model_absent_for_an_older_summary(summary):
     finding = plant_model_finding(dataclasses.replace(summary, model=None))
     assert finding.status == "absent" and "no model section" in finding.text
+
+
+def test_findings_say_all_equal_when_every_estimator_ties(summary):
+    ts = summary.estimators["ts"]
+    rows = estimator_rows(dataclasses.replace(summary, estimators={"ts": ts, "copy": ts}))
+    findings = comparison_findings(rows, ["fa"], UNITS)
+    assert findings[0] == "settle time (the slowest fault change): all equal (0.26 s)"
+    assert all(": all equal (" in f for f in findings)

@@ -178,8 +178,10 @@ def _finding(what: str, values: dict[str, float | None], unit: str = "", *,
     shown = shown or {}
     others = ", ".join(f"{k} {shown.get(k, fmt(v, spec, unit))}" for k, v in values.items()
                        if k not in winners)
-    won = " and ".join(winners)
     best = fmt(values[winners[0]], spec, unit)
+    if len(winners) == len(values):
+        return f"{what}: all equal ({best})"
+    won = " and ".join(winners)
     return f"{what}: **{won}** ({best})" + (f"; {others}" if others else "")
 
 
@@ -193,7 +195,7 @@ def comparison_findings(rows: Sequence[EstimatorRow], faults: Sequence[str],
     """
     units = units or {}
     lines = [
-        _finding("slowest settling after a fault change",
+        _finding("settle time (the slowest fault change)",
                  {r.name: r.slowest_settle_s for r in rows}, "s",
                  shown={r.name: "never settled" for r in rows if r.unsettled}),
         _finding("time to converge from the initial estimate",

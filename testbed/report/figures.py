@@ -497,8 +497,8 @@ def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]
         A decay drawn as a reference line (the designs' target).
     title : str
     """
-    fig, axes = _new_figure((8.0, 4.8), margins={"left": 0.1, "right": 0.98, "top": 0.9,
-                                                 "bottom": 0.24})
+    fig, axes = _new_figure((8.0, 4.8), margins={"left": 0.1, "right": 0.98, "top": 0.92,
+                                                 "bottom": 0.21})
     ax = axes[0, 0]
     for k, (name, (regions, decays)) in enumerate(curves.items()):
         colour = _RUN_COLOURS[k % len(_RUN_COLOURS)]
@@ -513,8 +513,9 @@ def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]
         ax.axhline(beta, color="gray", lw=1.0, ls="--", label=f"target decay {beta:g}")
     ax.set(xlabel="region |θl|, |θ̂l| ≤ … [deg]", ylabel="best certified decay per sample",
            title=title)
-    ax.text(0.01, 0.03, "x: first region where nothing is certified", transform=ax.transAxes,
-            fontsize=8, color="0.3")
+    ax.text(0.01, 0.03, "x: the first region of the grid where nothing is certified "
+            "(markers of equal regions overlap)", transform=ax.transAxes, fontsize=8,
+            color="0.3")
     ax.grid(alpha=0.3)
     _figure_legend(fig, axes, ncols=3, fixed=True)
     _save(fig, path)

@@ -31,7 +31,7 @@ _Metric = tuple[str, Callable[[EstimatorRow], float | None], str, bool]
 
 def _metrics(faults: Sequence[str], units: dict[str, str]) -> list[_Metric]:
     metrics: list[_Metric] = [
-        ("slowest settle after a fault change", lambda r: r.slowest_settle_s, "s", False),
+        ("settle time (the slowest fault change)", lambda r: r.slowest_settle_s, "s", False),
         ("time to converge from the initial estimate", lambda r: r.convergence_s, "s", False),
     ]
     for f in faults:
@@ -48,7 +48,7 @@ def _metrics(faults: Sequence[str], units: dict[str, str]) -> list[_Metric]:
 
 
 def _cell(row: EstimatorRow, label: str, value: float | None, unit: str, best: bool) -> str:
-    if value is None and label.startswith("slowest settle") and row.unsettled:
+    if value is None and label.startswith("settle time") and row.unsettled:
         return f"never ({row.unsettled} change(s))"
     text = fmt(value, ".0f" if unit == "µs" else ".3g", unit=unit)
     return f"**{text}**" if best else text
@@ -74,15 +74,17 @@ def estimator_lines(summary: RunSummary, units: dict[str, str]) -> list[str]:
         return lines + ["summary.json has no estimators section (a run written before the "
                         "baselines existed): no comparison.", ""]
     faults = fault_names(summary)
+    peaks = ("Peaks are the largest error over the transient window after each fault "
+             "change; on the changed fault they start near the step itself, since the "
+             "estimate at the change is a prediction from earlier outputs.")
     if len(rows) < 2:
         lines += [f"Only the {rows[0].title if rows else 'T-S observer'} ran (the scenario "
-                  "lists no `baselines`): its metrics alone.", ""]
-    lines += ["All estimators see the same sampled `u` and `y`; the T-S estimate at sample k "
-              "has used the outputs up to k-1 and the baselines are scored on their "
-              "prediction of sample k from the same outputs. Smaller is better; the best of "
-              "each row is in bold. Peaks are over the transient window after each fault "
-              "change (at least the step itself on the changed fault: the estimate at the "
-              "change is a prediction).", ""]
+                  f"lists no `baselines`): its metrics alone. {peaks}", ""]
+    else:
+        lines += ["All estimators see the same sampled `u` and `y`; the T-S estimate at "
+                  "sample k has used the outputs up to k-1 and the baselines are scored on "
+                  "their prediction of sample k from the same outputs. Smaller is better; "
+                  f"the best of each row is in bold. {peaks}", ""]
     lines += comparison_table(rows, faults, units)
     header, settle_rows = event_settle_rows(summary)
     if settle_rows:
