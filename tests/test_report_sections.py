@@ -260,6 +260,21 @@ def test_premise_claim_reads_the_certificate(summary, certificate, verdict):
     assert ("certificate:" in row.measured) == (certificate is not None)
 
 
+def test_certificate_on_a_plant_that_is_not_the_model(summary):
+    s = _with_model(dataclasses.replace(summary, certificate=_certificate()),
+                    {"mass": 0.231}, {"mass": 0.21}, {"mass": 0.1})
+    finding = certificate_finding(s)
+    assert finding.status == "covered on the model" and not finding.covered
+    assert finding.text.endswith("; but the proof is for the observer's model and this plant "
+                                 "is not that model (mass +10.00 %)")
+    row = premise_claim(RunEvidence("run", "run (decay)", s, 0.1))
+    assert row.verdict == ("holds in this run; the proof covers the observer's model, not the "
+                           "plant-model difference")
+    same = _with_model(dataclasses.replace(summary, certificate=_certificate()),
+                       {"mass": 0.21}, {"mass": 0.21}, {"mass": 0.0})
+    assert certificate_finding(same).status == "covered"
+
+
 # ---------------------------------------------------------------- plant vs model
 
 

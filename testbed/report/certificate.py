@@ -7,6 +7,12 @@ one quadratic Lyapunov function that decays at rate ``decay`` per sample while
 premise is not measured).  A run is *covered* when its gains are certified on the region
 and neither the plant's link angle nor its estimate left the region after the initial
 transient (``after_s``).
+
+The proof is about the error dynamics of the observer's own T-S model.  The MuJoCo plant
+differs from that model at least by its discretisation (which shows as the small bias
+after settling); when its parameters or unmodelled effects differ too
+(:mod:`testbed.report.mismatch`), the finding is ``covered on the model``: the run stayed
+in the region, but the proof says nothing about the plant-model difference.
 """
 
 from __future__ import annotations
@@ -15,12 +21,18 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from testbed.report.mismatch import plant_model_finding
 from testbed.report.text import fmt
 from testbed.summary import RunSummary
 
-__all__ = ["CertificateFinding", "certificate_finding"]
+__all__ = ["SCOPE", "CertificateFinding", "certificate_finding"]
 
-Status = Literal["covered", "left", "not certified", "absent"]
+Status = Literal["covered", "covered on the model", "left", "not certified", "absent"]
+
+SCOPE = ("The proof concerns the error dynamics of the observer's own model; the MuJoCo plant "
+         "differs from it at least by its discretisation, which the certificate does not "
+         "bound.")
+"""Said beside every certificate in the report."""
 
 
 @dataclass(frozen=True)
@@ -29,10 +41,11 @@ class CertificateFinding:
 
     Attributes
     ----------
-    status : {"covered", "left", "not certified", "absent"}
-        ``covered``: certified and the run stayed inside; ``left``: certified but the run
-        left the region; ``not certified``: no decay < 1 proven on the region;
-        ``absent``: ``summary.json`` has no certificate section.
+    status : {"covered", "covered on the model", "left", "not certified", "absent"}
+        ``covered``: certified and the run stayed inside; ``covered on the model``: the
+        same, but the plant's parameters or effects differ from the model's;
+        ``left``: certified but the run left the region; ``not certified``: no decay < 1
+        proven on the region; ``absent``: ``summary.json`` has no certificate section.
     text : str
         One sentence saying so (for the report and the claims table).
     rows : list of [quantity, value]
@@ -86,6 +99,11 @@ def certificate_finding(summary: RunSummary) -> CertificateFinding:
     if c.left_region_at_s is None:
         text = (f"covered by a proof: {proven}, and the plant and the estimate stayed "
                 f"inside after t = {fmt(c.after_s, unit='s')}")
+        plant = plant_model_finding(summary)
+        if plant.status == "differ":
+            text += (f"; but the proof is for the observer's model and this plant is not "
+                     f"that model ({plant.text.removeprefix('plant ≠ model: ')})")
+            return CertificateFinding("covered on the model", text, rows)
         return CertificateFinding("covered", text, rows)
     text = (f"{proven}, but the run left that region at "
             f"t = {fmt(c.left_region_at_s, '.4g', unit='s')}: not covered from then on")

@@ -173,6 +173,9 @@ def premise_claim(run: RunEvidence) -> ClaimRow:
         outcome = "**not reproduced**: the run failed its checks"
     elif proof.covered:
         outcome = "holds in this run, and a proof covers the whole run"
+    elif proof.status == "covered on the model":
+        outcome = ("holds in this run; the proof covers the observer's model, not the "
+                   "plant-model difference")
     elif proof.status == "absent":
         outcome = "holds in this run"
     else:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from testbed.report.certificate import certificate_finding
+from testbed.report.certificate import SCOPE, certificate_finding
 from testbed.report.estimators import (
     EstimatorRow,
     best_of,
@@ -102,7 +102,7 @@ def certificate_lines(summary: RunSummary) -> list[str]:
     lines = ["### Certificate (weights from the estimate)", "", f"{finding.text[0].upper()}"
              f"{finding.text[1:]}.", ""]
     if finding.rows:
-        lines += table(["quantity", "value"], finding.rows)
+        lines += table(["quantity", "value"], finding.rows) + [SCOPE, ""]
     return lines
 
 
