@@ -239,3 +239,25 @@ def test_older_summary_sections_say_what_is_missing(runs):
     assert "summary.json has no estimators section" in decay
     assert "No certificate in summary.json: written before runs certified their gains" in decay
     assert "summary.json has no model section (an older run)" in decay
+
+
+def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch):
+    import dataclasses
+
+    from testbed.record import FaultWindow
+    from testbed.report import figures
+
+    drawn = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    record = with_channels(slim(make_record(80)))
+    other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2,
+                                                             "actuator")])
+    dirs = [write_typed_run_dir(tmp_path / name, rec, make_run_summary(rec))
+            for name, rec in (("a", record), ("b", record), ("c", other))]
+    text = write_report(dirs, tmp_path / "out").read_text()
+    assert ("The overview shows `a`, `b`: the runs with the fault windows of `a`; `c` inject "
+            "other faults") in text
+    top = drawn["main.png"].axes[0]
+    labels = top.get_legend_handles_labels()[1]
+    assert [lab for lab in labels if lab.startswith("estimate")] == [
+        "estimate, a (decay, β = 0.9)", "estimate, b (decay, β = 0.9)"]

@@ -3,9 +3,12 @@
 :func:`write_report` reads run directories written by the runner (``summary.json`` and
 ``record.npz``), draws PNG analogues of the seed paper's figures next to ``report.md``
 (Fig. 1 actuator fault, Fig. 2 sensor fault, Figs. 3-8 the six states, each with its
-estimate), a zoom on every fault event against its settling band, and one overview
+estimate), a zoom on every fault event against its settling band, an overlay of every
+estimator (the T-S observer, the EKF, the Kalman filter) per fault, and one overview
 figure ``main.png`` for the README. ``report.md`` then sets each claim of the paper
-beside what the runs measured.
+beside what the runs measured, and per run compares the estimators, states the gains'
+certificate and whether the run stayed inside its region, and sets the plant's
+parameters beside the observer's model's when they differ.
 
 Every number shown comes from ``summary.json`` (metrics, synthesis) or from the
 :class:`~testbed.record.RunRecord` (curves, weight mismatch); a missing value is written
@@ -13,6 +16,9 @@ Every number shown comes from ``summary.json`` (metrics, synthesis) or from the
 
 Modules: :mod:`~testbed.report.runs` loads and checks the inputs,
 :mod:`~testbed.report.claims` turns typed summaries into verdicts (pure),
+:mod:`~testbed.report.estimators`, :mod:`~testbed.report.certificate` and
+:mod:`~testbed.report.mismatch` judge the estimators, the certificate and the plant
+against the model (pure), :mod:`~testbed.report.sections` writes those sections (pure),
 :mod:`~testbed.report.figures` draws (matplotlib), :mod:`~testbed.report.markdown` writes
 the text (pure), :mod:`~testbed.report.text` formats numbers and tables.
 """
@@ -24,7 +30,7 @@ from pathlib import Path
 from testbed.errors import BadInputError
 from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND, claim_rows
 from testbed.report.markdown import report_markdown
-from testbed.report.runs import load_runs
+from testbed.report.runs import load_runs, overview_runs
 
 __all__ = ["CLAIMED_SETTLE_S", "SETTLE_BAND", "write_report"]
 
@@ -57,9 +63,12 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     Figures per run, prefixed with the run directory's name: ``fig1``/``fig2`` the
     faults (actuator, sensor), ``fig3``-``fig8`` the states, each against its estimate
     with the fault windows shaded (the analogues of the paper's Figs. 1-8), and
-    ``zoomNN`` one per fault event listed in ``summary.json``. ``main.png`` overlays
-    every run's fault estimates and errors. The claims are those of
-    :mod:`testbed.report.claims`.
+    ``zoomNN`` one per fault event listed in ``summary.json``, and ``estimators_<fault>``
+    (every estimator overlaid, with a settling and a cross-coupling zoom) when the record
+    holds baseline estimates. ``main.png`` overlays the fault estimates and errors of the
+    runs with the first run's fault windows (:func:`~testbed.report.runs.overview_runs`).
+    The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
+    plant-vs-model sections those of :mod:`testbed.report.sections`.
     """
     from testbed.report.figures import estimator_figures, main_figure, run_figures
 
@@ -72,7 +81,7 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
                             f"{exc.strerror or exc}") from None
     for run in runs:
         run.figures = estimator_figures(run, out) + run_figures(run, out)
-    main_figure(runs, out / "main.png")
+    main_figure(overview_runs(runs), out / "main.png")
     report = out / "report.md"
     report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))
     return report

@@ -17,7 +17,7 @@ from testbed.report.claims import (
     ClaimRow,
     max_weight_mismatch,
 )
-from testbed.report.runs import ReportRun
+from testbed.report.runs import ReportRun, overview_runs
 from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
 from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
 from testbed.summary import RunSummary, SynthesisSummary
@@ -117,6 +117,18 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
     return lines
 
 
+def _overview_note(runs: list[ReportRun]) -> list[str]:
+    """Which runs ``main.png`` shows, and which it leaves out (other fault windows)."""
+    shown = overview_runs(runs)
+    left = [r.label for r in runs if r.label not in {s.label for s in shown}]
+    if not left:
+        return []
+    return [f"The overview shows {', '.join(f'`{r.label}`' for r in shown)}: the runs with "
+            f"the fault windows of `{runs[0].label}`; "
+            f"{', '.join(f'`{label}`' for label in left)} inject other faults (see their "
+            "sections).", ""]
+
+
 def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path) -> str:
     """The whole of ``report.md``."""
     scenarios = sorted({fmt(r.summary.scenario) for r in runs})
@@ -130,6 +142,7 @@ def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path
         "",
         "![Fault estimation overview](main.png)",
         "",
+        *_overview_note(runs),
         "## Claims of the paper and what this project measured",
         "",
         f"Claim 2 counts as consistent when the slowest settling after a fault event (an "

@@ -17,7 +17,7 @@ from testbed.report.claims import RunEvidence, max_weight_mismatch
 from testbed.report.text import run_tag, slug
 from testbed.summary import RunSummary, load_summary
 
-__all__ = ["RUN_FILES", "ReportRun", "load_run", "load_runs", "run_labels"]
+__all__ = ["RUN_FILES", "ReportRun", "load_run", "load_runs", "overview_runs", "run_labels"]
 
 RUN_FILES = ("summary.json", "record.npz")
 """The files every run directory must hold."""
@@ -110,3 +110,17 @@ def load_runs(directories: list[Path]) -> list[ReportRun]:
         runs.append(ReportRun(directory=d, label=label, summary=summary, record=record,
                               recording=rrds[0] if rrds else None))
     return runs
+
+
+def overview_runs(runs: list[ReportRun]) -> list[ReportRun]:
+    """The runs ``main.png`` overlays: those with the first run's faults and fault windows.
+
+    Its injected faults and shaded windows are the first run's; a run of another
+    scenario (other windows) would be drawn against faults it never had.
+    """
+    first = runs[0].record
+    key = (first.fault_names, [(w.name, w.kind, w.onset_s, w.end_s, w.magnitude)
+                               for w in first.windows])
+    return [r for r in runs
+            if (r.record.fault_names, [(w.name, w.kind, w.onset_s, w.end_s, w.magnitude)
+                                       for w in r.record.windows]) == key]
