@@ -255,8 +255,8 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
     dirs = [write_typed_run_dir(tmp_path / name, rec, make_run_summary(rec))
             for name, rec in (("a", record), ("b", record), ("c", other))]
     text = write_report(dirs, tmp_path / "out").read_text()
-    assert ("The overview shows `a`, `b`: the runs with the fault windows of `a`; `c` inject "
-            "other faults") in text
+    assert ("The overview shows `a`, `b`: the runs with the fault windows of `a`; `c` injects "
+            "other faults (see its section).") in text
     top = drawn["main.png"].axes[0]
     labels = top.get_legend_handles_labels()[1]
     assert [lab for lab in labels if lab.startswith("estimate")] == [

@@ -125,8 +125,9 @@ def _overview_note(runs: list[ReportRun]) -> list[str]:
         return []
     return [f"The overview shows {', '.join(f'`{r.label}`' for r in shown)}: the runs with "
             f"the fault windows of `{runs[0].label}`; "
-            f"{', '.join(f'`{label}`' for label in left)} inject other faults (see their "
-            "sections).", ""]
+            f"{', '.join(f'`{label}`' for label in left)} "
+            f"{'injects' if len(left) == 1 else 'inject'} other faults (see "
+            f"{'its section' if len(left) == 1 else 'their sections'}).", ""]
 
 
 def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path) -> str:
