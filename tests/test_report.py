@@ -261,3 +261,23 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
     labels = top.get_legend_handles_labels()[1]
     assert [lab for lab in labels if lab.startswith("estimate")] == [
         "estimate, a (decay, β = 0.9)", "estimate, b (decay, β = 0.9)"]
+
+
+def test_region_decay_figure_marks_where_nothing_is_certified(tmp_path, monkeypatch):
+    from testbed.report import figures
+
+    drawn = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    curves = {"decay": ([10, 20, 30, 40], [0.83, 0.85, None, None]),
+              "meanvalue": ([10, 20, 30, 40], [0.80, 0.81, 0.95, 0.99])}
+    figures.region_decay_figure(curves, tmp_path / "region_decay.png", beta=0.9)
+    ax = drawn["region_decay.png"].axes[0]
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    np.testing.assert_array_equal(lines["decay"].get_ydata(), [0.83, 0.85, np.nan, np.nan])
+    np.testing.assert_array_equal(lines["meanvalue"].get_ydata(), [0.80, 0.81, 0.95, 0.99])
+    # one "x" for decay at its first uncertified region (30 deg), on the decay-1 line;
+    # none for meanvalue, certified everywhere
+    marks = [line for line in ax.get_lines() if line.get_marker() == "x"]
+    assert len(marks) == 1
+    assert (list(marks[0].get_xdata()), list(marks[0].get_ydata())) == ([30.0], [1.0])
+    assert {"decay 1 (no convergence proven)", "target decay 0.9"} <= set(lines)
