@@ -222,7 +222,7 @@ def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
     assert any("ekf's transient peaks reach" in t.get_text() for t in top.texts)
     # the report's comparison table has both estimators and the cross-coupling row
     section = text.split("### Estimators compared", 1)[1].split("### Certificate", 1)[0]
-    assert "| metric | ts (T-S observer (paper)) | ekf (extended Kalman filter) |" in section
+    assert "| metric | T-S observer (`ts`) | extended Kalman filter (`ekf`) |" in section
     assert "| fa: peak error after the other faults' changes (cross-coupling) |" in section
     assert "**ts**" in section.split("fa: cross-coupling peak", 1)[1]
 

@@ -114,7 +114,7 @@ def test_rows_carry_every_metric(summary):
     assert ts.bias == {"fa": -0.002, "fs": -0.004}
     assert ts.cross_peak == {"fa": 1.7, "fs": 0.2}
     assert kalman.unsettled == 1 and kalman.slowest_settle_s is None
-    assert ts.title == "T-S observer (paper)"
+    assert ts.title == "T-S observer"
 
 
 def test_rows_absent_for_an_older_summary(summary):
@@ -169,8 +169,8 @@ def test_findings_need_two_estimators(summary):
 
 def test_comparison_table_bold_best_and_never(summary):
     lines = comparison_table(estimator_rows(summary), ["fa", "fs"], UNITS)
-    assert lines[0] == ("| metric | ts (T-S observer (paper)) | ekf (extended Kalman filter) | "
-                        "kalman (steady-state Kalman filter) |")
+    assert lines[0] == ("| metric | T-S observer (`ts`) | extended Kalman filter (`ekf`) | "
+                        "steady-state Kalman filter (`kalman`) |")
     rows = {line.split(" | ")[0][2:]: line for line in lines[2:] if line}
     assert rows["settle time (the slowest fault change)"].endswith(
         "| **0.26 s** | 1.17 s | never (1 change(s)) |")
@@ -186,7 +186,7 @@ def test_estimator_lines_older_and_lone_runs(summary):
     assert "no estimators section" in " ".join(old) and not any(x.startswith("|") for x in old)
     lone = estimator_lines(dataclasses.replace(
         summary, estimators={"ts": summary.estimators["ts"]}), UNITS)
-    assert any("Only the T-S observer (paper) ran" in x for x in lone)
+    assert any("Only the T-S observer ran" in x for x in lone)
     assert not any(x.startswith("Where each one wins") for x in lone)
     full = estimator_lines(summary, UNITS)
     assert "Where each one wins:" in full and "| fault change | ts | ekf | kalman |" in full

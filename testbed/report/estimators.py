@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 ESTIMATOR_TITLES = {
-    "ts": "T-S observer (paper)",
+    "ts": "T-S observer",
     "ekf": "extended Kalman filter",
     "kalman": "steady-state Kalman filter",
 }

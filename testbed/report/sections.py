@@ -63,7 +63,7 @@ def comparison_table(rows: Sequence[EstimatorRow], faults: Sequence[str],
         best = best_of(values, absolute=absolute) if len(rows) > 1 else []
         body.append([label, *(_cell(r, label, values[r.name], unit, r.name in best)
                               for r in rows)])
-    return table(["metric", *(f"{r.name} ({r.title})" for r in rows)], body)
+    return table(["metric", *(f"{r.title} (`{r.name}`)" for r in rows)], body)
 
 
 def estimator_lines(summary: RunSummary, units: dict[str, str]) -> list[str]:
