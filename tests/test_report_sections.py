@@ -219,6 +219,7 @@ def test_certificate_finding(summary, changes, status, phrase):
     assert finding.covered == (status == "covered")
     table = dict(finding.rows)
     assert table["region"].startswith("|θl|, |θ̂l| ≤ 1.571 rad")
+    assert table["largest |θl| of the plant in the run"] == "0.250 rad"  # the factory's 0.25
     assert table["certified decay per sample"] == ("none" if status == "not certified"
                                                    else "0.9148")
 

@@ -89,6 +89,8 @@ def certificate_finding(summary: RunSummary) -> CertificateFinding:
                             "the estimate)"],
             ["region", region],
             ["certified decay per sample", fmt(c.decay, ".4f") if c.certified else "none"],
+            ["largest |θl| of the plant in the run", fmt(summary.max_abs_link_angle, ".3f",
+                                                          unit="rad")],
             ["checked after", fmt(c.after_s, unit="s")],
             ["left the region at", "never" if c.left_region_at_s is None
              else fmt(c.left_region_at_s, ".4g", unit="s")]]
