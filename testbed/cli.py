@@ -342,7 +342,8 @@ def _cmd_run(args) -> int:
             from testbed.recording import write_recording
 
             rrd = tmp / f"{scenario.name}.rrd"
-            write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path())
+            write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path(),
+                            summary=result.summary.to_dict())
             result.summary.recording = str(out_dir / rrd.name)
         with open(tmp / "summary.json", "w") as fh:
             fh.write(result.summary.to_json())

@@ -17,7 +17,8 @@ from testbed.report.claims import (
     ClaimRow,
     max_weight_mismatch,
 )
-from testbed.report.runs import ReportRun
+from testbed.report.runs import ReportRun, overview_runs
+from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
 from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
 from testbed.summary import RunSummary, SynthesisSummary
 
@@ -87,13 +88,16 @@ def _signal_lines(s: RunSummary) -> list[str]:
     lines = ["### Signal metrics", ""]
     if not s.signals:
         return lines + ["No signal metrics in summary.json.", ""]
-    rows = [[f"`{name}`", fmt(m.rmse), fmt(m.max_abs_error_after_settling), fmt(m.bound),
-             verdict(m.passed)] for name, m in s.signals.items()]
-    return lines + table(["signal", "RMSE", "max |error| after settling", "bound", "result"], rows)
+    rows = [[f"`{name}`", fmt(m.rmse), fmt(m.max_abs_error_after_settling),
+             fmt(m.mean_error_after_settling), fmt(m.bound), verdict(m.passed)]
+            for name, m in s.signals.items()]
+    return lines + table(["signal", "RMSE", "max |error| after settling",
+                          "mean error (bias) after settling", "bound", "result"], rows)
 
 
 def run_section(run: ReportRun, out_dir: Path) -> list[str]:
-    """The ``## Run`` section of one run: overview, synthesis, faults, signals, figures."""
+    """The ``## Run`` section of one run: overview, synthesis, faults, signals, the
+    estimators compared, the certificate, plant against model, figures."""
     lines = [f"## Run `{run.label}`", ""]
     lines += table(["item", "value"], _overview_rows(run, out_dir))
     if run.recording is not None:
@@ -104,10 +108,26 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
     units = {name: unit_text(rec.fault_units, j) for j, name in enumerate(rec.fault_names)}
     lines += _fault_lines(run.summary, units)
     lines += _signal_lines(run.summary)
+    lines += estimator_lines(run.summary, units)
+    lines += certificate_lines(run.summary)
+    lines += plant_model_lines(run.summary)
     lines += ["### Figures", ""]
     for caption, file in run.figures:
         lines += [f"**{cell(caption)}**", "", f"![{cell(caption)}]({file})", ""]
     return lines
+
+
+def _overview_note(runs: list[ReportRun]) -> list[str]:
+    """Which runs ``main.png`` shows, and which it leaves out (other fault windows)."""
+    shown = overview_runs(runs)
+    left = [r.label for r in runs if r.label not in {s.label for s in shown}]
+    if not left:
+        return []
+    return [f"The overview shows {', '.join(f'`{r.label}`' for r in shown)}: the runs with "
+            f"the fault windows of `{runs[0].label}`; "
+            f"{', '.join(f'`{label}`' for label in left)} "
+            f"{'injects' if len(left) == 1 else 'inject'} other faults (see "
+            f"{'its section' if len(left) == 1 else 'their sections'}).", ""]
 
 
 def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path) -> str:
@@ -123,6 +143,7 @@ def report_markdown(runs: list[ReportRun], claims: list[ClaimRow], out_dir: Path
         "",
         "![Fault estimation overview](main.png)",
         "",
+        *_overview_note(runs),
         "## Claims of the paper and what this project measured",
         "",
         f"Claim 2 counts as consistent when the slowest settling after a fault event (an "
