@@ -293,8 +293,10 @@ def _print_certificate(summary, w) -> None:
         return
     where = ("the whole run stayed inside" if c.left_region_at_s is None
              else f"left at t = {c.left_region_at_s:.3f} s")
+    scope = ("" if c.plant_matches_model is not False
+             else " (a proof about the model: this plant is not the model)")
     w(f"  certificate: decay {c.decay:.4f} proven on |thl|, |thl_hat| <= {c.region_rad:.3f} "
-      f"rad (mean value); {where}\n")
+      f"rad (mean value); {where}{scope}\n")
 
 
 def _print_estimators(summary, w) -> None:

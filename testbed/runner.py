@@ -527,6 +527,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
                        trace.warnings, timing)
     summary.estimators = {name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
                           for name, m in estimators.items()}
+    if cert is not None:
+        cert.plant_matches_model = _plant_matches_model(summary)
     summary.certificate = cert
     if synthesis.method != "lipschitz" and cert is not None:
         summary.certified_region_ok = bool(cert.certified and cert.left_region_at_s is None)
@@ -596,6 +598,16 @@ def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
                               decay=certificate.decay if certificate.certified else None,
                               reason=certificate.reason, after_s=after,
                               left_region_at_s=check["left_region_at_s"])
+
+
+def _plant_matches_model(summary: RunSummary) -> bool:
+    """No parameter differs, no unmodelled effect, no delay: the plant is the model's robot."""
+    model, plant = summary.model, summary.plant
+    same = model is not None and all(v == 0.0 for v in model.mismatch.values())
+    effects = any(v not in (0.0, None) for v in (plant.unmodelled or {}).values())
+    perturb = plant.perturb or {}
+    delays = perturb.get("measurement_delay_samples", 0) or perturb.get("input_delay_samples", 0)
+    return bool(same and not effects and not delays)
 
 
 def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:

@@ -236,6 +236,11 @@ class CertificateSummary(JsonSection):
     reason: str | None
     after_s: float
     left_region_at_s: float | None
+    #: The proof is about the observer's own T-S model; False when the plant is known to
+    #: differ from it (perturbed parameters, unmodelled effects, delays). Even when True,
+    #: the MuJoCo plant is not the Euler model: the gap is a disturbance the proof does not
+    #: bound.
+    plant_matches_model: bool | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
