@@ -53,10 +53,14 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
 
     syn = sub.add_parser("synth", help="print the LMI synthesis result as JSON")
-    syn.add_argument("scenario", nargs="?", default=None)
-    syn.add_argument("--method", choices=METHODS, default=None)
-    syn.add_argument("--beta", type=float, default=None)
-    syn.add_argument("--relaxation", choices=RELAXATIONS, default=None)
+    syn.add_argument("scenario", nargs="?", default=None,
+                     help="scenario file or name in scenarios/ (default: paper)")
+    syn.add_argument("--method", choices=METHODS, default=None,
+                     help="LMI family (default: the scenario's; docs/method.md section 7)")
+    syn.add_argument("--beta", type=float, default=None,
+                     help="decay rate in (0, 1) (default: the scenario's; 0.5 for paper)")
+    syn.add_argument("--relaxation", choices=RELAXATIONS, default=None,
+                     help="sum relaxation over the rule pairs (default: the scenario's)")
     syn.add_argument("--model", type=Path, default=None,
                      help="your own descriptor T-S model (.toml or .npz, see observer/io.py) "
                      "instead of the scenario's robot")
@@ -66,7 +70,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="region |thl| <= R of --method meanvalue (default pi/2)")
 
     cer = sub.add_parser("certify", help="certified decay and region of gains, as JSON")
-    cer.add_argument("scenario", nargs="?", default=None)
+    cer.add_argument("scenario", nargs="?", default=None,
+                     help="scenario file or name in scenarios/ (default: paper)")
     cer.add_argument("--gains", type=Path, default=None,
                      help="JSON from 'testbed synth' (key gains) or .npy (q, n1, p); "
                      "default: the scenario's design")
