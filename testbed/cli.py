@@ -40,7 +40,12 @@ def _parser() -> argparse.ArgumentParser:
         "for discrete-time T-S singular models.",
     )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
+    for add in (_add_run, _add_synth, _add_certify, _add_sweep, _add_report):
+        add(sub)
+    return p
 
+
+def _add_run(sub) -> None:
     run = sub.add_parser("run", help="run a scenario headless; exit 0 pass, 1 fail, 2 bad input")
     run.add_argument("scenario", nargs="?", default=None,
                      help="scenario file or name in scenarios/ (default: paper)")
@@ -52,6 +57,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
     run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
 
+
+def _add_synth(sub) -> None:
     syn = sub.add_parser("synth", help="print the LMI synthesis result as JSON")
     syn.add_argument("scenario", nargs="?", default=None,
                      help="scenario file or name in scenarios/ (default: paper)")
@@ -69,6 +76,8 @@ def _parser() -> argparse.ArgumentParser:
     syn.add_argument("--region-rad", type=float, default=None,
                      help="region |thl| <= R of --method meanvalue (default pi/2)")
 
+
+def _add_certify(sub) -> None:
     cer = sub.add_parser("certify", help="certified decay and region of gains, as JSON")
     cer.add_argument("scenario", nargs="?", default=None,
                      help="scenario file or name in scenarios/ (default: paper)")
@@ -79,9 +88,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="region of the best-decay search (default pi/2)")
     cer.add_argument("--beta", type=float, default=None,
                      help="decay of the largest-region search (default: the scenario's)")
-
     sub.add_parser("list", help="the scenarios, one line each")
 
+
+def _add_sweep(sub) -> None:
     swp = sub.add_parser("sweep", help="run every member of a sweep file; exit 0 when each "
                          "meets its expectation, 1 when not, 2 bad input")
     swp.add_argument("sweep", type=Path, help="sweep file (see scenarios/sweeps/)")
@@ -95,11 +105,12 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--rrd", action="store_true", help="keep each member's Rerun recording")
     swp.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
 
+
+def _add_report(sub) -> None:
     rep = sub.add_parser("report", help="write report.md with figures from run directories")
     rep.add_argument("runs", nargs="*", type=Path,
                      help="run directories (default: every directory in runs/)")
     rep.add_argument("--out", type=Path, default=None, help="report directory")
-    return p
 
 
 def _load(scenario_arg, method=None, beta=None, relaxation=None):
