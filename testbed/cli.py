@@ -198,6 +198,8 @@ def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
     try:
         raw = np.load(path) if path.suffix == ".npy" else json.loads(path.read_text())["gains"]
         gains = np.asarray(raw, dtype=float)
+    except OSError as exc:
+        raise BadInput(f"--gains: {path}: cannot read: {exc.strerror or exc}") from None
     except (KeyError, TypeError, ValueError) as exc:
         raise BadInput(f"--gains: {path}: no gains array ({exc})") from None
     if gains.shape != shape:

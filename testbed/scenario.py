@@ -383,10 +383,11 @@ class Scenario(_Strict):
 def _format_error(path: Path, exc: ValidationError) -> str:
     errors = exc.errors()
     first = errors[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    loc = ".".join(str(p) for p in first["loc"])
     msg = first["msg"].removeprefix("Value error, ")
     more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-    return f"{path}: {loc}: {msg}{more}"
+    # Cross-field checks run on the whole file (no location): their message names the field.
+    return f"{path}: {loc}: {msg}{more}" if loc else f"{path}: {msg}{more}"
 
 
 def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
