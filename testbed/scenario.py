@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import tomllib
 from pathlib import Path
 from typing import Annotated, Literal
 
-import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
@@ -22,6 +22,7 @@ from testbed.robot_model import STATE_NAMES
 __all__ = [
     "PERTURBABLE_PARAMETERS",
     "REPO_ROOT",
+    "ROBOT_MJCF",
     "SCENARIO_DIR",
     "PerturbConfig",
     "Scenario",
@@ -33,9 +34,26 @@ __all__ = [
     "scenario_from_data",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+
+def _data_root() -> Path:
+    """The folder that holds ``scenarios/`` and ``mjcf/``.
+
+    In a checkout (an editable install, or ``PYTHONPATH`` on the repository) that is the
+    repository. A wheel (``pip install .``) ships both inside the ``testbed`` package
+    (``[tool.setuptools.package-dir]`` in ``pyproject.toml`` maps them there), so for an
+    installed copy it is the package's own folder.
+    """
+    package = Path(__file__).resolve().parent
+    return package if (package / "scenarios").is_dir() else package.parent
+
+
+#: The folder of ``scenarios/`` and ``mjcf/``: the repository in a checkout, the installed
+#: ``testbed`` package otherwise. Summaries show paths relative to it.
+REPO_ROOT = _data_root()
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper.toml"
+#: The robot shipped with the testbed: the plant of a scenario that names no ``plant.mjcf``.
+ROBOT_MJCF = REPO_ROOT / "mjcf" / "flexible_joint_robot.xml"
 
 #: Limits that keep a run within this machine's memory and a working day.
 MAX_SAMPLES = 1_000_000
@@ -108,9 +126,13 @@ class PerturbConfig(_Strict):
 
 
 class PlantConfig(_Strict):
-    """The MuJoCo plant: MJCF path (relative to the scenario file), integrator, step."""
+    """The MuJoCo plant: MJCF path, integrator, step.
 
-    mjcf: str = "../mjcf/flexible_joint_robot.xml"
+    ``mjcf`` is relative to the scenario file; left out, it is the robot shipped with the
+    testbed (:data:`ROBOT_MJCF`), wherever the scenario file lies.
+    """
+
+    mjcf: str | None = None
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
     timestep_s: Positive = 0.001
     initial: InitialState = InitialState()
@@ -359,17 +381,22 @@ class Scenario(_Strict):
         """Observer samples over the horizon."""
         return int(math.floor(self.horizon_s / self.sampling.sample_time_s + 1e-9))
 
-    def mjcf_path(self) -> Path:
-        """The plant's MJCF file, resolved relative to the scenario file."""
+    def _relative_to_file(self, path: str) -> Path:
+        """A path from the scenario file, resolved (relative to its folder)."""
         base = Path(self.path).parent if self.path else SCENARIO_DIR
-        return (base / self.plant.mjcf).resolve()
+        return (base / path).resolve()
+
+    def mjcf_path(self) -> Path:
+        """The plant's MJCF file: ``plant.mjcf`` from the scenario file, or the robot."""
+        if self.plant.mjcf is None:
+            return ROBOT_MJCF.resolve()
+        return self._relative_to_file(self.plant.mjcf)
 
     def model_mjcf_path(self) -> Path:
         """The MJCF the observer's nominal model is derived from (default: the plant's)."""
         if self.model.mjcf is None:
             return self.mjcf_path()
-        base = Path(self.path).parent if self.path else SCENARIO_DIR
-        return (base / self.model.mjcf).resolve()
+        return self._relative_to_file(self.model.mjcf)
 
     @property
     def fault_names(self) -> tuple[str, ...]:
