@@ -757,8 +757,13 @@ def premise_from_estimate(x1, u=None) -> np.ndarray:
     ndarray, shape (..., 2)
         ``[1 - mu_2, mu_2]`` with ``mu_2 = clip(sin(x)/x, 0, 1)``, ``x = x1[..., 1]``.
     """
-    x = np.asarray(x1, dtype=float)[..., 1]
-    mu2 = np.clip(np.sinc(x / np.pi), 0.0, 1.0)
+    x1 = np.asarray(x1, dtype=float)
+    if x1.ndim == 1:  # one estimate per observer step: the same operations on a scalar
+        y = x1[1] / np.pi
+        t = np.pi * (y if y != 0 else 1.0e-20)  # as np.sinc: sin(pi y) / (pi y)
+        mu2 = min(max(np.sin(t) / t, 0.0), 1.0)
+        return np.array((1.0 - mu2, mu2))
+    mu2 = np.clip(np.sinc(x1[..., 1] / np.pi), 0.0, 1.0)
     return np.stack([1.0 - mu2, mu2], axis=-1)
 
 
