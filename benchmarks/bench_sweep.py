@@ -7,6 +7,10 @@ time, members per second, and one member's cost (the median of the members' own
 first actuator fault's magnitude (seeded samples): one nominal model, one synthesis key.
 
     python benchmarks/bench_sweep.py [--members 100] [--workers 2] [--executor local]
+                                     [--set "baselines = []"]
+
+``--set`` adds a TOML line to the sweep's ``[set]`` table (fixed for every member), e.g.
+to measure the members without the baseline estimators.
 """
 
 from __future__ import annotations
@@ -52,13 +56,16 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--executor", choices=["local", "dask", "ray"], default="local")
+    parser.add_argument("--set", action="append", default=[], metavar="TOML_LINE",
+                        help='a field fixed for every member, e.g. "baselines = []"')
     args = parser.parse_args()
     scenario = load_scenario("paper")
     n_steps = scenario.n_samples * scenario.steps_per_sample
     bare = bare_loop(n_steps)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.toml"
-        path.write_text(SWEEP.format(members=args.members))
+        fixed = "".join(f"{line}\n" for line in args.set)
+        path.write_text(SWEEP.format(members=args.members) + ("[set]\n" + fixed if fixed else ""))
         sweep = load_sweep(path)
         t0 = time.perf_counter()
         outcome = run_sweep(sweep, Path(tmp) / "out", executor=args.executor,
@@ -67,6 +74,8 @@ def main() -> None:
     member_s = [r["wall_s"] for r in outcome.rows]
     median = statistics.median(member_s)
     print(f"load average (1, 5, 15 min)       : {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.set:
+        print(f"fixed for every member            : {'; '.join(args.set)}")
     print(f"bare MuJoCo loop, {n_steps} RK4 steps: {bare:.3f} s")
     print(f"sweep: {len(outcome.rows)} members, {args.workers} {args.executor} workers: "
           f"{wall:.1f} s wall, {len(outcome.rows) / wall:.2f} members/s (goal: 100 in <= 60 s)")
