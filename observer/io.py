@@ -23,11 +23,11 @@ An ``.npz`` file holds the same keys as arrays (labels as arrays of strings).
 from __future__ import annotations
 
 import os
+import tomllib
 import zipfile
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from observer.exceptions import ArgumentTypeError, ModelError, ModelFileError
 from observer.model import DescriptorTSModel

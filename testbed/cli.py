@@ -11,10 +11,10 @@ import argparse
 import json
 import os
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code

@@ -35,6 +35,7 @@ import copy
 import hashlib
 import itertools
 import json
+import tomllib
 import types
 import typing
 from dataclasses import dataclass
@@ -42,7 +43,6 @@ from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
 
 import numpy as np
-import tomllib
 from pydantic import BaseModel
 
 from testbed.errors import BadInputError, SweepError

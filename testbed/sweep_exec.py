@@ -144,7 +144,8 @@ def check_executor(kind: str, workers: int | None, address: str | None) -> None:
 
     for module in ("pyarrow", "tqdm"):
         if importlib.util.find_spec(module) is None:
-            raise BadInputError(f"sweep: {module} is not installed (pip install -e \".[sweep]\")")
+            raise BadInputError(f"sweep: {module} is not installed (a dependency of the "
+                                "package: reinstall it, pip install -e .)")
     if kind not in EXECUTORS:
         raise BadInputError(f"--executor: unknown executor {kind!r} (one of "
                             f"{', '.join(EXECUTORS)})")
