@@ -30,6 +30,7 @@ import numpy as np
 from testbed.errors import BadInputError, PlantModelError
 from testbed.perturb import apply_perturbation
 from testbed.robot_model import element_id
+from testbed.scenario import ROBOT_MJCF
 
 if TYPE_CHECKING:
     from testbed.scenario import PerturbConfig
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_MJCF", "INTEGRATORS", "FlexibleJointPlant"]
 
 #: The robot file, ``<repo>/mjcf/flexible_joint_robot.xml``.
-DEFAULT_MJCF: Path = Path(__file__).resolve().parents[1] / "mjcf" / "flexible_joint_robot.xml"
+DEFAULT_MJCF: Path = ROBOT_MJCF  # in a checkout or inside an installed wheel
 
 #: Integrator names accepted by :class:`FlexibleJointPlant` (MJCF spelling).
 INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {

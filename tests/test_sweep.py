@@ -268,7 +268,10 @@ def test_ctrl_c_midway_keeps_the_finished_rows_and_resumes_to_the_same_table(tmp
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen([sys.executable, "-m", "testbed", "sweep", str(path), "--out",
                              str(out), "--workers", "2", "--quiet"], env=env,
-                            start_new_session=True, stderr=subprocess.PIPE, text=True)
+                            start_new_session=True, stderr=subprocess.PIPE, text=True,
+                            # A shell's background job ignores SIGINT and passes that on:
+                            # give the sweep the default handler a terminal's process has.
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = out / JOURNAL
     deadline = time.monotonic() + 60
     while not (journal.is_file() and len(journal.read_text().splitlines()) >= 2):
