@@ -139,7 +139,6 @@ def _run_installed(site: Path, cwd: Path, *args: str) -> subprocess.CompletedPro
                           text=True, timeout=RUN_TIMEOUT_S, check=False)
 
 
-@pytest.mark.slow
 def test_an_installed_wheel_runs_a_scenario_from_anywhere(unpacked_wheel, tmp_path):
     where = _run_installed(unpacked_wheel, tmp_path, "-c",
                            "import testbed.scenario as s; print(s.__file__); print(s.REPO_ROOT)")
