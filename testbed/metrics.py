@@ -97,7 +97,7 @@ def _fault_events(t: np.ndarray, f_err: np.ndarray, windows, fault_names,
         c = fault_names.index(w.name)
         err = f_err[:, c]
         step = 0.0 if w.kind == "stuck" else abs(w.magnitude)
-        band = max(bounds.band_rel * step, bounds.band_abs)
+        band = max(bounds.band_rel * step, bounds.band_abs_for(w.name))
         # A ramp starts from zero: its onset is no step, so there is nothing to settle
         # (its tracking shows in the error after settling); its end is a step.
         kinds = [] if w.kind == "ramp" else [("onset", w.onset_s)]
@@ -176,7 +176,7 @@ def _channel_bands(windows, fault_names, bounds: BoundsConfig) -> dict[str, floa
     bands = {}
     for name in fault_names:
         steps = [abs(w.magnitude) for w in windows if w.name == name and w.kind != "stuck"]
-        bands[name] = max(bounds.band_rel * max(steps, default=0.0), bounds.band_abs)
+        bands[name] = max(bounds.band_rel * max(steps, default=0.0), bounds.band_abs_for(name))
     return bands
 
 

@@ -279,7 +279,9 @@ class BoundsConfig(_Strict):
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
-    band_abs: NonNegative = 0.0
+    # A floor on the band in the fault's unit: one number for every fault, or one per
+    # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
+    band_abs: NonNegative | dict[Literal["fa", "fs"], NonNegative] = 0.0
     check_fault_ends: bool = True
     transient_s: NonNegative = 1.0
     fault_error: dict[str, Positive] = {}
@@ -288,6 +290,12 @@ class BoundsConfig(_Strict):
     # Fail the run unless its gains carry the mean-value certificate on observer.region_rad
     # and the plant and the estimate stayed inside that region after transient_s.
     require_certified_region: bool = False
+
+    def band_abs_for(self, fault: str) -> float:
+        """The band's floor for fault ``fault`` (0 when a per-fault table omits it)."""
+        if isinstance(self.band_abs, dict):
+            return float(self.band_abs.get(fault, 0.0))
+        return float(self.band_abs)
 
     @field_validator("fault_error")
     @classmethod

@@ -244,3 +244,15 @@ def test_the_bias_is_the_signed_mean_outside_every_transient():
     assert bias == pytest.approx(-0.02, abs=1e-15)
     assert max_after == pytest.approx(0.02, abs=1e-15)
     assert rmse > 1.0  # the spike counts in the rmse over the whole run
+
+
+def test_band_abs_per_fault_uses_each_fault_s_unit():
+    """band_abs as a table: fa's floor in V, fs's in rad; a plain number serves both."""
+    from testbed.scenario import BoundsConfig
+
+    per = BoundsConfig(band_abs={"fa": 0.02, "fs": 0.001})
+    assert per.band_abs_for("fa") == 0.02 and per.band_abs_for("fs") == 0.001
+    assert BoundsConfig(band_abs={"fa": 0.02}).band_abs_for("fs") == 0.0
+    assert BoundsConfig(band_abs=0.005).band_abs_for("fs") == 0.005
+    with pytest.raises(ValueError):
+        BoundsConfig(band_abs={"fx": 0.1})
