@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from observer.decomposition import AugmentedModel
+from observer.exceptions import ArgumentTypeError, DimensionError, ParameterError
 from observer.lmi.core import index_grid
 from observer.lmi.given_gains import FAMILY, closed_loops
+from observer.validation import positive_number, real_array, real_number
 
 __all__ = ["Certificate", "certified_decay", "largest_certified_region"]
 
@@ -104,15 +106,22 @@ def _spectral_floor(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-def _validated(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray) -> tuple:
-    gains = np.asarray(gains, dtype=float)
-    vertices = np.asarray(vertices, dtype=float)
+def _validated(aug: AugmentedModel, gains, vertices) -> tuple[np.ndarray, np.ndarray]:
+    """Gains and vertices as finite real arrays of the model's shapes (typed errors)."""
+    if not isinstance(aug, AugmentedModel):
+        raise ArgumentTypeError(f"aug: expected an AugmentedModel, got {type(aug).__name__}")
+    gains = real_array("gains", gains)
+    vertices = real_array("vertices", vertices)
     if gains.shape != (aug.q, aug.n1, aug.p):
-        raise ValueError(f"gains: need shape {(aug.q, aug.n1, aug.p)}, got {gains.shape}")
+        raise DimensionError(f"gains: need shape {(aug.q, aug.n1, aug.p)}, got {gains.shape}")
     if vertices.ndim != 3 or vertices.shape[1:] != (aug.n1, aug.n1) or len(vertices) < 1:
-        raise ValueError(f"vertices: need shape (nv, {aug.n1}, {aug.n1}), got "
-                         f"{vertices.shape}")
+        raise DimensionError(f"vertices: need shape (nv, {aug.n1}, {aug.n1}), got "
+                             f"{vertices.shape}")
     return gains, vertices
+
+
+def _checked_options(margin, tol) -> tuple[float, float]:
+    return positive_number("margin", margin), positive_number("tol", tol)
 
 
 def certified_decay(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray, *,
@@ -142,6 +151,7 @@ def certified_decay(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray
         verified ``P``.
     """
     gains, vertices = _validated(aug, gains, vertices)
+    margin, tol = _checked_options(margin, tol)
     lo = _spectral_floor(aug, gains, vertices)
     out = Certificate("decay", False, region=region, lower_bound=lo)
     if lo >= ANY_DECAY:
@@ -191,7 +201,15 @@ def largest_certified_region(aug: AugmentedModel, gains: np.ndarray,
         ``search = "region"``, ``region`` the largest certified region (None: not even
         ``tol``).
     """
+    region_max = positive_number("region_max", region_max)
+    beta = real_number("beta", beta)
+    if not 0.0 < beta < 1.0:
+        raise ParameterError(f"beta: must lie in (0, 1), got {beta!r}")
+    margin, tol = _checked_options(margin, tol)
+    if not callable(vertices_of_region):
+        raise ArgumentTypeError("vertices_of_region: expected a callable region -> vertices")
     gains, _ = _validated(aug, gains, vertices_of_region(region_max))
+    vertices_of_region = _checked_vertices_of(aug, vertices_of_region)
     out = Certificate("region", False, decay=float(beta))
     lo, hi = 0.0, float(region_max)
     best = None
@@ -217,3 +235,16 @@ def largest_certified_region(aug: AugmentedModel, gains: np.ndarray,
     out.certified, out.region = True, float(lo)
     out.lyapunov, out.max_block_eigenvalue = best
     return out
+
+
+def _checked_vertices_of(aug: AugmentedModel, vertices_of_region: Callable[[float], np.ndarray]
+                         ) -> Callable[[float], np.ndarray]:
+    """``vertices_of_region`` whose every answer is checked like the ``vertices`` argument."""
+    def checked(region: float) -> np.ndarray:
+        vertices = real_array("vertices_of_region(region)", vertices_of_region(region))
+        if vertices.ndim != 3 or vertices.shape[1:] != (aug.n1, aug.n1) or len(vertices) < 1:
+            raise DimensionError(f"vertices_of_region({region:g}): need shape (nv, {aug.n1}, "
+                                 f"{aug.n1}), got {vertices.shape}")
+        return vertices
+
+    return checked

@@ -513,14 +513,9 @@ def test_filter_without_a_stabilising_dare_solution_is_a_parameter_error():
     refused(SteadyStateKalmanFilter, A, FB, [[1.0, 0.0]], FD, FQ, FR)
 
 
-# ------------------------------------------- functions in files this branch does not own
-# observer/certify.py and observer/lmi/ are outside this branch: their argument checks
-# are still to be written.  strict xfail: the day they are, these tests XPASS and fail,
-# and the marks must go.
-_CERTIFY_GAP = "certify.py / lmi/ do not check their arguments yet (issue 10)"
+# ---------------------------------------------------------- certificates and LMI blocks
 
 
-@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
 def test_certified_decay_refuses_bad_arguments():
     from observer import certified_decay
 
@@ -530,7 +525,6 @@ def test_certified_decay_refuses_bad_arguments():
     refused(certified_decay, TINY, W, TINY.Qt, margin=INF)
 
 
-@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
 def test_largest_certified_region_refuses_bad_arguments():
     from observer import largest_certified_region
 
@@ -539,7 +533,6 @@ def test_largest_certified_region_refuses_bad_arguments():
     refused(largest_certified_region, TINY, W, lambda region: "Qt", 0.95, region_max=1.0)
 
 
-@pytest.mark.xfail(strict=True, reason=_CERTIFY_GAP)
 def test_lmi_blocks_refuses_bad_arguments():
     from observer import lmi_blocks
 

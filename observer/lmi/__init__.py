@@ -13,8 +13,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
+from observer.exceptions import ArgumentTypeError, ParameterError
 from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper, robust
 from observer.lmi.core import LmiFamily, assemble, index_grid
+from observer.validation import positive_number, real_array, unit_interval
 from observer.vocabulary import METHODS
 
 __all__ = ["FAMILIES", "family", "lmi_blocks"]
@@ -86,8 +88,26 @@ def lmi_blocks(
     Eq. (28)-(31) and (38)-(42) of the paper; docs/method.md sections 6-7.
     """
     fam = family(method)
+    beta = unit_interval("beta", beta)
+    values = _checked_values(values)
+    if vertices is not None:
+        vertices = real_array("vertices", vertices)
+    if lipschitz_constant is not None:
+        lipschitz_constant = positive_number("lipschitz_constant", lipschitz_constant)
     data = {"ell": lipschitz_constant, "vertices": vertices, "plant": plant,
             "residual": residual}
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
-    blocks = assemble(fam, aug, beta, values, relaxation, data, index)
+    try:
+        blocks = assemble(fam, aug, beta, values, relaxation, data, index)
+    except KeyError as exc:
+        raise ParameterError(f"values: method {method!r} needs the decision matrix "
+                             f"{exc.args[0]!r}") from None
     return blocks, np.stack(index, axis=1)
+
+
+def _checked_values(values) -> dict[str, np.ndarray]:
+    """The decision matrices as finite real arrays (a missing one: see ``lmi_blocks``)."""
+    if not isinstance(values, Mapping):
+        raise ArgumentTypeError(f"values: expected a mapping of decision matrices, got "
+                                f"{type(values).__name__}")
+    return {name: real_array(f"values[{name!r}]", v) for name, v in values.items()}
