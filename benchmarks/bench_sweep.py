@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
+from bench_run import bare_loop  # benchmarks/ is on the path when run as a script
 
 from testbed.scenario import load_scenario
 from testbed.sweep import load_sweep
@@ -35,21 +35,6 @@ seed = 0
 """
 
 
-def bare_loop(n_steps: int) -> float:
-    """``n_steps`` RK4 steps of the paper's MJCF with a constant ctrl, best of 3 (s)."""
-    model = mujoco.MjModel.from_xml_path(str(load_scenario("paper").mjcf_path()))
-    data = mujoco.MjData(model)
-    best = float("inf")
-    for _ in range(3):
-        mujoco.mj_resetData(model, data)
-        data.ctrl[:] = 0.3
-        t0 = time.perf_counter()
-        for _ in range(n_steps):
-            mujoco.mj_step(model, data)
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--members", type=int, default=100)
@@ -61,7 +46,7 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario("paper")
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    bare = bare_loop(n_steps)
+    bare = bare_loop(scenario)  # the same measurement as bench_run.py
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.toml"
         baselines = '["ekf", "kalman"]' if args.with_baselines else "[]"

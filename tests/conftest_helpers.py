@@ -233,3 +233,16 @@ def write_run_dir(directory: Path, record: RunRecord, summary: dict) -> Path:
     record.save_npz(directory / "record.npz")
     (directory / "summary.json").write_text(json.dumps(summary, indent=2))
     return directory
+
+
+#: A two-rule descriptor T-S model file (observer/io.py) for `testbed synth --model`.
+OWN_MODEL = """sample_time = 0.01
+state_names = ["x1", "x2", "a"]
+E = [[1,0,0],[0,1,0],[0,0,0]]
+A = [[[0.9,0.1,0.05],[0,0.8,0.1],[0.3,0.1,-1]], [[0.9,0.1,0.05],[0,0.7,0.1],[0.2,0.1,-1]]]
+B = [[0],[1],[0.5]]
+C = [[1,0,0],[0,1,0]]
+Fa = [[0],[1],[0.5]]
+Fs = [[0],[1]]
+fault_names = ["fa", "fs"]
+"""

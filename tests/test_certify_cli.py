@@ -8,20 +8,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest_helpers import OWN_MODEL
 
 from observer import augmented_model, load_model
 from testbed.cli import main
-
-OWN_MODEL = """sample_time = 0.01
-state_names = ["x1", "x2", "a"]
-E = [[1,0,0],[0,1,0],[0,0,0]]
-A = [[[0.9,0.1,0.05],[0,0.8,0.1],[0.3,0.1,-1]], [[0.9,0.1,0.05],[0,0.7,0.1],[0.2,0.1,-1]]]
-B = [[0],[1],[0.5]]
-C = [[1,0,0],[0,1,0]]
-Fa = [[0],[1],[0.5]]
-Fs = [[0],[1]]
-fault_names = ["fa", "fs"]
-"""
 
 
 def test_synth_meanvalue_on_the_robot_and_certify_its_gains(tmp_path, capsys):

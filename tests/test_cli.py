@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest_helpers import OWN_MODEL
 
 from testbed.cli import main
 
@@ -184,16 +185,6 @@ def test_report_refuses_a_directory_that_is_not_a_run(tmp_path, capsys):
     assert not out.exists()
 
 
-OWN_MODEL = """sample_time = 0.01
-state_names = ["x1", "x2", "a"]
-E = [[1,0,0],[0,1,0],[0,0,0]]
-A = [[[0.9,0.1,0.05],[0,0.8,0.1],[0.3,0.1,-1]], [[0.9,0.1,0.05],[0,0.7,0.1],[0.2,0.1,-1]]]
-B = [[0],[1],[0.5]]
-C = [[1,0,0],[0,1,0]]
-Fa = [[0],[1],[0.5]]
-Fs = [[0],[1]]
-fault_names = ["fa", "fs"]
-"""
 
 
 def test_synth_on_a_users_own_model(tmp_path, capsys):
