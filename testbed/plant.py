@@ -52,6 +52,19 @@ _JOINTS = ("motor", "link")
 _SENSORS = ("motor_angle", "link_angle", "motor_velocity", "link_velocity", "spring_deflection")
 
 
+def _keep_warnings_in_the_counters() -> None:
+    """MuJoCo's default warning handler prints and appends to ``MUJOCO_LOG.TXT`` in the
+    working directory. A plant's warnings are read from ``data.warning`` instead
+    (:meth:`FlexibleJointPlant.check_warnings`, the summary's ``mujoco_warnings``), so a
+    handler that does nothing is installed, unless the caller has installed one."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_ignore)
+
+
+def _ignore(message: str) -> None:
+    """A MuJoCo warning: counted in ``data.warning`` by MuJoCo itself; nothing to do here."""
+
+
 class FlexibleJointPlant:
     """MuJoCo simulation of the single-link flexible joint robot.
 
@@ -96,6 +109,7 @@ class FlexibleJointPlant:
         path = Path(mjcf_path)
         if not path.is_file():
             raise FileNotFoundError(f"MJCF file not found: {path}")
+        _keep_warnings_in_the_counters()
         self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(str(path))
         apply_perturbation(self.model, perturbation)
         if integrator is not None:

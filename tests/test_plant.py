@@ -264,3 +264,13 @@ def test_warnings_are_reported(tmp_path, monkeypatch):
     assert len(warnings) == 1 and "mjWARN_BADQPOS" in warnings[0]
     plant.reset()
     assert plant.check_warnings() == []
+
+
+def test_a_blow_up_is_counted_and_writes_no_log_file(tmp_path, monkeypatch):
+    """MuJoCo's default handler would append to MUJOCO_LOG.TXT in the working directory."""
+    monkeypatch.chdir(tmp_path)
+    plant = FlexibleJointPlant()
+    plant.set_input(1e12)
+    plant.advance(50)
+    assert any("BADCTRL" in w or "BADQACC" in w for w in plant.check_warnings())
+    assert list(tmp_path.iterdir()) == []
