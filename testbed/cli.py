@@ -248,8 +248,9 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
     if not isinstance(summary, RunSummary):
         summary = RunSummary.from_dict(summary, source="run summary")
     syn, w = summary.synthesis, stream.write
+    judged = "" if summary.judged_by is None else f", bounds judged on {summary.judged_by}"
     w(f"scenario {summary.scenario}: {'PASS' if summary.passed else 'FAIL'}"
-      f" (expected {summary.expect})\n")
+      f" (expected {summary.expect}{judged})\n")
     w(f"  synthesis {syn.method} beta={syn.beta}: "
       f"{'feasible' if syn.feasible else 'INFEASIBLE'}, achieved decay "
       f"{_fmt(syn.achieved_decay, '.4f')}, cond(P) {_fmt(syn.condition_number, '.3g')}\n")

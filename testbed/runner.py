@@ -22,6 +22,7 @@ those of an interleaved loop, bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from collections.abc import Callable
@@ -431,6 +432,14 @@ class Verdict:
     failure: str | None
 
 
+def _judged(record: RunRecord, est: Estimates, judge: str) -> RunRecord:
+    """The record whose estimates the bounds judge: the T-S observer's, or a baseline's."""
+    if judge == "ts":
+        return record
+    z_est, f_est = est.baselines[judge].z_est, est.baselines[judge].f_est
+    return dataclasses.replace(record, z_est=z_est, f_est=f_est)
+
+
 def _uncovered_reason(certificate: CertificateSummary | None) -> str:
     if certificate is None:
         return ("bounds.require_certified_region: no mean-value certificate for this model "
@@ -514,7 +523,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     trace = simulate(scenario, built.plant, progress=progress)
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
-    metrics = evaluate(record, scenario.bounds)
+    metrics = evaluate(_judged(record, est, scenario.bounds.judge), scenario.bounds)
     if certificate is None:
         certificate = certify_design(scenario, aug, synthesis)
     cert = _certificate_summary(scenario, certificate, record)
@@ -530,6 +539,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     if cert is not None:
         cert.plant_matches_model = _plant_matches_model(summary)
     summary.certificate = cert
+    summary.judged_by = None if scenario.bounds.judge == "ts" else scenario.bounds.judge
     if synthesis.method != "lipschitz" and cert is not None:
         summary.certified_region_ok = bool(cert.certified and cert.left_region_at_s is None)
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
@@ -579,6 +589,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=None,
         certificate=None,
+        judged_by=None,
         timing=timing,
         failure=result.failure,
     )

@@ -290,6 +290,9 @@ class BoundsConfig(_Strict):
     # Fail the run unless its gains carry the mean-value certificate on observer.region_rad
     # and the plant and the estimate stayed inside that region after transient_s.
     require_certified_region: bool = False
+    # Which estimator the bounds judge: the T-S observer (the testbed's subject) or one of
+    # the scenario's baselines; every estimator's metrics are in the summary either way.
+    judge: Literal["ts", "ekf", "kalman"] = "ts"
 
     def band_abs_for(self, fault: str) -> float:
         """The band's floor for fault ``fault`` (0 when a per-fault table omits it)."""
@@ -369,6 +372,8 @@ class Scenario(_Strict):
             raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
         if len(set(self.baselines)) != len(self.baselines):
             raise ValueError("baselines: a baseline is named twice")
+        if self.bounds.judge != "ts" and self.bounds.judge not in self.baselines:
+            raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
         if ie is not None and len(ie) != n1:

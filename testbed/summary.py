@@ -294,6 +294,9 @@ class RunSummary(JsonSection):
     sample_time_s: float
     estimators: dict[str, EstimatorSummary] | None = field(metadata=OPTIONAL)
     certificate: CertificateSummary | None = field(metadata=OPTIONAL)
+    #: The estimator the bounds judged (``faults``, ``signals``, ``pass``) when not the
+    #: T-S observer (``bounds.judge``); absent for the T-S observer.
+    judged_by: str | None = field(metadata=OPTIONAL)
     timing: Timing
     failure: str | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)

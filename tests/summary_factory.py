@@ -91,6 +91,7 @@ def make_run_summary(record: RunRecord, *, method: str = "decay", beta: float = 
         samples=record.n_samples, sample_time_s=float(record.t[1] - record.t[0]),
         estimators=None,
         certificate=None,
+        judged_by=None,
         timing=Timing(wall_s=3.2, simulate_s=1.1, synthesis_s=0.8),
     )
 

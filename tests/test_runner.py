@@ -121,3 +121,24 @@ def test_observer_offline_equals_the_interleaved_loop(paper_run):
     for k in range(0, 600):
         np.testing.assert_array_equal(x, np.concatenate([rec.z_est[k, : aug.r], rec.f_est[k]]))
         x, *_ = obs.step(x, rec.u[k], rec.y[k])
+
+
+def test_the_bounds_can_judge_a_baseline_instead_of_the_ts_observer():
+    """bounds.judge = "ekf": faults and signals are the EKF's, the same numbers as its
+    entry in estimators; the T-S observer's metrics stay under estimators.ts."""
+    faults = [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3}]
+    s = run_scenario(load_scenario("paper", horizon_s=4.0, faults=faults, baselines=["ekf"],
+                                   bounds={"judge": "ekf"})).summary
+    assert s.judged_by == "ekf"
+    ekf = s.estimators["ekf"]
+    assert [f.settle_time_s for f in s.faults] == [e.settle_time_s for e in ekf.events]
+    assert s.signals["fa"].max_abs_error_after_settling == \
+        ekf.signals["fa"]["max_abs_error_after_settling"]
+    assert s.signals["fa"].rmse != s.estimators["ts"].signals["fa"]["rmse"]
+
+
+def test_judging_a_baseline_the_scenario_does_not_run_is_refused():
+    from testbed.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"bounds\.judge"):
+        load_scenario("paper", baselines=[], bounds={"judge": "kalman"})
