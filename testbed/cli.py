@@ -125,7 +125,13 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
         obs["beta"] = beta
     if relaxation is not None:
         obs["relaxation"] = relaxation
-    return load_scenario(scenario_arg, **({"observer": obs} if obs else {}))
+    try:
+        return load_scenario(scenario_arg, **({"observer": obs} if obs else {}))
+    except BadInput as exc:
+        if method == "robust" and "robust_scale" in str(exc):  # the flag's fault
+            raise BadInput("--method robust: the scenario has no observer.robust_scale "
+                           "(the parameter box the gains must tolerate)") from None
+        raise
 
 
 def _synth_own_model(args) -> int:

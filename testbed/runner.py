@@ -41,7 +41,12 @@ from testbed.metrics import estimators_metrics, evaluate
 from testbed.perturb import plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
-from testbed.robot_certificates import mean_value_vertices, method_data, region_check
+from testbed.robot_certificates import (
+    mean_value_vertices,
+    method_data,
+    parameter_box_plant,
+    region_check,
+)
 from testbed.robot_model import (
     STATE_NAMES,
     STATE_UNITS,
@@ -206,6 +211,8 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         extra = method_data(aug, method, obs.region_rad)  # meanvalue: the DMVT vertices
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+    if method == "robust":
+        extra["plant"] = _robust_plant(scenario)
     return synthesize(
         aug,
         method=method,
@@ -215,6 +222,24 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         lipschitz_constant=ell,
         **extra,
     )
+
+
+#: ``[plant.perturb].scale`` names -> :class:`RobotParameters` fields.
+_PARAMETER_FIELDS = {"link_mass": "mass", "link_inertia": "link_inertia",
+                     "com_distance": "com_distance", "spring_stiffness": "stiffness",
+                     "motor_inertia": "motor_inertia", "motor_damping": "damping",
+                     "torque_constant": "gear"}
+
+
+def _robust_plant(scenario: Scenario) -> dict[str, np.ndarray]:
+    """The plant vertices of ``observer.robust_scale`` around the nominal model."""
+    params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+    ranges = {_PARAMETER_FIELDS[k]: v for k, v in scenario.observer.robust_scale.items()}
+    return parameter_box_plant(
+        params, ranges, sample_time=scenario.sampling.sample_time_s,
+        outputs=tuple(scenario.sampling.outputs),
+        sensor_fault_output=scenario.sampling.sensor_fault_output, actuator_fault=True,
+        discretisation=scenario.observer.discretisation)
 
 
 def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
@@ -584,7 +609,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         mujoco_warnings=warnings,
         plant=_plant_summary(scenario, built),
         model=_model_summary(scenario, built),
-        observer=ObserverSettings.from_dict(scenario.observer.model_dump()),
+        observer=_observer_settings(scenario),
         samples=scenario.n_samples,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=None,
@@ -609,6 +634,13 @@ def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
                               decay=certificate.decay if certificate.certified else None,
                               reason=certificate.reason, after_s=after,
                               left_region_at_s=check["left_region_at_s"])
+
+
+def _observer_settings(scenario: Scenario) -> ObserverSettings:
+    """The ``[observer]`` table as run (``robust_scale`` left out when empty)."""
+    d = scenario.observer.model_dump()
+    d["robust_scale"] = {k: list(v) for k, v in d["robust_scale"].items()} or None
+    return ObserverSettings.from_dict(d, source="observer")
 
 
 def _plant_matches_model(summary: RunSummary) -> bool:

@@ -272,6 +272,20 @@ class ObserverConfig(_Strict):
     discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
+    # Method "robust": the box of plant parameters the gains must tolerate, as factors on
+    # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
+    # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
+    robust_scale: dict[Literal[PERTURBABLE_PARAMETERS], tuple[ScaleFactor, ScaleFactor]] = {}
+
+    @model_validator(mode="after")
+    def _robust_box(self):
+        if self.method == "robust" and not self.robust_scale:
+            raise ValueError("robust_scale: method 'robust' needs the parameter box, e.g. "
+                             "{ spring_stiffness = [0.95, 1.05] }")
+        for name, (low, high) in self.robust_scale.items():
+            if low > high:
+                raise ValueError(f"robust_scale.{name}: low {low} is above high {high}")
+        return self
 
 
 class BoundsConfig(_Strict):

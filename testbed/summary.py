@@ -181,6 +181,8 @@ class ObserverSettings(JsonSection):
     discretisation: str
     premise: str
     initial_estimate: list[float] | None
+    #: Method "robust": the parameter box (factor ranges); absent when not given.
+    robust_scale: dict[str, list[float]] | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass

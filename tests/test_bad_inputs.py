@@ -98,6 +98,13 @@ CASES = [
      ["s.toml", "observer.method"]),
     ("beta-in-file", {"s.toml": scenario("[observer]\nbeta = 1.5\n")}, ["run", "s.toml"],
      ["s.toml", "observer.beta"]),
+    ("robust-without-box", {"s.toml": scenario("[observer]\nmethod = 'robust'\n")},
+     ["run", "s.toml"], ["s.toml", "robust_scale"]),
+    ("robust-box-reversed", {"s.toml": scenario(
+        "[observer]\nmethod = 'robust'\nrobust_scale = { spring_stiffness = [1.05, 0.95] }\n")},
+     ["run", "s.toml"], ["s.toml", "robust_scale.spring_stiffness"]),
+    ("flag-robust-without-box", {"s.toml": scenario()}, ["run", "s.toml", "--method", "robust"],
+     ["--method robust", "robust_scale"]),
     ("region-beyond-pi", {"s.toml": scenario("[observer]\nregion_rad = 4.0\n")},
      ["run", "s.toml"], ["s.toml", "observer.region_rad"]),
     ("initial-estimate-length", {"s.toml": scenario("[observer]\ninitial_estimate = [0, 0]\n")},

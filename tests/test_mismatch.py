@@ -88,3 +88,21 @@ def test_a_plant_with_friction_runs_while_a_model_with_friction_is_refused(tmp_p
     assert rc == 2 and len(err) == 1
     assert "model.mjcf" in err[0] and "friction loss is not in the T-S model" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_robust_gains_from_a_scenario_box_do_not_remove_the_bias():
+    """observer.robust_scale reaches the robust LMI (a certified kappa); on a plant with the
+    spring 5 % soft the fa bias after settling is the decay design's to within 5 %: a model
+    error is not an observer's to remove (README, section 5)."""
+    faults = [{"channel": "actuator", "start_s": 10.0, "end_s": 20.0, "magnitude": 0.3}]
+    common = {"horizon_s": 30.0, "baselines": [], "faults": faults,
+              "plant": {"perturb": {"scale": {"spring_stiffness": 0.95}}}}
+    robust = run_scenario(load_scenario("paper", **common, observer={
+        "method": "robust", "beta": 0.95,
+        "robust_scale": {"spring_stiffness": [0.95, 1.05]}})).summary
+    decay = run_scenario(load_scenario("paper", **common)).summary
+    assert robust.synthesis.feasible and robust.synthesis.kappa > 0
+    assert robust.observer.robust_scale == {"spring_stiffness": [0.95, 1.05]}
+    fa_robust = robust.signals["fa"].max_abs_error_after_settling
+    fa_decay = decay.signals["fa"].max_abs_error_after_settling
+    assert fa_robust > 0.02 and fa_robust == pytest.approx(fa_decay, rel=0.05)
