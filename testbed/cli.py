@@ -169,7 +169,7 @@ def _synth_own_model(args) -> int:
 
 
 def _cmd_synth(args) -> int:
-    from testbed.runner import build_model, design_observer, x1_names
+    from testbed.runner import build, design_observer, x1_names
 
     if args.model is not None:
         return _synth_own_model(args)
@@ -177,7 +177,7 @@ def _cmd_synth(args) -> int:
     if args.method == "paper" and beta is None:
         beta = 0.5  # the decay rate the paper states for its Theorem
     scenario = _load(args.scenario, args.method, beta, args.relaxation)
-    _, _, model = build_model(scenario)
+    model = build(scenario).model
     if scenario.observer.method == "meanvalue":
         result = _synth_meanvalue(scenario, model, args.region_rad)
     else:
@@ -216,10 +216,10 @@ def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
 def _cmd_certify(args) -> int:
     from observer import augmented_model
     from testbed.robot_certificates import DEFAULT_REGION_RAD, certificate_summary
-    from testbed.runner import build_model, design_observer
+    from testbed.runner import build, design_observer
 
     scenario = _load(args.scenario)
-    _, _, model = build_model(scenario)
+    model = build(scenario).model
     aug = augmented_model(model)
     if args.gains is not None:
         gains, source = _read_gains(args.gains, (aug.q, aug.n1, aug.p)), str(args.gains)
@@ -326,6 +326,8 @@ def _print_certificate(summary, w) -> None:
 
 def _print_estimators(summary, w) -> None:
     """The T-S observer beside the baselines: settle, steady error, peak transient, cost."""
+    from testbed.report.estimators import cross_peak
+
     est = summary.estimators or {}
     if len(est) < 2:
         return
@@ -337,16 +339,9 @@ def _print_estimators(summary, w) -> None:
       + f" {'us/sample':>10s}\n")
     for name, e in est.items():
         cells = " ".join(f"{_fmt(e.signals[n]['max_abs_error_after_settling'], '.3g'):>15s} "
-                         f"{_fmt(_cross_peak(e, n), '.3g'):>9s}" for n in faults)
+                         f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
         w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
           f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
-
-
-def _cross_peak(estimator, fault: str) -> float | None:
-    """Largest error of ``fault``'s estimate in the transient after another fault's change."""
-    peaks = [ev.peak_error.get(fault) for ev in estimator.events if ev.name != fault]
-    peaks = [p for p in peaks if p is not None]
-    return max(peaks) if peaks else None
 
 
 def _cmd_run(args) -> int:
@@ -475,11 +470,11 @@ def _quiet_libraries() -> None:
     import logging
     import warnings
 
-    import mujoco
+    from testbed.plant import keep_mujoco_warnings_in_the_counters
 
     warnings.filterwarnings("ignore", category=RuntimeWarning)
     logging.getLogger("cvxpy").setLevel(logging.ERROR)
-    mujoco.set_mju_user_warning(lambda message: None)  # the counters in data.warning stay
+    keep_mujoco_warnings_in_the_counters()
 
 
 def _classify(exc: BaseException) -> tuple[int | None, str]:

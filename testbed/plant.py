@@ -35,7 +35,12 @@ from testbed.scenario import ROBOT_MJCF
 if TYPE_CHECKING:
     from testbed.scenario import PerturbConfig
 
-__all__ = ["DEFAULT_MJCF", "INTEGRATORS", "FlexibleJointPlant"]
+__all__ = [
+    "DEFAULT_MJCF",
+    "INTEGRATORS",
+    "FlexibleJointPlant",
+    "keep_mujoco_warnings_in_the_counters",
+]
 
 #: The robot file, ``<repo>/mjcf/flexible_joint_robot.xml``.
 DEFAULT_MJCF: Path = ROBOT_MJCF  # in a checkout or inside an installed wheel
@@ -52,7 +57,7 @@ _JOINTS = ("motor", "link")
 _SENSORS = ("motor_angle", "link_angle", "motor_velocity", "link_velocity", "spring_deflection")
 
 
-def _keep_warnings_in_the_counters() -> None:
+def keep_mujoco_warnings_in_the_counters() -> None:
     """MuJoCo's default warning handler prints and appends to ``MUJOCO_LOG.TXT`` in the
     working directory. A plant's warnings are read from ``data.warning`` instead
     (:meth:`FlexibleJointPlant.check_warnings`, the summary's ``mujoco_warnings``), so a
@@ -109,7 +114,7 @@ class FlexibleJointPlant:
         path = Path(mjcf_path)
         if not path.is_file():
             raise FileNotFoundError(f"MJCF file not found: {path}")
-        _keep_warnings_in_the_counters()
+        keep_mujoco_warnings_in_the_counters()
         self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(str(path))
         apply_perturbation(self.model, perturbation)
         if integrator is not None:

@@ -53,7 +53,6 @@ from testbed.robot_model import (
     RobotParameters,
     premise_from_estimate,
     premise_mismatch_lipschitz,
-    read_robot_parameters,
     robot_ts_model,
     sector_ok,
     sector_weights,
@@ -78,10 +77,10 @@ __all__ = [
     "PlantTrace",
     "RunResult",
     "build",
-    "build_model",
     "certify_design",
     "design_observer",
     "estimate",
+    "model_options",
     "paper_theorem_check",
     "run_scenario",
     "simulate",
@@ -180,27 +179,28 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
         params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
     except PlantModelError as exc:
         raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
-    model = robot_ts_model(
-        params,
-        scenario.sampling.sample_time_s,
-        outputs=tuple(scenario.sampling.outputs),
-        sensor_fault_output=scenario.sampling.sensor_fault_output,
-        actuator_fault=True,
-        discretisation=scenario.observer.discretisation,
-    )
+    model = robot_ts_model(params, **model_options(scenario))
     return Built(plant=plant, params=params, model=model)
 
 
-def build_model(scenario: Scenario, plant: FlexibleJointPlant | None = None
-                ) -> tuple[FlexibleJointPlant, RobotParameters, DescriptorTSModel]:
-    """``(plant, params, model)`` of :func:`build`, as a tuple."""
-    b = build(scenario, plant)
-    return b.plant, b.params, b.model
+def model_options(scenario: Scenario) -> dict:
+    """The keyword arguments of :func:`robot_ts_model` a scenario asks for (besides the
+    parameters): sample time, outputs, fault channels, discretisation."""
+    return {"sample_time": scenario.sampling.sample_time_s,
+            "outputs": tuple(scenario.sampling.outputs),
+            "sensor_fault_output": scenario.sampling.sensor_fault_output,
+            "actuator_fault": True,
+            "discretisation": scenario.observer.discretisation}
 
 
 def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str | None = None,
-                    beta: float | None = None, aug=None) -> SynthesisResult:
-    """Synthesise the gains for the scenario's observer settings (or overrides)."""
+                    beta: float | None = None, aug=None,
+                    params: RobotParameters | None = None) -> SynthesisResult:
+    """Synthesise the gains for the scenario's observer settings (or overrides).
+
+    ``params``: the nominal parameters ``model`` was built from (:attr:`Built.params`),
+    needed by method ``robust`` only; read from ``[model].mjcf`` when not given.
+    """
     obs = scenario.observer
     aug = augmented_model(model) if aug is None else aug
     method = method or obs.method
@@ -212,7 +212,9 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
     if method == "robust":
-        extra["plant"] = _robust_plant(scenario)
+        if params is None:
+            params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+        extra["plant"] = _robust_plant(scenario, params)
     return synthesize(
         aug,
         method=method,
@@ -231,15 +233,10 @@ _PARAMETER_FIELDS = {"link_mass": "mass", "link_inertia": "link_inertia",
                      "torque_constant": "gear"}
 
 
-def _robust_plant(scenario: Scenario) -> dict[str, np.ndarray]:
-    """The plant vertices of ``observer.robust_scale`` around the nominal model."""
-    params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.ndarray]:
+    """The plant vertices of ``observer.robust_scale`` around the nominal parameters."""
     ranges = {_PARAMETER_FIELDS[k]: v for k, v in scenario.observer.robust_scale.items()}
-    return parameter_box_plant(
-        params, ranges, sample_time=scenario.sampling.sample_time_s,
-        outputs=tuple(scenario.sampling.outputs),
-        sensor_fault_output=scenario.sampling.sensor_fault_output, actuator_fault=True,
-        discretisation=scenario.observer.discretisation)
+    return parameter_box_plant(params, ranges, **model_options(scenario))
 
 
 def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
@@ -509,7 +506,7 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
                    failure=failure)
 
 
-def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | tuple | None = None,
+def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
                  paper_theorem: SynthesisResult | None = None) -> RunResult:
@@ -520,7 +517,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     scenario : Scenario
     progress : bool
         Print a progress line on stderr.
-    built : Built or tuple, optional
+    built : Built, optional
         :func:`build` already done by the caller (the CLI validates first).
     synthesis : SynthesisResult, optional
         Gains already designed for this scenario's nominal model and observer settings
@@ -539,11 +536,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | t
     wall0 = time.perf_counter()
     if built is None:
         built = build(scenario)
-    elif isinstance(built, tuple):
-        built = Built(*built)
     aug = augmented_model(built.model)
     if synthesis is None:
-        synthesis = design_observer(scenario, built.model, aug=aug)
+        synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
     synthesis_s = time.perf_counter() - wall0
     trace = simulate(scenario, built.plant, progress=progress)
     est = estimate(scenario, built, aug, synthesis, trace)
@@ -588,6 +583,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
     """The run's :class:`~testbed.summary.RunSummary` (``summary.json``)."""
     rows, outputs = x1_names(built.model), list(scenario.sampling.outputs)
     feasible = synthesis.feasible
+    plant = _plant_summary(scenario, built)
     return RunSummary(
         scenario=scenario.name,
         scenario_file=_display_path(scenario.path),
@@ -607,8 +603,8 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         max_premise_mismatch=float(np.nanmax(np.abs(record.mu_true - record.mu_est)))
         if feasible else None,
         mujoco_warnings=warnings,
-        plant=_plant_summary(scenario, built),
-        model=_model_summary(scenario, built),
+        plant=plant,
+        model=_model_summary(scenario, built, plant.parameters),
         observer=_observer_settings(scenario),
         samples=scenario.n_samples,
         sample_time_s=scenario.sampling.sample_time_s,
@@ -667,9 +663,10 @@ def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:
     )
 
 
-def _model_summary(scenario: Scenario, built: Built) -> ModelSummary:
-    """What the observer was designed on, and how far the plant is from it."""
-    plant = read_robot_parameters(built.plant.model)
+def _model_summary(scenario: Scenario, built: Built, plant: dict[str, float]
+                   ) -> ModelSummary:
+    """What the observer was designed on, and how far the plant (``plant``: its
+    parameters as read back) is from it."""
     return ModelSummary(
         mjcf=_display_path(scenario.model_mjcf_path()),
         discretisation=scenario.observer.discretisation,

@@ -76,7 +76,7 @@ def _prebuild(sweep: Sweep) -> None:
     An MJCF that compiles but that the plant or the model builder refuses is bad input:
     found here, before any simulation, not as failed rows.
     """
-    from testbed.runner import build_model
+    from testbed.runner import build
 
     seen = set()
     for m in sweep.members:
@@ -88,7 +88,7 @@ def _prebuild(sweep: Sweep) -> None:
             continue
         seen.add(key)
         try:
-            build_model(s)
+            build(s)
         except (BadInputError, ValueError) as exc:
             msg = " ".join(str(exc).split())
             raise SweepError(f"{sweep.path}: member {m.index} ({m.label()}): {msg}") from None

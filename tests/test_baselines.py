@@ -143,19 +143,20 @@ def test_unknown_baseline_is_rejected():
 
 @pytest.fixture(scope="module")
 def paper_record():
-    from testbed.runner import build_model, run_scenario
+    from testbed.runner import build, run_scenario
     from testbed.scenario import load_scenario, read_scenario_data, resolve_scenario_path
 
     # the first actuator and sensor windows only ([15, 30) and [20, 35)), 36 s
     data = read_scenario_data(resolve_scenario_path("paper"))
     scenario = load_scenario("paper", horizon_s=36.0,
                              faults=[data["faults"][0], data["faults"][2]])
-    built = build_model(scenario)
+    built = build(scenario)
     return scenario, built, run_scenario(scenario, built=built)
 
 
 def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
-    scenario, (_, params, _), result = paper_record
+    scenario, built, result = paper_record
+    params = built.params
     rec = result.record
     traces = run_baselines(["ekf", "kalman"], rec.t, rec.u, rec.y, params,
                            outputs=scenario.sampling.outputs,
@@ -187,7 +188,8 @@ def test_ts_trace_reproduces_the_closed_loop_estimates(paper_record):
     from testbed.baselines import ts_trace
     from testbed.robot_model import premise_from_estimate
 
-    _, (_, _, model), result = paper_record
+    _, built, result = paper_record
+    model = built.model
     observer = FuzzyObserver(augmented_model(model), result.synthesis.gains,
                              premise_from_estimate)
     trace = ts_trace(observer, result.record.u, result.record.y)

@@ -33,7 +33,8 @@ def test_a_perturbation_changes_the_plant_read_back_and_never_the_model(nominal,
     assert s.model.parameters == n.model.parameters == n.plant.parameters
     assert s.model.mismatch["mass"] == pytest.approx(0.1, rel=1e-9)
     assert all(v == 0.0 for k, v in s.model.mismatch.items() if k != "mass")
-    assert s.plant.perturb == {**s.plant.perturb, "scale": {"link_mass": 1.1}}
+    assert s.plant.perturb["scale"] == {"link_mass": 1.1}
+    assert n.plant.perturb is None  # a nominal plant states no perturbation
     # The observer's gains come from the same nominal model: identical, bit for bit.
     np.testing.assert_array_equal(heavier.synthesis.gains, nominal.synthesis.gains)
     assert s.certificate.plant_matches_model is False

@@ -576,16 +576,25 @@ def test_noise_design_trades_speed_for_less_noise_on_the_robot(robot_aug):
     assert energies["noise"] <= slow.kappa**2 * float(np.sum(v**2))
 
 
-def test_a_failed_one_shot_minimisation_is_bisected_and_said(robot_aug):
-    """noise at beta 0.9 on the robot: Clarabel returns no point for min kappa^2. The
-    bisection fallback must then report a certified kappa, say so in the findings, and
-    land within 10 % of the lowest kappa it could not certify (BISECTION_RATIO)."""
-    import re
+def test_a_failed_one_shot_minimisation_is_bisected_and_said(robot_aug, monkeypatch):
+    """Where the minimisation of kappa^2 returns no point (Clarabel does that for noise at
+    beta 0.9 on the robot), the fallback bisects kappa^2 over feasibility solves. Forced
+    here on a case where the minimisation works (noise at 0.98), so its minimum is the
+    reference: the bisected kappa is certified, within 10 % of it (BISECTION_RATIO on
+    kappa^2), and the findings say it was bisected."""
+    from observer import synthesis as module
 
-    res = synthesize(robot_aug[1], "noise", 0.9)
-    assert res.feasible, res.reason
-    notes = [f for f in res.findings if "bisected" in f]
-    if not notes:  # the one-shot minimisation worked on this machine: nothing to check
-        pytest.skip("the one-shot minimisation returned a point here")
-    lower = float(re.search(r"at kappa = ([0-9.e+-]+)", notes[0]).group(1))
-    assert lower < res.kappa <= 1.1 * lower
+    reference = synthesize(robot_aug[1], "noise", 0.98)
+    assert reference.feasible and not any("bisected" in f for f in reference.findings)
+    solve, calls = module._solve, []
+
+    def first_solve_gives_no_point(problem, solver):
+        calls.append(problem)
+        return False if len(calls) == 1 else solve(problem, solver)
+
+    monkeypatch.setattr(module, "_solve", first_solve_gives_no_point)
+    bisected = synthesize(robot_aug[1], "noise", 0.98)
+    assert bisected.feasible, bisected.reason
+    assert any("bisected" in f for f in bisected.findings)
+    # 1e-3: the solver's tolerance on a certified point at the minimum
+    assert reference.kappa * (1 - 1e-3) <= bisected.kappa <= 1.1 * reference.kappa

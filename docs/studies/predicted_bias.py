@@ -3,7 +3,8 @@
 For each parameter of the plant off by +-5 % (the observer on the nominal model, decay
 gains at beta 0.9 as in the paper scenario), the exact equilibrium of plant and observer
 (:func:`observer.steady_state_bias` through :func:`testbed.robot_certificates.worst_steady_bias`)
-at the paper scenario's largest input, u = 0.7 V, with both faults on (0.3 V, 0.05 rad),
+at the paper scenario's largest input (the sum of its sine amplitudes, 0.7 V), with both
+faults on at the scenario's magnitudes (0.3 V, 0.05 rad),
 next to the largest error after settling the sweep measured
 (``runs/sweeps/mismatch_parameters/table.csv``, from
 ``testbed sweep scenarios/sweeps/mismatch_parameters.toml``). Prints a markdown table::
@@ -22,7 +23,7 @@ import numpy as np
 
 from observer import augmented_model
 from testbed.robot_certificates import parameter_box_plant, worst_steady_bias
-from testbed.runner import build, design_observer
+from testbed.runner import build, design_observer, model_options
 from testbed.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,10 +50,11 @@ def main() -> None:
     built = build(scenario)
     aug = augmented_model(built.model)
     gains = design_observer(scenario, built.model, aug=aug).gains
-    kwargs = dict(sample_time=scenario.sampling.sample_time_s,
-                  outputs=tuple(scenario.sampling.outputs),
-                  sensor_fault_output=scenario.sampling.sensor_fault_output,
-                  actuator_fault=True, discretisation=scenario.observer.discretisation)
+    kwargs = model_options(scenario)
+    # The largest input of the paper scenario's sines, and both faults on at their size.
+    u = np.array([scenario.input.offset + sum(abs(a) for a in scenario.input.amplitudes)])
+    faults = np.array([next(f.magnitude for f in scenario.faults if f.channel == channel)
+                       for channel in ("actuator", "sensor")])
     seen = measured(sweeps)
     print("| plant parameter | factor | predicted steady bias fa (V) | fs (rad) | "
           "measured max error after settling fa (V) | fs (rad) |")
@@ -60,7 +62,7 @@ def main() -> None:
     for name, field in FIELDS.items():
         for factor in (0.95, 1.05):
             box = parameter_box_plant(built.params, {field: (factor, factor)}, **kwargs)
-            worst = worst_steady_bias(aug, gains, box, np.array([0.7]), np.array([0.3, 0.05]))
+            worst = worst_steady_bias(aug, gains, box, u, faults)
             fa, fs = (abs(b) for b in worst["bias"])
             got = seen.get((name, factor), {"fa": float("nan"), "fs": float("nan")})
             print(f"| {name} | {factor:g} | {fa:.3g} | {fs:.3g} | {got['fa']:.3g} | "
