@@ -22,23 +22,17 @@ def psi_spectral_radii(aug: AugmentedModel, gains: np.ndarray) -> np.ndarray:
     return np.max(np.abs(np.linalg.eigvals(psi)), axis=-1)
 
 
-def paper_obstructions(aug: AugmentedModel, beta: float, y2: np.ndarray | None) -> list[str]:
+def paper_obstructions(aug: AugmentedModel, beta: float) -> list[str]:
     """Necessary conditions of Theorem (31) that fail, computed from the matrices."""
     m = aug.m
     out = []
     if m > 0:
-        if y2 is not None:
-            ublocks = np.swapaxes(aug.Rt, 1, 2) @ y2 @ aug.Rt
-            mins = np.linalg.eigvalsh(ublocks).min(axis=1)
-            val = f"; at the solver's last point its smallest eigenvalue is {mins.min():.3g}"
-        else:
-            val = ""
         out.append(
             f"The diagonal block of (31) that belongs to the input u_k equals "
             f"Rt_i' Y2 Rt_i + Xi_ijh' Y1 Xi_ijh (eq. 40, sigma_33), a sum of positive "
             f"semidefinite terms for every Y1, Y2 > 0; a negative definite matrix cannot "
             f"have a positive semidefinite diagonal block, so no Y1, Y2, L_j satisfy (31) "
-            f"for this model, which has m = {m} input(s){val}."
+            f"for this model, which has m = {m} input(s)."
         )
     radii = np.max(np.abs(np.linalg.eigvals(aug.Qt)), axis=-1)
     unit = [int(np.sum(np.abs(np.abs(np.linalg.eigvals(Q)) - 1.0) < 1e-9)) for Q in aug.Qt]

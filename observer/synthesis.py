@@ -64,6 +64,7 @@ from observer.lmi.core import (
     outputs_common,
     unpack,
 )
+from observer.lmi.robust import PLANT_KEYS
 from observer.validation import positive_number, real_array, unit_interval
 from observer.vocabulary import METHODS, RELAXATIONS, Method, Relaxation
 
@@ -445,7 +446,7 @@ def _validate_vertices(aug: AugmentedModel, vertices) -> np.ndarray:
 
 def _validate_plant(aug: AugmentedModel, plant) -> dict[str, np.ndarray]:
     """``robust`` needs the plant's rule matrices ``Qt, Rt, Tt, U`` stacked over vertices."""
-    if not isinstance(plant, dict) or set(plant) != {"Qt", "Rt", "Tt", "U"}:
+    if not isinstance(plant, dict) or set(plant) != set(PLANT_KEYS):
         raise ParameterError("plant: method 'robust' needs a dict of stacked plant matrices "
                          "with keys Qt, Rt, Tt, U (eq. 16)")
     plant = {k: real_array(f"plant.{k}", v) for k, v in plant.items()}
@@ -532,8 +533,7 @@ def _validate(aug, method, beta, margin, relaxation, solver, lipschitz_constant,
                              "constant, got None")
     if lipschitz_constant is not None:
         lipschitz_constant = positive_number("lipschitz_constant", lipschitz_constant)
-    if method == "lipschitz" and not (np.allclose(aug.Tt, aug.Tt[0])
-                                      and np.allclose(aug.U, aug.U[0])):
+    if method == "lipschitz" and not outputs_common(aug):
         raise ParameterError(
             "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
             "premise mismatch does not depend on the gains); use 'l2' for this model"
@@ -586,16 +586,9 @@ def verify(lp: LmiProblem, outcome: SolveOutcome, result: SynthesisResult
 def explain(result: SynthesisResult, lp: LmiProblem, values: dict[str, np.ndarray] | None,
             problems: list[str]) -> None:
     """Findings from the matrices, and the reason of an infeasible answer."""
-    if lp.family.name == "paper":
-        obstructions = paper_obstructions(lp.aug, lp.beta,
-                                          None if values is None else values["Y2"])
-        result.findings.extend(obstructions)
-        if result.feasible and obstructions:  # cannot happen for a strict certificate
-            result.feasible = False
-            problems.append("a verified point contradicts a necessary condition")
-        if not result.feasible:
-            problems = obstructions + problems
-    else:
+    # "paper" reaches a solve only when none of its obstructions holds (synthesize
+    # answers from them otherwise); detectability is not its question.
+    if lp.family.name != "paper":
         det = detectability_findings(lp.aug, lp.beta, lp.data.get("vertices"))
         result.findings.extend(det)
         if not result.feasible:
@@ -703,7 +696,7 @@ def synthesize(
                      vertices, plant)
     method, beta, margin, relaxation = args.method, args.beta, args.margin, args.relaxation
     lipschitz_constant, vertices, fam = args.lipschitz_constant, args.vertices, family(method)
-    if method == "paper" and (obstructions := paper_obstructions(aug, beta, None)):
+    if method == "paper" and (obstructions := paper_obstructions(aug, beta)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
     data = {"ell": lipschitz_constant, "vertices": vertices, "plant": args.plant,
             "residual": bool(residual)}

@@ -54,7 +54,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from observer.estimator import FuzzyObserver
 from observer.filters import ExtendedKalmanFilter, SteadyStateKalmanFilter
 from testbed.robot_model import STATE_NAMES, RobotParameters, continuous_dynamics
 
@@ -73,7 +72,6 @@ __all__ = [
     "robot_kalman",
     "run_baselines",
     "time_estimator",
-    "ts_trace",
 ]
 
 #: The baselines a scenario may ask for.
@@ -388,24 +386,3 @@ def run_baselines(names: Sequence[str], t, u, y, params: RobotParameters, *,
                                       f_est=faults, y_pred=traj.y_pred,
                                       cost_per_sample_us=cost)
     return traces
-
-
-def ts_trace(observer: FuzzyObserver, u, y, *, x1_initial=None, weights=None) -> EstimatorTrace:
-    """Re-run the fuzzy observer (17) offline on a record, timed like the baselines.
-
-    The observer's run is deterministic, so the estimates equal those of the closed
-    loop (the tests check this bit for bit); only ``cost_per_sample_us`` is new.
-
-    Parameters
-    ----------
-    observer : observer.FuzzyObserver
-    u, y : (N, m), (N, p) the record's input and outputs.
-    x1_initial : (n1,), optional
-        ``X1h_0`` (the scenario's ``observer.initial_estimate``).
-    weights : (N, q), optional
-        Measured-premise mode: the weights the loop used.
-    """
-    r = observer.aug.r
-    traj, cost = time_estimator(lambda: observer.run(u, y, x1_initial, weights), len(y))
-    return EstimatorTrace(name="ts", z_est=np.concatenate([traj.x1[:, :r], traj.x2], axis=1),
-                          f_est=traj.x1[:, r:], y_pred=traj.y, cost_per_sample_us=cost)

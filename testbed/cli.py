@@ -370,20 +370,8 @@ def _cmd_run(args) -> int:
         with open(tmp / "summary.json", "w") as fh:
             fh.write(result.summary.to_json())
     if not args.quiet:
-        _print_summary(result.summary.to_dict(), out_dir, sys.stdout)
+        _print_summary(result.summary, out_dir, sys.stdout)
     return EXIT_OK if result.summary.passed else EXIT_FAIL
-
-
-#: What ``testbed run`` writes (``testbed report`` reads these).
-RUN_FILES = ("summary.json", "record.npz")
-
-
-def _json_default(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def _cmd_list(args) -> int:

@@ -281,7 +281,7 @@ def estimators_metrics(record: RunRecord, bounds: BoundsConfig, traces=None, *,
         E.g. ``testbed.baselines.run_baselines(...)``: objects with ``f_est``, ``z_est``
         and ``cost_per_sample_us``.
     ts_cost_per_sample_us : float, optional
-        The T-S observer's cost (``testbed.baselines.ts_trace``).
+        The T-S observer's cost (measured by ``testbed.runner.estimate``).
 
     Returns
     -------

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from testbed.errors import BadInputError
 
-__all__ = ["RUN_ENTRIES", "OutputDirectory", "is_previous_run_entry"]
+__all__ = ["OutputDirectory", "is_previous_run_entry"]
 
 #: The longest directory name accepted (most file systems allow 255 bytes).
 MAX_NAME_BYTES = 200
@@ -56,9 +56,6 @@ def is_previous_run_entry(entry: Path) -> bool:
     if entry.suffix == ".rrd":
         return _starts_with(entry, b"RRF")
     return False
-
-
-RUN_ENTRIES: Callable[[Path], bool] = is_previous_run_entry
 
 
 class OutputDirectory:

@@ -41,7 +41,6 @@ if TYPE_CHECKING:
 __all__ = [
     "SCALED_FIELD",
     "apply_perturbation",
-    "check_perturbation",
     "plant_parameters",
     "relative_mismatch",
 ]
@@ -109,20 +108,6 @@ def apply_perturbation(model: mujoco.MjModel, perturb: PerturbConfig | None) -> 
     model.actuator_gear[ids.actuator, 0] *= scale.get("torque_constant", 1.0)
     _add_unmodelled_effects(model, ids, perturb, dof_m, dof_l)
     mujoco.mj_setConst(model, mujoco.MjData(model))
-
-
-def check_perturbation(model: mujoco.MjModel, perturb: PerturbConfig | None) -> None:
-    """Raise what :func:`apply_perturbation` would raise, without changing ``model``.
-
-    For validating a scenario (or every member of a sweep) before anything is simulated.
-
-    Raises
-    ------
-    testbed.errors.BadInputError
-        As :func:`apply_perturbation`.
-    """
-    if perturb is not None and _changes_physics(perturb):
-        _checked(model, perturb)
 
 
 def _checked(model: mujoco.MjModel, perturb: PerturbConfig

@@ -38,7 +38,7 @@ from observer.model import DescriptorTSModel
 from testbed.baselines import EstimatorTrace, run_baselines
 from testbed.errors import BadInputError, PlantModelError
 from testbed.metrics import estimators_metrics, evaluate
-from testbed.perturb import plant_parameters, relative_mismatch
+from testbed.perturb import SCALED_FIELD, plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
 from testbed.robot_certificates import (
@@ -147,12 +147,11 @@ def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
             timestep=scenario.plant.timestep_s,
             perturbation=scenario.plant.perturb,
         )
-    except BadInputError as exc:
-        if isinstance(exc, PlantModelError):
-            raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
-                                  f"{exc}") from None
-        detail = str(exc) if str(exc).startswith("plant.perturb") else f"plant.perturb: {exc}"
-        raise BadInputError(f"{scenario.path}: {detail}") from None
+    except PlantModelError as exc:
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
+                              f"{exc}") from None
+    except BadInputError as exc:  # a refused perturbation; its message names the field
+        raise BadInputError(f"{scenario.path}: {exc}") from None
     except ValueError as exc:  # MuJoCo's XML parser
         raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
             from None
@@ -226,16 +225,9 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     )
 
 
-#: ``[plant.perturb].scale`` names -> :class:`RobotParameters` fields.
-_PARAMETER_FIELDS = {"link_mass": "mass", "link_inertia": "link_inertia",
-                     "com_distance": "com_distance", "spring_stiffness": "stiffness",
-                     "motor_inertia": "motor_inertia", "motor_damping": "damping",
-                     "torque_constant": "gear"}
-
-
 def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.ndarray]:
     """The plant vertices of ``observer.robust_scale`` around the nominal parameters."""
-    ranges = {_PARAMETER_FIELDS[k]: v for k, v in scenario.observer.robust_scale.items()}
+    ranges = {SCALED_FIELD[k]: v for k, v in scenario.observer.robust_scale.items()}
     return parameter_box_plant(params, ranges, **model_options(scenario))
 
 
@@ -412,7 +404,7 @@ def _observe(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
     x1_initial = scenario.observer.initial_estimate
     # measured premise: weights from the true link angle, projected onto the convex set
     # like the estimate's (outside the sector they are not convex)
-    weights = (np.array([premise_from_estimate(z[:4]) for z in trace.z_true])
+    weights = (premise_from_estimate(trace.z_true[:, :4])
                if scenario.observer.premise == "measured" else None)
     traj = observer.run(trace.u, trace.y, x1_initial, weights)
     return traj.x1, traj.x2, traj.y, traj.weights
@@ -497,7 +489,7 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
                    f"{bound} rad (max {thl_max:.3f} rad)")
     elif need_cover and not covered:
         failure = _uncovered_reason(certificate)
-    elif not in_sector:
+    elif not in_sector and scenario.bounds.require_sector:
         failure = (f"the link angle left the sector |thl| <= pi (max {thl_max:.3f} rad): "
                    "the T-S model is not valid there")
     elif warnings:

@@ -21,7 +21,8 @@ __all__ = ["QUANTILES", "metric_columns", "pass_rates", "quantiles", "reason_cla
            "write_markdown"]
 
 QUANTILES = (0.0, 0.05, 0.5, 0.95, 1.0)
-METRIC_PREFIXES = ("settle_s.", "error_after_settling.", "peak_transient_error.", "wall_s")
+METRIC_PREFIXES = ("settle_s.", "error_after_settling.", "bias.", "ts.peak_transient_error.",
+                   "wall_s")
 MAX_VALUES_PER_TABLE = 20  # a varied column with more distinct values gets no per-value table
 
 

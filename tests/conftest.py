@@ -27,14 +27,6 @@ REFERENCE = {
     "gravity": 9.81,
     "link_damping": 0.0,
 }
-#: The paper's sample time (s).
-SAMPLE_TIME = 0.012
-
-
-@pytest.fixture(scope="session")
-def reference_parameters() -> RobotParameters:
-    """The reconstructed robot as numbers (not read from the MJCF)."""
-    return RobotParameters(**REFERENCE)
 
 
 @pytest.fixture(scope="session")

@@ -2,14 +2,13 @@
 
 :func:`make_record` builds a :class:`~testbed.record.RunRecord` shaped like the robot's
 (6 descriptor states, actuator and sensor faults, 3 outputs with dropped samples, 2
-rules); :func:`make_summary` a ``summary.json`` dict following the runner's schema;
-:data:`TWO_HINGE_MJCF` a tiny model whose ``nq`` matches the record's ``qpos``.
+rules) (its summary: tests/summary_factory.py); :data:`TWO_HINGE_MJCF` a tiny model
+whose ``nq`` matches the record's ``qpos``; :data:`OWN_MODEL` a model file.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +17,11 @@ from testbed.record import FaultWindow, RunRecord
 from testbed.robot_model import STATE_NAMES, STATE_UNITS
 
 __all__ = [
+    "OWN_MODEL",
     "TWO_HINGE_MJCF",
     "make_record",
-    "make_summary",
     "slim",
     "write_mjcf",
-    "write_run_dir",
 ]
 
 TWO_HINGE_MJCF = """
@@ -154,85 +152,6 @@ def slim(record: RunRecord) -> RunRecord:
         fault_units=record.fault_units[:1],
         windows=[w for w in record.windows if w.name == record.fault_names[0]],
     )
-
-
-def make_summary(record: RunRecord, *, method: str = "decay", beta: float = 0.9) -> dict:
-    """A ``summary.json`` dict for ``record`` in the runner's schema (values invented)."""
-    faults = []
-    for w in record.windows:
-        faults.append(
-            {
-                "name": w.name,
-                "onset_s": w.onset_s,
-                "magnitude": w.magnitude,
-                "settle_time_s": 0.21,
-                "settle_bound_s": 0.6,
-                "pass": True,
-            }
-        )
-        faults.append(
-            {
-                "name": w.name,
-                "onset_s": w.end_s,
-                "magnitude": -w.magnitude,
-                "settle_time_s": 0.24,
-                "settle_bound_s": 0.6,
-                "pass": True,
-            }
-        )
-    signals = {
-        name: {
-            "rmse": 1e-3 * (i + 1),
-            "max_abs_error_after_settling": 3e-3 * (i + 1),
-            "bound": 0.05,
-            "pass": True,
-        }
-        for i, name in enumerate(record.state_names + record.fault_names)
-    }
-    return {
-        "scenario": record.meta.get("scenario", "synthetic"),
-        "scenario_file": record.meta.get("scenario_file", "scenarios/synthetic.toml"),
-        "pass": True,
-        "synthesis": {
-            "method": method,
-            "beta": beta,
-            "feasible": True,
-            "status": "optimal",
-            "reason": None,
-            "achieved_decay": beta - 0.01,
-            "max_block_eigenvalue": -1.2e-6,
-            "condition_number": 4.1e4,
-            "solve_time_s": 0.8,
-            "solver": "CLARABEL",
-            "gains": {"W_1": [[0.1], [0.2]], "W_2": [[0.3], [0.4]]},
-        },
-        "paper_theorem": {
-            "method": "paper31",
-            "beta": 0.5,
-            "feasible": False,
-            "status": "infeasible",
-            "reason": "diagonal block of u_k is positive semidefinite",
-            "achieved_decay": None,
-            "max_block_eigenvalue": 0.26,
-            "condition_number": None,
-            "solve_time_s": 0.3,
-            "solver": "CLARABEL",
-            "gains": None,
-        },
-        "faults": faults,
-        "signals": signals,
-        "sector_ok": True,
-        "timing": {"wall_s": 3.2, "simulate_s": 1.1, "synthesis_s": 0.8},
-    }
-
-
-def write_run_dir(directory: Path, record: RunRecord, summary: dict) -> Path:
-    """Write ``record.npz`` and ``summary.json`` into ``directory`` (created)."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    record.save_npz(directory / "record.npz")
-    (directory / "summary.json").write_text(json.dumps(summary, indent=2))
-    return directory
 
 
 #: A two-rule descriptor T-S model file (observer/io.py) for `testbed synth --model`.

@@ -181,18 +181,3 @@ def test_scalar_rhs_is_continuous_dynamics():
     for s in rng.normal(0.0, 2.0, (20, 4)):
         np.testing.assert_allclose(_rhs(PARAMS, s, 0.4), continuous_dynamics(PARAMS, s, 0.4),
                                    rtol=1e-14, atol=1e-14)  # same formula, same rounding
-
-
-def test_ts_trace_reproduces_the_closed_loop_estimates(paper_record):
-    from observer import FuzzyObserver, augmented_model
-    from testbed.baselines import ts_trace
-    from testbed.robot_model import premise_from_estimate
-
-    _, built, result = paper_record
-    model = built.model
-    observer = FuzzyObserver(augmented_model(model), result.synthesis.gains,
-                             premise_from_estimate)
-    trace = ts_trace(observer, result.record.u, result.record.y)
-    np.testing.assert_array_equal(trace.z_est, result.record.z_est)  # same operations
-    np.testing.assert_array_equal(trace.f_est, result.record.f_est)
-    np.testing.assert_array_equal(trace.y_pred, result.record.y_est)

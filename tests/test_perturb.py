@@ -19,7 +19,6 @@ from testbed.errors import BadInputError, PlantModelError
 from testbed.perturb import (
     SCALED_FIELD,
     apply_perturbation,
-    check_perturbation,
     plant_parameters,
     relative_mismatch,
 )
@@ -106,10 +105,6 @@ def test_non_physical_factor_is_refused_in_one_line_and_changes_nothing():
     with pytest.raises(BadInputError) as err:
         apply_perturbation(model, perturb)
     message = str(err.value)
-    with pytest.raises(BadInputError) as dry:
-        check_perturbation(model, perturb)  # the same refusal, for validating before a run
-    assert str(dry.value) == message
-    check_perturbation(model, PerturbConfig(scale={"link_mass": 1.5}))  # physical: silent
     assert message.startswith("plant.perturb.scale: link_mass = 2 makes the link's inertia "
                               "about its centre of mass non-positive")
     assert "\n" not in message

@@ -493,3 +493,16 @@ def test_from_mjcf_names_the_file(tmp_path):
     with pytest.raises(PlantModelError, match=f"^{broken}: ") as err:
         RobotParameters.from_mjcf(broken)
     assert "\n" not in str(err.value)
+
+
+def test_the_premise_of_one_estimate_is_the_batched_premise_bit_for_bit():
+    """premise_from_estimate has a scalar path for the observer step (1-D input) and
+    np.sinc for a batch: the same numbers, including thl = 0, the sector's ends and past."""
+    rng = np.random.default_rng(3)
+    thl = np.concatenate([rng.normal(0.0, 1.0, 5000), rng.normal(0.0, 1e-9, 200),
+                          [0.0, -0.0, np.pi, -np.pi, 4.0, 1e-300]])
+    x1 = np.zeros((thl.size, 6))
+    x1[:, 1] = thl
+    batch = premise_from_estimate(x1)
+    one = np.array([premise_from_estimate(row) for row in x1])
+    np.testing.assert_array_equal(one, batch)

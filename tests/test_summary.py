@@ -18,16 +18,6 @@ DATA = Path(__file__).resolve().parent / "data" / "summaries"
 BASELINE_SUMMARIES = sorted(DATA.glob("*.json"))
 
 
-def _json_default(x):
-    import numpy as np
-
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x).__name__)
-
-
 @pytest.fixture(scope="module")
 def fresh_summary() -> dict:
     """summary.json of a fresh (short) run, as ``testbed run`` would write it."""

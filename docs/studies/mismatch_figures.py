@@ -60,12 +60,12 @@ def plot_parameters(curves: dict, path: Path) -> None:
         for i, (name, pts) in enumerate(sorted(curves.items())):
             if name == "com_distance":  # identical to link_mass: only m g h enters
                 continue
-            label = "link_mass = com_distance (m g h)" if name == "link_mass" else name
+            curve = "link_mass = com_distance (m g h)" if name == "link_mass" else name
             x = [100 * (f - 1) for f, _ in pts]
             for est, style, _ in ESTIMATORS[:2]:
                 y = [_num(r, f"{est}.error_after_settling.{fault}") for _, r in pts]
                 ax.plot(x, y, style, color=colours[i % len(colours)], marker="o", ms=3,
-                        label=label if est == "ts" else None)
+                        label=curve if est == "ts" else None)
         ax.set_yscale("log")
         ax.set_xlabel("plant parameter - model parameter (%)")
         ax.set_ylabel(f"max |error| after settling ({unit})")

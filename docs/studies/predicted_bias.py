@@ -22,17 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from observer import augmented_model
+from testbed.perturb import SCALED_FIELD
 from testbed.robot_certificates import parameter_box_plant, worst_steady_bias
 from testbed.runner import build, design_observer, model_options
 from testbed.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-#: Sweep name (testbed.scenario.PERTURBABLE_PARAMETERS) -> RobotParameters field.
-FIELDS = {"link_mass": "mass", "link_inertia": "link_inertia", "com_distance": "com_distance",
-          "spring_stiffness": "stiffness", "motor_inertia": "motor_inertia",
-          "motor_damping": "damping", "torque_constant": "gear"}
-
-
 def measured(sweeps: Path) -> dict[tuple[str, float], dict[str, float]]:
     """``(parameter, factor) -> {fault: max |error| after settling}`` from the sweep table."""
     out = {}
@@ -59,7 +54,7 @@ def main() -> None:
     print("| plant parameter | factor | predicted steady bias fa (V) | fs (rad) | "
           "measured max error after settling fa (V) | fs (rad) |")
     print("|---|---|---|---|---|---|")
-    for name, field in FIELDS.items():
+    for name, field in SCALED_FIELD.items():
         for factor in (0.95, 1.05):
             box = parameter_box_plant(built.params, {field: (factor, factor)}, **kwargs)
             worst = worst_steady_bias(aug, gains, box, u, faults)
