@@ -74,7 +74,8 @@ def _add_synth(sub) -> None:
     syn.add_argument("--lipschitz-constant", type=float, default=None,
                      help="ell for --method lipschitz with --model")
     syn.add_argument("--region-rad", type=float, default=None,
-                     help="region |thl| <= R of --method meanvalue (default pi/2)")
+                     help="region |thl|, |thl_hat| <= R (rad) of the meanvalue design and the "
+                     "certificate (default: the scenario's observer.region_rad)")
 
 
 def _add_certify(sub) -> None:
@@ -85,7 +86,8 @@ def _add_certify(sub) -> None:
                      help="JSON from 'testbed synth' (key gains) or .npy (q, n1, p); "
                      "default: the scenario's design")
     cer.add_argument("--region-rad", type=float, default=None,
-                     help="region of the best-decay search (default pi/2)")
+                     help="region (rad) of the design and of the best-decay search "
+                     "(default: the scenario's observer.region_rad)")
     cer.add_argument("--beta", type=float, default=None,
                      help="decay of the largest-region search (default: the scenario's)")
     sub.add_parser("list", help="the scenarios, one line each")
@@ -113,7 +115,9 @@ def _add_report(sub) -> None:
     rep.add_argument("--out", type=Path, default=None, help="report directory")
 
 
-def _load(scenario_arg, method=None, beta=None, relaxation=None):
+def _load(scenario_arg, method=None, beta=None, relaxation=None, region_rad=None):
+    import math
+
     from testbed.scenario import load_scenario
 
     obs = {}
@@ -125,6 +129,10 @@ def _load(scenario_arg, method=None, beta=None, relaxation=None):
         obs["beta"] = beta
     if relaxation is not None:
         obs["relaxation"] = relaxation
+    if region_rad is not None:
+        if not 0 < region_rad <= math.pi:  # the flag's fault, not the scenario file's
+            raise BadInput(f"--region-rad: the region must lie in (0, pi], got {region_rad}")
+        obs["region_rad"] = region_rad
     try:
         return load_scenario(scenario_arg, **({"observer": obs} if obs else {}))
     except BadInput as exc:
@@ -176,12 +184,9 @@ def _cmd_synth(args) -> int:
     beta = args.beta
     if args.method == "paper" and beta is None:
         beta = 0.5  # the decay rate the paper states for its Theorem
-    scenario = _load(args.scenario, args.method, beta, args.relaxation)
+    scenario = _load(args.scenario, args.method, beta, args.relaxation, args.region_rad)
     model = build(scenario).model
-    if scenario.observer.method == "meanvalue":
-        result = _synth_meanvalue(scenario, model, args.region_rad)
-    else:
-        result = design_observer(scenario, model)
+    result = design_observer(scenario, model)
     d = result.to_dict()
     d["scenario"] = scenario.name
     d["gain_rows"] = x1_names(model)
@@ -189,15 +194,6 @@ def _cmd_synth(args) -> int:
     json.dump(d, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return EXIT_OK if result.feasible else EXIT_FAIL
-
-
-def _synth_meanvalue(scenario, model, region_rad):
-    from observer import augmented_model, synthesize
-    from testbed.robot_certificates import method_data
-
-    aug, obs = augmented_model(model), scenario.observer
-    return synthesize(aug, "meanvalue", obs.beta, margin=obs.margin,
-                      relaxation=obs.relaxation, **method_data(aug, "meanvalue", region_rad))
 
 
 def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
@@ -215,22 +211,20 @@ def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
 
 def _cmd_certify(args) -> int:
     from observer import augmented_model
-    from testbed.robot_certificates import DEFAULT_REGION_RAD, certificate_summary
+    from testbed.robot_certificates import certificate_summary
     from testbed.runner import build, design_observer
 
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, region_rad=args.region_rad)
     model = build(scenario).model
     aug = augmented_model(model)
     if args.gains is not None:
         gains, source = _read_gains(args.gains, (aug.q, aug.n1, aug.p)), str(args.gains)
     else:
-        design = (_synth_meanvalue(scenario, model, args.region_rad)
-                  if scenario.observer.method == "meanvalue"
-                  else design_observer(scenario, model))
+        design = design_observer(scenario, model)
         if not design.feasible:
             raise RunFailed(f"certify: the scenario's design is infeasible: {design.reason}")
         gains, source = design.gains, f"design {design.method} beta={design.beta:g}"
-    region = DEFAULT_REGION_RAD if args.region_rad is None else args.region_rad
+    region = scenario.observer.region_rad
     beta = scenario.observer.beta if args.beta is None else args.beta
     d = {"scenario": scenario.name, "gains": source,
          **certificate_summary(aug, gains, region_rad=region, beta=beta,

@@ -37,7 +37,7 @@ def test_certify_refuses_bad_gains_and_regions_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--gains" in err and "shape" in err
     assert main(["certify", "paper", "--region-rad", "4"]) == 2
-    assert "region_rad" in capsys.readouterr().err
+    assert "--region-rad" in capsys.readouterr().err  # the flag is named, not the file
     assert main(["synth", "paper_zoh", "--method", "meanvalue"]) == 2
     assert "euler" in capsys.readouterr().err
 
@@ -68,3 +68,17 @@ def test_certify_default_design_reports_every_search(capsys, region):
     assert cert["region_rad"] == pytest.approx(region)
     for key in ("decay_on_region", "region_at_beta", "region_any_decay"):
         assert cert[key]["certified"] is True and cert[key]["n_solves"] >= 1
+
+
+def test_synth_designs_on_the_scenario_s_region_like_run(capsys):
+    """meanvalue_swing designs on its own region_rad (1.8 rad): synth prints the gains that
+    testbed run uses, not gains for a default region."""
+    from testbed.runner import build, design_observer
+    from testbed.scenario import load_scenario
+
+    assert main(["synth", "meanvalue_swing"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    scenario = load_scenario("meanvalue_swing")
+    assert scenario.observer.region_rad == 1.8
+    used = design_observer(scenario, build(scenario).model)
+    assert printed["gains"] == used.gains.tolist()
