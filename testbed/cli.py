@@ -20,7 +20,7 @@ from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays f
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code
 from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
-from testbed.outdir import OutputDirectory, is_previous_run_entry
+from testbed.outdir import OutputDirectory, is_previous_report_entry, is_previous_run_entry
 
 __all__ = ["main"]
 
@@ -392,11 +392,10 @@ def _cmd_report(args) -> int:
             raise BadInput("report: no run directories given and none found in runs/ "
                            "(run `testbed run` first)")
     out = args.out if args.out is not None else (Path("runs") / "report")
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out: {out} exists and is not a directory")
-    # write_report reads and checks every run before it creates `out` or writes anything.
-    path = write_report(runs, out)
-    print(path)
+    output = OutputDirectory(out, "--out", is_previous_report_entry)
+    with output as tmp:  # a sibling of `out`: the report's relative links stay right
+        write_report(runs, tmp)
+    print(out / "report.md")
     return EXIT_OK
 
 

@@ -1,11 +1,12 @@
 """Output directories that never lose data and are never left half-written.
 
-Every command that writes a directory (``run``, ``report``, ``sweep``) goes through
-:class:`OutputDirectory`: the target is checked before any work starts (it may exist only
-as an earlier output of the same command, recognised by the type *and content* of every
-entry), everything is written into a hidden temporary sibling, and that sibling replaces
-the target only when all of it is written. On failure or Ctrl-C the sibling and any parent
-directories created for it are removed, so nothing is left behind.
+``run`` and ``report`` write through :class:`OutputDirectory`: the target is checked
+before any work starts (it may exist only as an earlier output of the same command,
+recognised by the type *and content* of every entry), everything is written into a hidden
+temporary sibling, and that sibling replaces the target only when all of it is written. On
+failure or Ctrl-C the sibling and any parent directories created for it are removed, so
+nothing is left behind. ``sweep``, which resumes in place, checks its target with the same
+:func:`check_target` and writes its journal row by row.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 
 from testbed.errors import BadInputError
 
-__all__ = ["OutputDirectory", "is_previous_run_entry"]
+__all__ = ["OutputDirectory", "check_target", "is_previous_report_entry", "is_previous_run_entry"]
 
 #: The longest directory name accepted (most file systems allow 255 bytes).
 MAX_NAME_BYTES = 200
@@ -58,6 +59,44 @@ def is_previous_run_entry(entry: Path) -> bool:
     return False
 
 
+def check_target(target: Path, flag: str, replaceable: Callable[[Path], bool]) -> None:
+    """Refuse ``target`` unless it is absent or holds only replaceable entries.
+
+    Raises
+    ------
+    BadInputError
+        ``target`` is a file or a link, holds an entry ``replaceable`` refuses, has a name
+        that is too long, or no existing parent of it can be written.
+    """
+    t = Path(target)
+    if len(t.name.encode()) > MAX_NAME_BYTES:
+        raise BadInputError(f"{flag}: {t}: the directory name is longer than "
+                            f"{MAX_NAME_BYTES} bytes")
+    if t.is_symlink() or (t.exists() and not t.is_dir()):
+        raise BadInputError(f"{flag}: {t} exists and is not a directory")
+    if t.is_dir():
+        foreign = sorted(p.name for p in t.iterdir() if not replaceable(p))
+        if foreign:
+            more = ", ..." if len(foreign) > 3 else ""
+            raise BadInputError(
+                f"{flag}: {t} exists and holds entries that are not an earlier output "
+                f"of this command ({', '.join(foreign[:3])}{more}); choose another "
+                "directory")
+    existing = next((p for p in [t.parent, *t.parent.parents] if p.exists()), Path("."))
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise BadInputError(f"{flag}: {t}: cannot write in {existing}")
+
+
+def is_previous_report_entry(entry: Path) -> bool:
+    """Whether ``entry`` is something ``testbed report`` writes: ``report.md`` or a PNG
+    figure, each a regular file whose content is what its name says."""
+    if entry.is_symlink() or not entry.is_file():
+        return False
+    if entry.name == "report.md":
+        return _starts_with(entry, b"# ")
+    return entry.suffix == ".png" and _starts_with(entry, b"\x89PNG")
+
+
 class OutputDirectory:
     """A target directory, written through a temporary sibling (a context manager).
 
@@ -86,29 +125,9 @@ class OutputDirectory:
     def __init__(self, target: Path, flag: str, replaceable: Callable[[Path], bool]) -> None:
         self.target = Path(target)
         self.flag = flag
-        self._replaceable = replaceable
-        self._check()
+        check_target(self.target, flag, replaceable)
         self._tmp: Path | None = None
         self._created: list[Path] = []
-
-    def _check(self) -> None:
-        t, flag = self.target, self.flag
-        if len(t.name.encode()) > MAX_NAME_BYTES:
-            raise BadInputError(f"{flag}: {t}: the directory name is longer than "
-                                f"{MAX_NAME_BYTES} bytes")
-        if t.is_symlink() or (t.exists() and not t.is_dir()):
-            raise BadInputError(f"{flag}: {t} exists and is not a directory")
-        if t.is_dir():
-            foreign = sorted(p.name for p in t.iterdir() if not self._replaceable(p))
-            if foreign:
-                more = ", ..." if len(foreign) > 3 else ""
-                raise BadInputError(
-                    f"{flag}: {t} exists and holds entries that are not an earlier output "
-                    f"of this command ({', '.join(foreign[:3])}{more}); choose another "
-                    "directory")
-        existing = next((p for p in [t.parent, *t.parent.parents] if p.exists()), Path("."))
-        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-            raise BadInputError(f"{flag}: {t}: cannot write in {existing}")
 
     def __enter__(self) -> Path:
         parent = self.target.parent

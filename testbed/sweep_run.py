@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from testbed.errors import EXIT_FAIL, EXIT_OK, BadInputError, RunFailedError, SweepError
+from testbed.outdir import check_target
 from testbed.sweep import Member, Sweep
 from testbed.sweep_exec import check_executor, open_executor
 from testbed.sweep_table import (
@@ -58,16 +59,17 @@ class SweepOutcome:
 
 
 def check_out_dir(out_dir: Path) -> None:
-    """Refuse an ``out_dir`` that exists and holds anything but a sweep's outputs."""
-    if not out_dir.exists():
-        return
-    if not out_dir.is_dir():
-        raise BadInputError(f"--out: {out_dir} exists and is not a directory")
-    foreign = sorted(p.name for p in out_dir.iterdir()
-                     if p.name not in OUTPUT_NAMES and not p.name.endswith(".tmp"))
-    if foreign:
-        raise BadInputError(f"--out: {out_dir} holds files that are not a sweep's "
-                            f"({', '.join(foreign[:3])}); choose another directory")
+    """Refuse an ``out_dir`` that exists and holds anything but a sweep's outputs (checked
+    by name and type: the folders ``plots``, ``members``, the other outputs files)."""
+    check_target(out_dir, "--out", _is_sweep_output)
+
+
+def _is_sweep_output(entry: Path) -> bool:
+    if entry.is_symlink():
+        return False
+    if entry.name in ("plots", "members"):
+        return entry.is_dir()
+    return entry.is_file() and (entry.name in OUTPUT_NAMES or entry.name.endswith(".tmp"))
 
 
 def _prebuild(sweep: Sweep) -> None:

@@ -213,8 +213,29 @@ def test_out_that_cannot_be_created(tmp_path, capsys, two_runs):
     out = blocker / "report"  # a folder inside a file
     assert main(["report", str(good), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and str(out) in err[0] and "cannot create" in err[0]
+    assert len(err) == 1 and str(out) in err[0] and "cannot write in" in err[0]
     assert blocker.read_text() == "mine"
+
+
+def test_out_with_foreign_files_is_refused_and_a_previous_report_is_replaced(
+        tmp_path, capsys, two_runs):
+    """--out is checked like testbed run's: a user's file stops the report, an earlier
+    report (report.md and PNGs) is replaced whole, stale figures included."""
+    good, _ = two_runs
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.md").write_text("precious")
+    assert main(["report", str(good), "--out", str(mine)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "notes.md" in err[0]
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.md"]
+
+    out = tmp_path / "report"
+    assert main(["report", str(good), "--out", str(out)]) == 0
+    stale = out / "old_figure.png"
+    stale.write_bytes(b"\x89PNG\r\n\x1a\n")
+    assert main(["report", str(good), "--out", str(out)]) == 0
+    assert (out / "report.md").is_file() and not stale.exists()
 
 
 def test_valid_runs_still_make_a_report(tmp_path, capsys, two_runs):
