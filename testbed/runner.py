@@ -443,7 +443,14 @@ class Verdict:
     passed: bool
     in_sector: bool
     in_region: bool
+    covered: bool | None
+    thl_max: float
     failure: str | None
+
+    def certified_region_ok(self, method: str) -> bool | None:
+        """Lipschitz: the plant stayed in its region; otherwise the mean-value certificate
+        covers the run (None without a certificate)."""
+        return self.in_region if method == "lipschitz" else self.covered
 
 
 def _judged(record: RunRecord, est: Estimates, judge: str) -> RunRecord:
@@ -475,8 +482,8 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
     in_sector = sector_ok(record.z_true[:, 1])
     bound = scenario.observer.link_angle_bound_rad
     in_region = synthesis.method != "lipschitz" or thl_max <= bound
-    covered = certificate is not None and certificate.certified and \
-        certificate.left_region_at_s is None
+    covered = None if certificate is None else bool(
+        certificate.certified and certificate.left_region_at_s is None)
     need_cover = scenario.bounds.require_certified_region
     passed = (synthesis.feasible and metrics["pass"]
               and (in_sector or not scenario.bounds.require_sector)
@@ -495,7 +502,7 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
     elif warnings:
         failure = f"the simulation is not trustworthy: MuJoCo warned {'; '.join(warnings)}"
     return Verdict(passed=bool(passed), in_sector=bool(in_sector), in_region=bool(in_region),
-                   failure=failure)
+                   covered=covered, thl_max=thl_max, failure=failure)
 
 
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
@@ -538,22 +545,20 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     metrics = evaluate(_judged(record, est, scenario.bounds.judge), scenario.bounds)
     if certificate is None:
         certificate = certify_design(scenario, aug, synthesis)
-    cert = _certificate_summary(scenario, certificate, record)
+    plant = _plant_summary(scenario, built)
+    model = _model_summary(scenario, built, plant.parameters)
+    cert = _certificate_summary(scenario, certificate, record,
+                                plant_matches_model=_plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
+    sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
+        name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
+        for name, m in estimators.items()})
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
-                       trace.warnings, timing)
-    summary.estimators = {name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
-                          for name, m in estimators.items()}
-    if cert is not None:
-        cert.plant_matches_model = _plant_matches_model(summary)
-    summary.certificate = cert
-    summary.judged_by = None if scenario.bounds.judge == "ts" else scenario.bounds.judge
-    if synthesis.method != "lipschitz" and cert is not None:
-        summary.certified_region_ok = bool(cert.certified and cert.left_region_at_s is None)
+                       trace.warnings, timing, sections)
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.meta = {
         "scenario": scenario.name,
@@ -569,13 +574,22 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                      certificate=certificate)
 
 
+@dataclass(frozen=True)
+class _Sections:
+    """The summary's sections about the plant, the model, the proof and the estimators."""
+
+    plant: PlantSummary
+    model: ModelSummary
+    certificate: CertificateSummary | None
+    estimators: dict[str, EstimatorSummary]
+
+
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
              paper_theorem: SynthesisResult | None, metrics: dict, record: RunRecord,
-             result: Verdict, warnings: list[str], timing: Timing) -> RunSummary:
+             result: Verdict, warnings: list[str], timing: Timing, sections: _Sections
+             ) -> RunSummary:
     """The run's :class:`~testbed.summary.RunSummary` (``summary.json``)."""
     rows, outputs = x1_names(built.model), list(scenario.sampling.outputs)
-    feasible = synthesis.feasible
-    plant = _plant_summary(scenario, built)
     return RunSummary(
         scenario=scenario.name,
         scenario_file=_display_path(scenario.path),
@@ -589,27 +603,27 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         faults=[FaultEvent.from_dict(f) for f in metrics["faults"]],
         signals={k: SignalMetrics.from_dict(v) for k, v in metrics["signals"].items()},
         sector_ok=result.in_sector,
-        max_abs_link_angle=float(np.max(np.abs(record.z_true[:, 1]))),
-        # For method 'lipschitz': did the plant stay in the certificate's region?
-        certified_region_ok=result.in_region if synthesis.method == "lipschitz" else None,
+        max_abs_link_angle=result.thl_max,
+        certified_region_ok=result.certified_region_ok(synthesis.method),
         max_premise_mismatch=float(np.nanmax(np.abs(record.mu_true - record.mu_est)))
-        if feasible else None,
+        if synthesis.feasible else None,
         mujoco_warnings=warnings,
-        plant=plant,
-        model=_model_summary(scenario, built, plant.parameters),
+        plant=sections.plant,
+        model=sections.model,
         observer=_observer_settings(scenario),
         samples=scenario.n_samples,
         sample_time_s=scenario.sampling.sample_time_s,
-        estimators=None,
-        certificate=None,
-        judged_by=None,
+        estimators=sections.estimators,
+        certificate=sections.certificate,
+        judged_by=None if scenario.bounds.judge == "ts" else scenario.bounds.judge,
         timing=timing,
         failure=result.failure,
     )
 
 
 def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
-                         record: RunRecord) -> CertificateSummary | None:
+                         record: RunRecord, *, plant_matches_model: bool
+                         ) -> CertificateSummary | None:
     """The certificate of the gains, and whether this run stayed where it holds."""
     if certificate is None:
         return None
@@ -621,7 +635,8 @@ def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
                               certified=certificate.certified,
                               decay=certificate.decay if certificate.certified else None,
                               reason=certificate.reason, after_s=after,
-                              left_region_at_s=check["left_region_at_s"])
+                              left_region_at_s=check["left_region_at_s"],
+                              plant_matches_model=plant_matches_model)
 
 
 def _observer_settings(scenario: Scenario) -> ObserverSettings:
@@ -631,10 +646,9 @@ def _observer_settings(scenario: Scenario) -> ObserverSettings:
     return ObserverSettings.from_dict(d, source="observer")
 
 
-def _plant_matches_model(summary: RunSummary) -> bool:
+def _plant_matches_model(plant: PlantSummary, model: ModelSummary) -> bool:
     """No parameter differs, no unmodelled effect, no delay: the plant is the model's robot."""
-    model, plant = summary.model, summary.plant
-    same = model is not None and all(v == 0.0 for v in model.mismatch.values())
+    same = all(v == 0.0 for v in model.mismatch.values())
     effects = any(v not in (0.0, None) for v in (plant.unmodelled or {}).values())
     perturb = plant.perturb or {}
     delays = perturb.get("measurement_delay_samples", 0) or perturb.get("input_delay_samples", 0)
