@@ -43,6 +43,7 @@ __all__ = [
     "estimators_metrics",
     "evaluate",
     "event_times",
+    "judge",
     "settle_time",
     "transient_mask",
 ]
@@ -124,49 +125,37 @@ def _signal_errors(t: np.ndarray, errors, events: np.ndarray, bounds: BoundsConf
 
 
 def evaluate(record: RunRecord, bounds: BoundsConfig) -> dict:
-    """Fault settle times and signal errors against the bounds.
+    """Fault settle times and signal errors of the record's estimates against the bounds.
 
     Returns
     -------
     dict with keys ``faults`` (one entry per event: name, event, onset_s, magnitude,
     band, settle_time_s, settle_bound_s, pass), ``signals`` (per state and fault: rmse,
     max_abs_error_after_settling, mean_error_after_settling (the signed bias), bound, pass)
-    and ``pass``.
+    and ``pass``: :func:`judge` of :func:`estimator_metrics`.
     """
-    t = record.t
+    return judge(estimator_metrics(record.t, record.f_true, record.f_est, record.z_true,
+                                   record.z_est, record.windows, bounds,
+                                   fault_names=record.fault_names,
+                                   state_names=record.state_names), bounds, record.state_names)
+
+
+def judge(metrics: dict, bounds: BoundsConfig, state_names) -> dict:
+    """One estimator's :func:`estimator_metrics` against the bounds (see :func:`evaluate`)."""
     faults = []
-    f_err = record.f_est - record.f_true
-    for w, _c, kind, te, _t_next, band, st in _fault_events(
-            t, f_err, record.windows, record.fault_names, bounds):
-        bound = bounds.settle_time_s
+    for e in metrics["events"]:
+        st, bound = e["settle_time_s"], bounds.settle_time_s
         ok = bound is None or (st is not None and st <= bound + 1e-9)
-        faults.append({
-            "name": w.name,
-            "kind": w.kind,
-            "event": kind,
-            "onset_s": te,
-            "magnitude": w.magnitude,
-            "band": band,
-            "settle_time_s": st,
-            "settle_bound_s": bound,
-            "pass": bool(ok),
-        })
-    errors = [(n, record.z_est[:, i] - record.z_true[:, i])
-              for i, n in enumerate(record.state_names)]
-    errors += [(n, f_err[:, i]) for i, n in enumerate(record.fault_names)]
-    stats = _signal_errors(t, errors, event_times(record), bounds)
+        faults.append({key: e[key] for key in ("name", "kind", "event", "onset_s", "magnitude",
+                                               "band", "settle_time_s")}
+                      | {"settle_bound_s": bound, "pass": bool(ok)})
     signals = {}
-    for name, (rmse, max_after, bias) in stats.items():
-        bound = (bounds.state_error.get(name) if name in record.state_names
+    for name, stats in metrics["signals"].items():
+        bound = (bounds.state_error.get(name) if name in state_names
                  else bounds.fault_error.get(name))
+        max_after = stats["max_abs_error_after_settling"]
         ok = bound is None or (max_after is not None and max_after <= bound)
-        signals[name] = {
-            "rmse": rmse,
-            "max_abs_error_after_settling": max_after,
-            "mean_error_after_settling": bias,
-            "bound": bound,
-            "pass": bool(ok),
-        }
+        signals[name] = {**stats, "bound": bound, "pass": bool(ok)}
     passed = all(f["pass"] for f in faults) and all(s["pass"] for s in signals.values())
     return {"faults": faults, "signals": signals, "pass": bool(passed)}
 

@@ -22,7 +22,6 @@ those of an interleaved loop, bit for bit.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from collections.abc import Callable
@@ -37,7 +36,7 @@ from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.baselines import EstimatorTrace, run_baselines
 from testbed.errors import BadInputError, PlantModelError
-from testbed.metrics import estimators_metrics, evaluate
+from testbed.metrics import estimators_metrics, judge
 from testbed.perturb import SCALED_FIELD, plant_parameters, relative_mismatch
 from testbed.plant import FlexibleJointPlant
 from testbed.record import RunRecord
@@ -453,14 +452,6 @@ class Verdict:
         return self.in_region if method == "lipschitz" else self.covered
 
 
-def _judged(record: RunRecord, est: Estimates, judge: str) -> RunRecord:
-    """The record whose estimates the bounds judge: the T-S observer's, or a baseline's."""
-    if judge == "ts":
-        return record
-    z_est, f_est = est.baselines[judge].z_est, est.baselines[judge].f_est
-    return dataclasses.replace(record, z_est=z_est, f_est=f_est)
-
-
 def _uncovered_reason(certificate: CertificateSummary | None) -> str:
     if certificate is None:
         return ("bounds.require_certified_region: no mean-value certificate for this model "
@@ -542,7 +533,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     trace = simulate(scenario, built.plant, progress=progress)
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
-    metrics = evaluate(_judged(record, est, scenario.bounds.judge), scenario.bounds)
+    estimators = estimators_metrics(record, scenario.bounds, est.baselines,
+                                    ts_cost_per_sample_us=est.cost_per_sample_us)
+    metrics = judge(estimators[scenario.bounds.judge], scenario.bounds, record.state_names)
     if certificate is None:
         certificate = certify_design(scenario, aug, synthesis)
     plant = _plant_summary(scenario, built)
@@ -550,8 +543,6 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=_plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
-    estimators = estimators_metrics(record, scenario.bounds, est.baselines,
-                                    ts_cost_per_sample_us=est.cost_per_sample_us)
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
         name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
         for name, m in estimators.items()})

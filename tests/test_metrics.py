@@ -198,10 +198,10 @@ def test_channel_without_windows_has_no_convergence_time_and_is_left_out():
     assert np.isclose(conv["per_fault"]["fs"], 0.30) and np.isclose(conv["all"], 0.30)
 
 
-def test_estimator_metrics_agree_with_evaluate_on_the_shared_keys():
+def test_every_estimator_gets_the_same_metrics_keys_and_its_own_numbers():
     from types import SimpleNamespace
 
-    from testbed.metrics import estimators_metrics, evaluate
+    from testbed.metrics import estimators_metrics
     from testbed.record import FaultWindow
     from testbed.scenario import BoundsConfig
 
@@ -214,15 +214,7 @@ def test_estimator_metrics_agree_with_evaluate_on_the_shared_keys():
     other = SimpleNamespace(f_est=f_true[:, None] + 0.001, z_est=rec.z_true,
                             cost_per_sample_us=3.0)
     out = estimators_metrics(rec, bounds, {"ekf": other}, ts_cost_per_sample_us=1.0)
-    ref = evaluate(rec, bounds)
     assert set(out) == {"ts", "ekf"} and out["ts"].keys() == out["ekf"].keys()
-    keys = ("name", "kind", "event", "onset_s", "magnitude", "band", "settle_time_s")
-    assert [{k: e[k] for k in keys} for e in out["ts"]["events"]] == \
-        [{k: f[k] for k in keys} for f in ref["faults"]]
-    for name, sig in ref["signals"].items():
-        assert out["ts"]["signals"][name]["rmse"] == sig["rmse"]
-        assert (out["ts"]["signals"][name]["max_abs_error_after_settling"]
-                == sig["max_abs_error_after_settling"])
     # the other estimator: a constant 0.001 error, inside the 0.01 band from the start
     assert all(e["settle_time_s"] == 0.0 for e in out["ekf"]["events"])
     assert np.isclose(out["ekf"]["signals"]["fa"]["rmse"], 0.001)
