@@ -15,7 +15,10 @@ from collections.abc import Callable
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.exceptions import ModelError
+from observer.estimator import _convex
+from observer.exceptions import ModelError, ParameterError
+from observer.lmi.arguments import validate_plant
+from observer.validation import real_array
 
 __all__ = ["steady_state_bias"]
 
@@ -57,10 +60,13 @@ def steady_state_bias(aug: AugmentedModel, gains: np.ndarray, plant: dict[str, n
 
     Raises
     ------
+    ParameterError, ArgumentTypeError
+        A bad argument (shapes, NaN, non-convex weights, a plant without Qt, Rt, Tt, U).
     ModelError
         The plant has no unique equilibrium with these faults (``I - Q^p`` singular), or
         the observer's fixed point is not unique.
     """
+    gains, plant, weights, u, faults = _checked(aug, gains, plant, weights, u, faults)
     x1 = _plant_equilibrium(aug.r, plant, weights, u, faults)
     for _ in range(iterations if plant_premise is not None else 0):
         previous, x1 = x1, _plant_equilibrium(aug.r, plant, plant_premise(x1), u, faults)
@@ -74,6 +80,26 @@ def steady_state_bias(aug: AugmentedModel, gains: np.ndarray, plant: dict[str, n
         if np.abs(x1h - previous).max() < 1e-14 * max(1.0, np.abs(x1h).max()):
             break
     return x1h - x1
+
+
+def _checked(aug, gains, plant, weights, u, faults) -> tuple:
+    """The arguments as finite real arrays of the model's shapes (typed errors): the plant
+    as :func:`observer.synthesize` checks it for ``robust``, with ``q`` rules."""
+    plant = validate_plant(aug, plant)
+    if len(plant["Qt"]) != aug.q:
+        raise ParameterError(f"plant: needs the q = {aug.q} rules of one vertex, got "
+                             f"{len(plant['Qt'])}")
+    gains = real_array("gains", gains)
+    if gains.shape != (aug.q, aug.n1, aug.p):
+        raise ParameterError(f"gains: need shape {(aug.q, aug.n1, aug.p)}, got {gains.shape}")
+    weights = real_array("weights", weights)
+    if weights.shape != (aug.q,) or not _convex(weights):
+        raise ParameterError(f"weights: need {aug.q} convex weights (eq. 5), got {weights}")
+    u, faults = real_array("u", u), real_array("faults", faults)
+    if u.shape != (aug.m,) or faults.shape != (aug.n1 - aug.r,):
+        raise ParameterError(f"u, faults: need shapes ({aug.m},) and ({aug.n1 - aug.r},), "
+                             f"got {u.shape} and {faults.shape}")
+    return gains, plant, weights, u, faults
 
 
 def _plant_equilibrium(r: int, plant: dict[str, np.ndarray], weights: np.ndarray,

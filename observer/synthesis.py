@@ -53,8 +53,9 @@ from observer.diagnosis import (
     paper_obstructions,
     psi_spectral_radii,
 )
-from observer.exceptions import ArgumentTypeError, ModelError, ParameterError, SynthesisError
+from observer.exceptions import ArgumentTypeError, ParameterError, SynthesisError
 from observer.lmi import family, lmi_blocks
+from observer.lmi.arguments import FamilyArguments, family_arguments
 from observer.lmi.core import (
     LmiFamily,
     Var,
@@ -64,9 +65,8 @@ from observer.lmi.core import (
     outputs_common,
     unpack,
 )
-from observer.lmi.robust import PLANT_KEYS
-from observer.validation import positive_number, real_array, unit_interval
-from observer.vocabulary import METHODS, RELAXATIONS, Method, Relaxation
+from observer.validation import positive_number
+from observer.vocabulary import METHODS, Method, Relaxation
 
 __all__ = [
     "METHODS",
@@ -433,42 +433,6 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
 
 
 # ------------------------------------------------------------------------------ verify
-def _validate_vertices(aug: AugmentedModel, vertices) -> np.ndarray:
-    """``meanvalue`` needs the vertex matrices ``Qt(s_v)``, shape (nv, n1, n1)."""
-    shape = None if vertices is None else np.shape(vertices)
-    V = None if vertices is None else real_array("vertices", vertices)
-    if V is None or V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (aug.n1, aug.n1):
-        raise ParameterError(
-            f"vertices: method 'meanvalue' needs the matrices Qt(s_v) of the premise's "
-            f"vertices, shape (nv, {aug.n1}, {aug.n1}), got shape {shape}")
-    return V
-
-
-def _validate_plant(aug: AugmentedModel, plant) -> dict[str, np.ndarray]:
-    """``robust`` needs the plant's rule matrices ``Qt, Rt, Tt, U`` stacked over vertices."""
-    if not isinstance(plant, dict) or set(plant) != set(PLANT_KEYS):
-        raise ParameterError("plant: method 'robust' needs a dict of stacked plant matrices "
-                         "with keys Qt, Rt, Tt, U (eq. 16)")
-    plant = {k: real_array(f"plant.{k}", v) for k, v in plant.items()}
-    nv = np.shape(plant["Qt"])[0] if np.ndim(plant["Qt"]) else 0
-    want = {"Qt": (nv, aug.n1, aug.n1), "Rt": (nv, aug.n1, aug.m),
-            "Tt": (nv, aug.p, aug.n1), "U": (nv, aug.p, aug.m)}
-    for key, shape in want.items():
-        if np.shape(plant[key]) != shape or not np.all(np.isfinite(plant[key])):
-            raise ParameterError(f"plant: {key} needs finite values of shape {shape}, got "
-                             f"{np.shape(plant[key])}")
-    return plant
-
-
-def _choice(name: str, value, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str):
-        raise ArgumentTypeError(f"{name}: expected one of {', '.join(choices)}, got "
-                                f"{type(value).__name__} {value!r:.40}")
-    if value not in choices:
-        raise ParameterError(f"{name}: must be one of {', '.join(choices)}, got {value!r:.40}")
-    return value
-
-
 def sdp_solvers() -> tuple[str, ...]:
     """The installed cvxpy solvers that accept semidefinite constraints."""
     from cvxpy.constraints import PSD, SvecPSD
@@ -490,56 +454,11 @@ def _validate_solver(solver) -> str:
     return solver.upper()
 
 
-def _validate_aug(aug) -> None:
-    """An :class:`AugmentedModel` whose arrays are (still) finite: no NaN reaches cvxpy."""
-    if not isinstance(aug, AugmentedModel):
-        raise ArgumentTypeError(f"aug: expected an AugmentedModel (observer."
-                                f"augmented_model), got {type(aug).__name__}")
-    for name in ("Qt", "Rt", "Mt", "N", "Tt", "U"):
-        if not np.isfinite(getattr(aug, name)).all():
-            raise ModelError(f"aug.{name}: contains NaN or infinite entries")
-
-
-@dataclass(frozen=True)
-class _Arguments:
-    """The checked arguments of :func:`synthesize`."""
-
-    method: str
-    beta: float
-    margin: float
-    relaxation: str
-    solver: str
-    lipschitz_constant: float | None
-    vertices: np.ndarray | None
-    plant: dict[str, np.ndarray] | None
-
-
 def _validate(aug, method, beta, margin, relaxation, solver, lipschitz_constant,
-              vertices, plant=None) -> _Arguments:
-    """The arguments of :func:`synthesize`, checked; typed errors naming the field."""
-    _validate_aug(aug)
-    method = _choice("method", method, METHODS)
-    if method == "meanvalue":
-        vertices = _validate_vertices(aug, vertices)
-    elif vertices is not None:
-        vertices = real_array("vertices", vertices)
-    if method == "robust" or plant is not None:
-        plant = _validate_plant(aug, plant)
-    beta = unit_interval("beta", beta)
-    margin = positive_number("margin", margin)
-    relaxation = _choice("relaxation", relaxation, RELAXATIONS)
-    if method == "lipschitz" and lipschitz_constant is None:
-        raise ParameterError("lipschitz_constant: method 'lipschitz' needs a positive "
-                             "constant, got None")
-    if lipschitz_constant is not None:
-        lipschitz_constant = positive_number("lipschitz_constant", lipschitz_constant)
-    if method == "lipschitz" and not outputs_common(aug):
-        raise ParameterError(
-            "method: 'lipschitz' needs Tt_i and U_i common to all rules (then the "
-            "premise mismatch does not depend on the gains); use 'l2' for this model"
-        )
-    return _Arguments(method, beta, margin, relaxation, _validate_solver(solver),
-                      lipschitz_constant, vertices, plant)
+              vertices, plant=None) -> tuple[FamilyArguments, float, str]:
+    """The arguments of :func:`synthesize`, checked: the family's, the margin, the solver."""
+    args = family_arguments(aug, method, beta, relaxation, lipschitz_constant, vertices, plant)
+    return args, positive_number("margin", margin), _validate_solver(solver)
 
 
 def _certified_quantities(result: SynthesisResult, lp: LmiProblem,
@@ -692,16 +611,16 @@ def synthesize(
     Theorem, eq. (31)-(42) of the paper; docs/method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
-    args = _validate(aug, method, beta, margin, relaxation, solver, lipschitz_constant,
-                     vertices, plant)
-    method, beta, margin, relaxation = args.method, args.beta, args.margin, args.relaxation
+    args, margin, solver = _validate(aug, method, beta, margin, relaxation, solver,
+                                     lipschitz_constant, vertices, plant)
+    method, beta, relaxation = args.method, args.beta, args.relaxation
     lipschitz_constant, vertices, fam = args.lipschitz_constant, args.vertices, family(method)
     if method == "paper" and (obstructions := paper_obstructions(aug, beta)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
     data = {"ell": lipschitz_constant, "vertices": vertices, "plant": args.plant,
             "residual": bool(residual)}
     lp = build_problem(fam, aug, beta, margin, relaxation, data)
-    outcome = solve_problem(lp, args.solver)
+    outcome = solve_problem(lp, solver)
     K, s, _ = lp.shape
     result = SynthesisResult(
         method=method, beta=float(beta), margin=float(margin), relaxation=relaxation,

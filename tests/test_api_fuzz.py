@@ -540,3 +540,22 @@ def test_lmi_blocks_refuses_bad_arguments():
     refused(lmi_blocks, "decay", TINY, "0.9", values)
     refused(lmi_blocks, "decay", TINY, 0.9, {})
     refused(lmi_blocks, "decay", TINY, NAN, values)
+    # the checks synthesize makes, through the same family_arguments
+    refused(lmi_blocks, "nope", TINY, 0.9, values)
+    refused(lmi_blocks, "decay", TINY, 0.9, values, relaxation="x")
+    refused(lmi_blocks, "decay", "not a model", 0.9, values)
+    refused(lmi_blocks, "meanvalue", TINY, 0.9, values)          # no vertices
+    refused(lmi_blocks, "robust", TINY, 0.9, values)             # no plant
+    refused(lmi_blocks, "lipschitz", TINY, 0.9, values)          # no constant
+
+
+def test_steady_state_bias_refuses_bad_arguments():
+    from observer import steady_state_bias
+
+    W = synthesize(TINY, "decay", 0.9).gains
+    plant = {"Qt": TINY.Qt, "Rt": TINY.Rt, "Tt": TINY.Tt, "U": TINY.U}
+    mu, u, f = np.full(TINY.q, 1.0 / TINY.q), np.zeros(TINY.m), np.zeros(TINY.n1 - TINY.r)
+    refused(steady_state_bias, TINY, W, {**plant, "Qt": TINY.Qt * np.nan}, mu, u, f)
+    refused(steady_state_bias, TINY, W, {"Qt": TINY.Qt}, mu, u, f)
+    refused(steady_state_bias, TINY, W, plant, np.full(TINY.q, 0.5 + 1.0 / TINY.q), u, f)
+    refused(steady_state_bias, TINY, W * np.inf, plant, mu, u, f)

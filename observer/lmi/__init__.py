@@ -16,7 +16,7 @@ from observer.decomposition import AugmentedModel
 from observer.exceptions import ArgumentTypeError, ParameterError
 from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper, robust
 from observer.lmi.core import LmiFamily, assemble, index_grid
-from observer.validation import positive_number, real_array, unit_interval
+from observer.validation import real_array
 from observer.vocabulary import METHODS
 
 __all__ = ["FAMILIES", "family", "lmi_blocks"]
@@ -29,11 +29,11 @@ assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry
 
 
 def family(method: str) -> LmiFamily:
-    """The registered family of ``method``; ``ValueError`` naming the field otherwise."""
+    """The registered family of ``method``; ``ParameterError`` naming the field otherwise."""
     try:
         return FAMILIES[method]
     except KeyError:
-        raise ValueError(
+        raise ParameterError(
             f"method: unknown LMI method {method!r}; choose from {', '.join(METHODS)}"
         ) from None
 
@@ -87,14 +87,13 @@ def lmi_blocks(
     ----------
     Eq. (28)-(31) and (38)-(42) of the paper; docs/method.md sections 6-7.
     """
-    fam = family(method)
-    beta = unit_interval("beta", beta)
+    from observer.lmi.arguments import family_arguments  # imports this package's modules
+
+    args = family_arguments(aug, method, beta, relaxation, lipschitz_constant, vertices,
+                            plant)
+    fam, beta, relaxation = family(args.method), args.beta, args.relaxation
     values = _checked_values(values)
-    if vertices is not None:
-        vertices = real_array("vertices", vertices)
-    if lipschitz_constant is not None:
-        lipschitz_constant = positive_number("lipschitz_constant", lipschitz_constant)
-    data = {"ell": lipschitz_constant, "vertices": vertices, "plant": plant,
+    data = {"ell": args.lipschitz_constant, "vertices": args.vertices, "plant": args.plant,
             "residual": residual}
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
     try:
