@@ -290,15 +290,15 @@ def _print_plant_vs_model(summary, w) -> None:
     model, plant = summary.model, summary.plant
     if model is None:
         return
-    differ = {k: v for k, v in model.mismatch.items() if v is None or abs(v) > 1e-12}
-    effects = {k: v for k, v in (plant.unmodelled or {}).items() if v not in (0.0, None)}
-    delays = {k: v for k, v in (plant.perturb or {}).items() if k.endswith("_samples") and v}
-    if not (differ or effects or delays):
+    from testbed.summary import mismatched_parameters, plant_effects
+
+    differ, effects = mismatched_parameters(model), plant_effects(plant)
+    if not (differ or effects):
         w("  plant = model: the observer's model has the plant's parameters\n")
         return
     parts = [f"{k} {'+' if v >= 0 else ''}{100 * v:.1f} %" if v is not None
              else f"{k} {plant.parameters[k]:g} (model 0)" for k, v in differ.items()]
-    parts += [f"{k} {v}" for k, v in {**effects, **delays}.items()]
+    parts += [f"{k} {v}" for k, v in effects.items()]
     w(f"  plant != model: {', '.join(parts)}\n")
 
 

@@ -69,6 +69,7 @@ from testbed.summary import (
     SignalMetrics,
     SynthesisSummary,
     Timing,
+    plant_matches_model,
 )
 
 __all__ = [
@@ -541,7 +542,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     plant = _plant_summary(scenario, built)
     model = _model_summary(scenario, built, plant.parameters)
     cert = _certificate_summary(scenario, certificate, record,
-                                plant_matches_model=_plant_matches_model(plant, model))
+                                plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
         name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
@@ -635,15 +636,6 @@ def _observer_settings(scenario: Scenario) -> ObserverSettings:
     d = scenario.observer.model_dump()
     d["robust_scale"] = {k: list(v) for k, v in d["robust_scale"].items()} or None
     return ObserverSettings.from_dict(d, source="observer")
-
-
-def _plant_matches_model(plant: PlantSummary, model: ModelSummary) -> bool:
-    """No parameter differs, no unmodelled effect, no delay: the plant is the model's robot."""
-    same = all(v == 0.0 for v in model.mismatch.values())
-    effects = any(v not in (0.0, None) for v in (plant.unmodelled or {}).values())
-    perturb = plant.perturb or {}
-    delays = perturb.get("measurement_delay_samples", 0) or perturb.get("input_delay_samples", 0)
-    return bool(same and not effects and not delays)
 
 
 def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:

@@ -34,6 +34,7 @@ from testbed.errors import BadInputError
 from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
+    "MISMATCH_ATOL",
     "CertificateSummary",
     "EstimatorEvent",
     "EstimatorSummary",
@@ -46,6 +47,9 @@ __all__ = [
     "SynthesisSummary",
     "Timing",
     "load_summary",
+    "mismatched_parameters",
+    "plant_effects",
+    "plant_matches_model",
 ]
 
 
@@ -166,6 +170,30 @@ class ModelSummary(JsonSection):
     discretisation: str
     parameters: dict[str, float]
     mismatch: dict[str, float | None]
+
+
+#: A relative mismatch below this is zero: both sides read the same MJCF numbers, and the
+#: only differences then are roundings of a scale factor of 1 (about 1e-16).
+MISMATCH_ATOL = 1e-12
+#: The delays of ``[plant.perturb]`` (whole samples), unmodelled like friction.
+PLANT_DELAYS = ("measurement_delay_samples", "input_delay_samples")
+
+
+def mismatched_parameters(model: ModelSummary) -> dict[str, float | None]:
+    """The parameters whose plant value differs from the model's: ``name -> mismatch``
+    (None: the model's value is 0 and the plant's is not)."""
+    return {k: v for k, v in model.mismatch.items() if v is None or abs(v) > MISMATCH_ATOL}
+
+
+def plant_effects(plant: PlantSummary) -> dict[str, Any]:
+    """What the plant has and the T-S model has not: non-zero unmodelled effects, delays."""
+    effects = {k: v for k, v in (plant.unmodelled or {}).items() if v not in (0, 0.0, None)}
+    return effects | {k: v for k, v in (plant.perturb or {}).items() if k in PLANT_DELAYS and v}
+
+
+def plant_matches_model(plant: PlantSummary, model: ModelSummary) -> bool:
+    """No parameter differs and no unmodelled effect or delay: the plant is the model's."""
+    return not mismatched_parameters(model) and not plant_effects(plant)
 
 
 @dataclass

@@ -14,16 +14,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from testbed.report.text import fmt, missing
-from testbed.summary import RunSummary
+from testbed.summary import RunSummary, mismatched_parameters, plant_effects
 
-__all__ = ["MISMATCH_ATOL", "PlantModelFinding", "plant_model_finding"]
-
-MISMATCH_ATOL = 1e-12
-"""A relative mismatch below this is zero: both sides read the same MJCF numbers, and the
-only differences then are rounding of a scale factor of 1 (about 1e-16)."""
-
-_DELAYS = ("measurement_delay_samples", "input_delay_samples")
-
+__all__ = ["PlantModelFinding", "plant_model_finding"]
 
 @dataclass(frozen=True)
 class PlantModelFinding:
@@ -47,23 +40,12 @@ class PlantModelFinding:
     effects: dict[str, Any]
 
 
-def _differs(value: float | None) -> bool:
-    return value is None or abs(value) > MISMATCH_ATOL
-
-
 def _mismatch_text(value: float | None, plant: float | None) -> str:
     if value is None:
         return "model 0, plant " + fmt(plant)
     if missing(value):
         return "n/a"
     return f"{100.0 * value:+.2f} %"
-
-
-def _effects(summary: RunSummary) -> dict[str, Any]:
-    plant = summary.plant
-    effects = {k: v for k, v in (plant.unmodelled or {}).items() if v not in (0, 0.0, None)}
-    effects |= {k: v for k, v in (plant.perturb or {}).items() if k in _DELAYS and v}
-    return effects
 
 
 def plant_model_finding(summary: RunSummary) -> PlantModelFinding:
@@ -75,14 +57,15 @@ def plant_model_finding(summary: RunSummary) -> PlantModelFinding:
                       "was designed on is not recorded", [], {})
     plant = summary.plant.parameters
     names = list(dict.fromkeys([*model.parameters, *plant]))
-    differ = [n for n in names if n in model.mismatch and _differs(model.mismatch[n])]
+    differing = mismatched_parameters(model)
+    differ = [n for n in names if n in differing]
 
     def mismatch(n: str) -> str:
         return _mismatch_text(model.mismatch[n], plant.get(n)) if n in model.mismatch else "n/a"
 
     rows = [[n, fmt(plant.get(n), ".6g"), fmt(model.parameters.get(n), ".6g"), mismatch(n)]
             for n in [*differ, *(n for n in names if n not in differ)]]
-    effects = _effects(summary)
+    effects = plant_effects(summary.plant)
     if not differ and not effects:
         text = (f"plant = model: the observer's model has the plant's {len(names)} "
                 "parameters and the plant has no unmodelled effect")
