@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
-from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, exit_code
+from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
 from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_report_entry, is_previous_run_entry
@@ -463,15 +463,15 @@ def _classify(exc: BaseException) -> tuple[int | None, str]:
     from observer.exceptions import DivergenceError, ObserverError, SynthesisError
 
     if isinstance(exc, RunFailed):
-        return EXIT_FAIL, ""
+        return exit_code(exc), ""
     if isinstance(exc, SynthesisError):
         return EXIT_FAIL, "solver failure: "
     if isinstance(exc, DivergenceError):
         return EXIT_FAIL, "the estimate diverged: "
-    if isinstance(exc, BadInput | ObserverError | OSError | tomllib.TOMLDecodeError):
-        return EXIT_BAD_INPUT, "error: "
-    if hasattr(exc, "exit_status"):
+    if isinstance(exc, TestbedError):  # each testbed error states its exit code
         return exit_code(exc), "error: "
+    if isinstance(exc, ObserverError | OSError | tomllib.TOMLDecodeError):
+        return EXIT_BAD_INPUT, "error: "
     return None, ""
 
 

@@ -483,20 +483,21 @@ def load_scenario(name_or_path: str | Path | None = None, **overrides) -> Scenar
     return scenario_from_data(data, path)
 
 
-def read_scenario_data(path: Path) -> dict:
-    """The raw TOML table of a scenario file (not validated; see :func:`scenario_from_data`).
+def read_scenario_data(path: Path, error: type[BadInputError] = ScenarioError) -> dict:
+    """The raw TOML table of a scenario (or sweep) file, not validated (see
+    :func:`scenario_from_data`).
 
     Raises
     ------
-    ScenarioError
+    ScenarioError (or ``error``)
         The file cannot be read or is not valid TOML.
     """
     try:
         return tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+        raise error(f"{path}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+        raise error(f"{path}: cannot read: {exc}") from None
 
 
 def scenario_from_data(data: dict, path: Path) -> Scenario:

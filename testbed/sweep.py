@@ -35,7 +35,6 @@ import copy
 import hashlib
 import itertools
 import json
-import tomllib
 import types
 import typing
 from dataclasses import dataclass
@@ -158,15 +157,6 @@ def set_dotted(data: dict, path: str, value: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- the file
-def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{path}: not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(f"{path}: cannot read: {exc}") from None
-
-
 def _base_scenario_path(path: Path, name: Any) -> Path:
     if not isinstance(name, str) or not name:
         raise SweepError(f"{path}: scenario: needs a scenario name or a path")
@@ -273,7 +263,7 @@ def load_sweep(path: str | Path) -> Sweep:
         rejects, the member.
     """
     path = Path(path)
-    raw = _read_toml(path)
+    raw = read_scenario_data(path, SweepError)
     unknown = sorted(set(raw) - set(TOP_LEVEL_KEYS))
     if unknown:
         raise SweepError(f"{path}: {unknown[0]}: unknown key (known: "

@@ -13,8 +13,9 @@ import json
 
 from observer.exceptions import SynthesisError
 from testbed.errors import RunFailedError
-from testbed.runner import run_scenario
+from testbed.runner import model_options, run_scenario
 from testbed.scenario import Scenario
+from testbed.sweep import _file_digest
 from testbed.sweep_table import summary_row
 
 __all__ = ["run_member", "synthesis_key"]
@@ -25,22 +26,15 @@ _SYNTHESES: dict[str, object] = {}
 def synthesis_key(scenario: Scenario) -> str:
     """What the observer's gains depend on: the nominal model and the observer settings.
 
-    The nominal model is the model MJCF (path and content) compiled with the plant's
-    integrator and step, discretised at the sample time, with the scenario's outputs and
-    fault channels. ``[plant.perturb]``, faults, input, noise and seed are not in it.
+    The nominal model is the model MJCF (path and content) with the options the runner
+    builds it with (:func:`testbed.runner.model_options`: sample time, outputs, fault
+    channels, discretisation). The plant (its integrator, step and ``[plant.perturb]``),
+    faults, input, noise and seed are not in it.
     """
     mjcf = scenario.model_mjcf_path()
     obs = scenario.observer.model_dump(exclude={"premise", "initial_estimate"})
-    content = {
-        "mjcf": str(mjcf),
-        "mjcf_sha256": hashlib.sha256(mjcf.read_bytes()).hexdigest(),
-        "integrator": scenario.plant.integrator,
-        "timestep_s": scenario.plant.timestep_s,
-        "sample_time_s": scenario.sampling.sample_time_s,
-        "outputs": list(scenario.sampling.outputs),
-        "sensor_fault_output": scenario.sampling.sensor_fault_output,
-        "observer": obs,
-    }
+    content = {"mjcf": str(mjcf), "mjcf_sha256": _file_digest(mjcf),
+               **model_options(scenario), "observer": obs}
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
