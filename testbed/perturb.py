@@ -46,14 +46,15 @@ __all__ = [
 ]
 
 #: ``[plant.perturb].scale`` keys and the :class:`RobotParameters` field each one scales.
+#: Each factor changes that parameter alone, the others held.
 SCALED_FIELD = {
-    "link_mass": "mass",
-    "link_inertia": "link_inertia",
-    "com_distance": "com_distance",
-    "spring_stiffness": "stiffness",
-    "motor_inertia": "motor_inertia",
-    "motor_damping": "damping",
-    "torque_constant": "gear",
+    "link_mass": "mass",                   # m, the link's mass (J_l and h held)
+    "link_inertia": "link_inertia",        # J_l, the link's inertia about the axis
+    "com_distance": "com_distance",        # h, the link's centre of mass from the axis
+    "spring_stiffness": "stiffness",       # k
+    "motor_inertia": "motor_inertia",      # J_m
+    "motor_damping": "damping",            # B_v, the motor's viscous damping
+    "torque_constant": "gear",             # K_tau, the actuator's gear (N m/V)
 }
 
 _FIELD = "plant.perturb"

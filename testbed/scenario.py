@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
+from testbed.perturb import SCALED_FIELD
 from testbed.robot_model import STATE_NAMES
 
 __all__ = [
@@ -88,15 +89,7 @@ class InitialState(_Strict):
 
 #: Physical parameters of the robot that ``[plant.perturb].scale`` may scale (see
 #: ``testbed.perturb``); each factor changes that parameter alone, the others held.
-PERTURBABLE_PARAMETERS = (
-    "link_mass",         # m, the link's mass (J_l and h held)
-    "link_inertia",      # J_l, the link's inertia about the axis
-    "com_distance",      # h, the link's centre-of-mass distance from the axis (J_l held)
-    "spring_stiffness",  # k
-    "motor_inertia",     # J_m
-    "motor_damping",     # B_v, the motor's viscous damping
-    "torque_constant",   # K_tau, the actuator's gear (N m/V)
-)
+PERTURBABLE_PARAMETERS = tuple(SCALED_FIELD)
 ScaleFactor = Annotated[float, Field(gt=0, le=10)]
 
 

@@ -29,7 +29,7 @@ from testbed.robot_model import (
     continuous_dynamics,
     read_robot_parameters,
 )
-from testbed.scenario import PERTURBABLE_PARAMETERS, PerturbConfig
+from testbed.scenario import PerturbConfig
 
 # Reference: docs/method.md section 8 (the values written in mjcf/flexible_joint_robot.xml).
 NOMINAL = RobotParameters(**REFERENCE)
@@ -45,10 +45,6 @@ def compiled() -> mujoco.MjModel:
 def assert_parameters(actual: RobotParameters, expected: RobotParameters) -> None:
     for key, value in expected.to_dict().items():
         assert getattr(actual, key) == pytest.approx(value, rel=RTOL, abs=1e-15), key
-
-
-def test_scale_keys_are_the_scenario_schema_s():
-    assert set(SCALED_FIELD) == set(PERTURBABLE_PARAMETERS)
 
 
 @pytest.mark.parametrize("key", sorted(SCALED_FIELD))
