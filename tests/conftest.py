@@ -1,7 +1,8 @@
 """Shared fixtures: the reference robot, its T-S model from the MJCF, and its augmentation.
 
 The robot's numbers are those reconstructed in docs/method.md section 8 (and written in
-mjcf/flexible_joint_robot.xml): :data:`REFERENCE` is the one copy the tests compare with.
+mjcf/flexible_joint_robot.xml): ``conftest_helpers.REFERENCE`` is the one copy the tests
+compare with.
 Every fixture here is session-scoped and must not be mutated by a test (the model classes
 are frozen dataclasses or treated as read-only).
 """
@@ -14,19 +15,6 @@ import pytest
 from observer import augmented_model
 from testbed.plant import DEFAULT_MJCF
 from testbed.robot_model import RobotParameters, robot_ts_model
-
-#: Reference: docs/method.md section 8 (T = 0.012 s; every entry the seed prints follows).
-REFERENCE = {
-    "motor_inertia": 3.7e-3,
-    "link_inertia": 9.3e-3,
-    "stiffness": 0.18,
-    "damping": 4.6e-2,
-    "gear": 0.08,
-    "mass": 0.21,
-    "com_distance": 0.155,
-    "gravity": 9.81,
-    "link_damping": 0.0,
-}
 
 
 @pytest.fixture(scope="session")

@@ -18,6 +18,7 @@ from testbed.robot_model import STATE_NAMES, STATE_UNITS
 
 __all__ = [
     "OWN_MODEL",
+    "REFERENCE",
     "TWO_HINGE_MJCF",
     "make_record",
     "slim",
@@ -165,3 +166,17 @@ Fa = [[0],[1],[0.5]]
 Fs = [[0],[1]]
 fault_names = ["fa", "fs"]
 """
+
+
+#: Reference: docs/method.md section 8 (T = 0.012 s; every entry the seed prints follows).
+REFERENCE = {
+    "motor_inertia": 3.7e-3,
+    "link_inertia": 9.3e-3,
+    "stiffness": 0.18,
+    "damping": 4.6e-2,
+    "gear": 0.08,
+    "mass": 0.21,
+    "com_distance": 0.155,
+    "gravity": 9.81,
+    "link_damping": 0.0,
+}

@@ -10,7 +10,7 @@
 import numpy as np
 import pytest
 import scipy.integrate
-from conftest import REFERENCE
+from conftest_helpers import REFERENCE
 
 from testbed.baselines import (
     RobotFilterSetup,
@@ -148,7 +148,7 @@ def paper_record():
 
     # the first actuator and sensor windows only ([15, 30) and [20, 35)), 36 s
     data = read_scenario_data(resolve_scenario_path("paper"))
-    scenario = load_scenario("paper", horizon_s=36.0,
+    scenario = load_scenario("paper", horizon_s=36.0, baselines=[],  # run below, once
                              faults=[data["faults"][0], data["faults"][2]])
     built = build(scenario)
     return scenario, built, run_scenario(scenario, built=built)
@@ -165,11 +165,12 @@ def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
     t = rec.t
     err = np.abs(traces["ekf"].f_est - rec.f_true)
     # fa 0.3 V on [15, 30), fs 0.05 rad on [20, 35): from 2 s after each change to the
-    # next one the error is inside the paper scenario's 5 % band (0.015 V, 2.5e-3 rad)
+    # next one the error is inside the paper scenario's band (5 % of each step)
+    bands = [scenario.bounds.band_rel * abs(f.magnitude) for f in scenario.faults]
     for onset, nxt in ((15.0, 20.0), (20.0, 30.0), (30.0, 35.0)):
         seg = (t > onset + 2.0) & (t < nxt)
-        assert err[seg, 0].max() <= 0.015
-        assert err[seg, 1].max() <= 2.5e-3
+        assert err[seg, 0].max() <= bands[0]
+        assert err[seg, 1].max() <= bands[1]
     assert np.all(np.isfinite(traces["kalman"].f_est))
     assert traces["ekf"].cost_per_sample_us > 0
 

@@ -104,6 +104,11 @@ def test_robust_gains_from_a_scenario_box_do_not_remove_the_bias():
     decay = run_scenario(load_scenario("paper", **common)).summary
     assert robust.synthesis.feasible and robust.synthesis.kappa > 0
     assert robust.observer.robust_scale == {"spring_stiffness": [0.95, 1.05]}
+    nominal = run_scenario(load_scenario("paper", **{**common, "plant": {}})).summary
     fa_robust = robust.signals["fa"].max_abs_error_after_settling
     fa_decay = decay.signals["fa"].max_abs_error_after_settling
-    assert fa_robust > 0.02 and fa_robust == pytest.approx(fa_decay, rel=0.05)
+    fa_nominal = nominal.signals["fa"].max_abs_error_after_settling
+    # the mismatch's bias dominates (several times the Euler model's own error) ...
+    assert fa_robust > 3 * fa_nominal
+    # ... and is the same with robust gains: 5 % covers the two designs' transients
+    assert fa_robust == pytest.approx(fa_decay, rel=0.05)

@@ -13,7 +13,7 @@ import hashlib
 import mujoco
 import numpy as np
 import pytest
-from conftest import REFERENCE
+from conftest_helpers import REFERENCE
 
 from testbed.errors import BadInputError, PlantModelError
 from testbed.perturb import (

@@ -207,8 +207,7 @@ def _rerun_binary() -> str | None:
 
 def test_rrd_verify_cli(rrd):
     binary = _rerun_binary()
-    if binary is None:
-        pytest.skip("the `rerun` CLI is not installed next to this Python")
+    assert binary is not None, "rerun-sdk installs the `rerun` CLI; it is missing here"
     result = subprocess.run(
         [binary, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
     )

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import REFERENCE  # docs/method.md section 8
+from conftest_helpers import REFERENCE  # docs/method.md section 8
 from scipy.integrate import solve_ivp
 
 from observer.model import DescriptorTSModel

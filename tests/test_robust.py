@@ -77,20 +77,32 @@ def test_coupling_is_the_simulated_error_disturbance(setup):
         np.testing.assert_allclose(e_next, want, atol=1e-9)
 
 
-def test_steady_fault_bias_is_below_kappa_w(setup):
-    """Constant input and faults, perturbed plant: at steady state |Cz e| <= kappa |w|."""
-    params, aug, plant, res = setup
+U_CONST, F_CONST = np.array([0.2]), np.array([0.1, 0.02])
+
+
+@pytest.fixture(scope="module")
+def settled(setup):
+    """The perturbed plant (k -10 %, m +10 %) and the robust observer after 72 s of
+    constant input and faults (the damped link settles): ``(pert, z1, x1h)``."""
+    params, aug, _, res = setup
     pert = robot_ts_model(dataclasses.replace(params, stiffness=params.stiffness * 0.9,
                                               mass=params.mass * 1.1))
     obs = FuzzyObserver(aug, res.gains, premise_from_estimate)
-    u, f = np.array([0.2]), np.array([0.1, 0.02])
+    u, f = U_CONST, F_CONST
     z1, x1h = np.zeros(4), np.zeros(6)
-    for _ in range(6000):  # 72 s: the damped link settles
+    for _ in range(6000):
         mu = sector_weights(z1[1])
         zc, z1_next = pert.step(mu, np.concatenate([z1, np.zeros(2)]), u, f[:1], f[1:])
-        y = pert.output(mu, zc, u, f[:1], f[1:])
-        x1h, _, _, _ = obs.step(x1h, u, y)
+        x1h, _, _, _ = obs.step(x1h, u, pert.output(mu, zc, u, f[:1], f[1:]))
         z1 = z1_next
+    return pert, z1, x1h
+
+
+def test_steady_fault_bias_is_below_kappa_w(setup, settled):
+    """Constant input and faults, perturbed plant: at steady state |Cz e| <= kappa |w|."""
+    _, aug, plant, res = setup
+    _, z1, x1h = settled
+    u, f = U_CONST, F_CONST
     x1 = np.concatenate([z1, f])
     bias = np.linalg.norm((x1h - x1)[aug.r:])
     w = np.concatenate([x1, u])
@@ -102,23 +114,15 @@ def test_steady_fault_bias_is_below_kappa_w(setup):
     assert np.linalg.eigvalsh(blocks)[:, -1].max() <= -res.margin / 2
 
 
-def test_steady_state_bias_is_the_simulated_bias(setup):
+def test_steady_state_bias_is_the_simulated_bias(setup, settled):
     """The equilibrium of plant and observer, solved as linear equations (with the
     observer's weights from its estimate by fixed-point iteration), against a long
     simulation: the same fault-estimate bias."""
     from observer.bias import steady_state_bias
 
-    params, aug, _, res = setup
-    pert = robot_ts_model(dataclasses.replace(params, stiffness=params.stiffness * 0.9,
-                                              mass=params.mass * 1.1))
-    obs = FuzzyObserver(aug, res.gains, premise_from_estimate)
-    u, f = np.array([0.2]), np.array([0.1, 0.02])
-    z1, x1h = np.zeros(4), np.zeros(6)
-    for _ in range(6000):
-        mu = sector_weights(z1[1])
-        zc, z1_next = pert.step(mu, np.concatenate([z1, np.zeros(2)]), u, f[:1], f[1:])
-        x1h, _, _, _ = obs.step(x1h, u, pert.output(mu, zc, u, f[:1], f[1:]))
-        z1 = z1_next
+    _, aug, _, res = setup
+    pert, z1, x1h = settled
+    u, f = U_CONST, F_CONST
     simulated = x1h - np.concatenate([z1, f])
     pa = augmented_model(pert)
     plant = {k: getattr(pa, k) for k in ("Qt", "Rt", "Tt", "U")}

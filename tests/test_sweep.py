@@ -6,6 +6,7 @@ machinery, not the observer. Reference for a row: the member's own ``run_scenari
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import os
 import signal
@@ -295,7 +296,7 @@ def test_ctrl_c_midway_keeps_the_finished_rows_and_resumes_to_the_same_table(tmp
 # --------------------------------------------------------------------------- executors
 @pytest.mark.parametrize("executor, module", [("dask", "distributed"), ("ray", "ray")])
 def test_the_table_is_the_same_on_dask_and_ray(tiny_local, tmp_path, executor, module):
-    pytest.importorskip(module)
+    importlib.import_module(module)  # installed by .[dev]: a missing one fails, not skips
     sweep, _, reference = tiny_local
     out = tmp_path / executor
     outcome = run_sweep(sweep, out, executor=executor, workers=2, progress=False,
