@@ -226,7 +226,7 @@ class FuzzyObserver:
             if weights.shape != (N, self.aug.q):
                 raise DimensionError(f"weights: expected shape ({N}, {self.aug.q}), got "
                                      f"{weights.shape}")
-            _raise_unless_convex(weights, N)
+            _raise_unless_convex(weights)
         return self._run(u, y, x, weights)
 
     def _signals(self, name: str, value, width: int, allow_nan: bool = False) -> np.ndarray:
@@ -272,7 +272,8 @@ class FuzzyObserver:
                 innovation[np.isnan(innovation)] = 0.0
                 x = (mu @ dyn).reshape(sd) @ np.concatenate([xu, innovation])
         _raise_if_diverged(X1[:done], Y[:done], X2[:done], x if done == N else None)
-        _raise_unless_convex(MU, N)
+        if weights is None:  # given weights were checked by run()
+            _raise_unless_convex(MU[:done])
         return ObserverTrajectory(x1=X1, x2=X2, y=Y, weights=MU, x1_next=x)
 
 
@@ -284,7 +285,7 @@ def _premise_row(value, q: int, k: int) -> np.ndarray:
     return _weights_array("weights", value)
 
 
-def _raise_unless_convex(MU: np.ndarray, N: int) -> None:
+def _raise_unless_convex(MU: np.ndarray) -> None:
     bad = ~_convex(MU)
     if bad.any():
         k = int(np.argmax(bad))

@@ -360,55 +360,59 @@ BISECTION_RATIO, BISECTION_SOLVES = 1.21, 14
 
 
 def _solve_attenuation(lp: LmiProblem, solver: str
-                       ) -> tuple[np.ndarray | None, Any, str, str | None]:
+                       ) -> tuple[np.ndarray | None, str, str, str | None]:
     """Minimise ``kappa^2`` once; where that point misses the margin, one feasibility solve
     at a slightly larger ``kappa^2``; where the minimisation gave no point at all (Clarabel
     raises near the boundary), a bisection on ``kappa^2`` over feasibility problems, said
-    in the returned note (the fourth item), so a bound is never reported as a minimum."""
+    in the returned note, so a bound is never reported as a minimum.
+
+    Returns ``(point, status of the solve that gave it, solver used, note)``."""
     x = _returned_point(lp, lp.problem) if _solve(lp.problem, solver) else None
     if x is not None and _check(lp, x).blocks_hold:
-        return x, lp.problem, solver, None
+        return x, str(lp.problem.status), solver, None
     if x is not None:
         gamma = float(lp.values(x)[lp.family.attenuation][0, 0])
         lp.kappa_bound.value = max(GAMMA_SLACK * gamma, 0.0) + lp.margin
         used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
-        return _returned_point(lp, lp.feasibility), lp.feasibility, used, None
+        return _returned_point(lp, lp.feasibility), str(lp.feasibility.status), used, None
     return _bisect_attenuation(lp, solver)
 
 
-def _feasible_at(lp: LmiProblem, solver: str, gamma: float) -> tuple[np.ndarray | None, str]:
-    """A verified point with ``kappa^2 <= gamma`` (None: none found) and the solver used."""
+def _feasible_at(lp: LmiProblem, solver: str, gamma: float
+                 ) -> tuple[np.ndarray | None, str, str]:
+    """A verified point with ``kappa^2 <= gamma`` (None: none found), the solver used and
+    the solve's status."""
     lp.kappa_bound.value = gamma
     used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
     x = _returned_point(lp, lp.feasibility)
-    return (x if x is not None and _check(lp, x).blocks_hold else None), used
+    return (x if x is not None and _check(lp, x).blocks_hold else None), used, \
+        str(lp.feasibility.status)
 
 
 def _bisect_attenuation(lp: LmiProblem, solver: str
-                        ) -> tuple[np.ndarray | None, Any, str, str | None]:
+                        ) -> tuple[np.ndarray | None, str, str, str | None]:
     """The smallest ``kappa^2`` within :data:`BISECTION_RATIO` by geometric bisection."""
     hi = float(lp.kappa_bound.value)
-    x, used = _feasible_at(lp, solver, hi)
+    x, used, status = _feasible_at(lp, solver, hi)
     if x is None:
-        return None, lp.feasibility, used, None
+        return None, status, used, None
     hi = float(lp.values(x)[lp.family.attenuation][0, 0]) + lp.margin
     lo, n = 0.0, 1
     while n < BISECTION_SOLVES and (lo == 0.0 or hi / lo > BISECTION_RATIO):
         mid = hi / 100.0 if lo == 0.0 else float(np.sqrt(lo * hi))
-        y, used = _feasible_at(lp, solver, mid)
+        y, solved_by, solved = _feasible_at(lp, solver, mid)
         n += 1
         if y is None:
             lo = mid
         else:
-            x, hi = y, float(lp.values(y)[lp.family.attenuation][0, 0]) + lp.margin
-    lp.kappa_bound.value = hi
-    _feasible_at(lp, solver, hi)  # leave the feasibility problem at the returned point's
+            x, used, status = y, solved_by, solved
+            hi = float(lp.values(y)[lp.family.attenuation][0, 0]) + lp.margin
     below = (f"no certified point was found at kappa = {np.sqrt(lo):.4g} (the reported "
              f"kappa is within {100 * (np.sqrt(hi / lo) - 1):.0f} % of it)" if lo
              else "the bisection found no lower end")
     note = (f"the one-shot minimisation of kappa^2 returned no point, so kappa^2 was "
             f"bisected over {n} feasibility solves: {below}")
-    return x, lp.feasibility, used, note
+    return x, status, used, note
 
 
 def _compile_time(*problems) -> float:
@@ -421,14 +425,13 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
     t1 = time.perf_counter()
     note = None
     if lp.family.attenuation:
-        x, answered, used, note = _solve_attenuation(lp, solver)
+        x, status, used, note = _solve_attenuation(lp, solver)
     else:
         used = _solve_with_fallback(lp.problem, lp.family.name, solver)
-        answered = lp.problem
-        x = _returned_point(lp, answered)
+        x, status = _returned_point(lp, lp.problem), str(lp.problem.status)
     compile_time = _compile_time(lp.problem, lp.feasibility)
     elapsed = time.perf_counter() - t1
-    return SolveOutcome(x, str(answered.status), used, compile_time,
+    return SolveOutcome(x, status, used, compile_time,
                         max(elapsed - compile_time, 0.0), note)
 
 
