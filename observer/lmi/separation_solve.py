@@ -1,0 +1,234 @@
+"""Solve and verify the ``separation`` LMI (:mod:`observer.lmi.separation`,
+docs/method.md section 12).
+
+One semidefinite program: the dilated blocks of every channel and of the decay, minimising
+``sum_c w_c g_c^2`` (``g_c^2 = trace(B_c' P_c B_c)``, ``trace Z`` for noise).  The point is
+then verified three ways, each by assembling blocks and taking eigenvalues:
+
+1. the dilated blocks the solver saw, on the full index set, against ``-margin / 2``;
+2. the decay certificate of ``decay`` (and of ``meanvalue`` on the stated vertices) at
+   ``P / lambda_min(P) >= I`` and ``L = P W``, against ``-margin / 2``, as every family;
+3. each channel's dissipation inequality ``r^2 P_c - psi' P_c psi - C'C >= margin / 2``
+   and ``P_c > 0`` (:data:`~observer.lmi.separation.FAMILY`), which is what the bounds
+   ``g_c`` rest on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from observer.certificate import PointCheck, check_point
+from observer.decomposition import AugmentedModel
+from observer.lmi import decay, meanvalue
+from observer.lmi.core import assemble, index_grid, outputs_common
+from observer.lmi.sdp import SdpOutcome, solve_lmi
+from observer.lmi.separation import (
+    FAMILY,
+    SYNTHESIS_FAMILY,
+    Channel,
+    SeparationWeights,
+    channels,
+)
+
+__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "SeparationDesign", "design_separation"]
+
+#: The decay matrix is asked ``P >= DECAY_FLOOR I`` (its scale is tied to the channels'
+#: through the common slack ``G``; the verification normalises it to ``>= I``).
+DECAY_FLOOR = 1e-3
+#: Where the minimum misses the margin, a central point with the objective below
+#: ``OBJECTIVE_SLACK`` times the minimum (plus the margin) is returned instead.
+OBJECTIVE_SLACK = 1.02
+
+
+@dataclass
+class SeparationDesign:
+    """A verified (or refuted) ``separation`` point.
+
+    Attributes
+    ----------
+    feasible : bool
+        Every check of the module docstring holds.
+    gains : ndarray (q, n1, p) or None
+        ``W_j = G^-1 F_j``.
+    lyapunov : dict of ndarray
+        ``P`` (decay, normalised ``>= I``) and ``P_<channel>``.
+    bounds : dict of float
+        Certified ``g_c`` per channel, in the units of ``fault_scale``: ``cross_i`` bounds
+        ``sqrt(sum_k |other fault errors_k|^2)`` after a change ``d_i`` of fault ``i`` by
+        ``g |d_i|`` (so also their peak), ``own_i`` bounds ``|e_i,k| <= g r^k |d_i|``,
+        ``noise`` bounds the sum of the fault errors' variances.
+    physical : dict of float
+        ``cross_i`` and ``own_i`` in SI: the gain from ``d_i`` (its unit) to the other
+        faults' (own) error in SI, i.e. ``g * scale_out / scale_in`` (the largest output
+        scale for several other faults); ``noise`` unchanged.
+    checks : dict of PointCheck
+        ``dilated``, ``decay``, ``channels``.
+    problems : list of str
+        Why the point is no certificate.
+    """
+
+    feasible: bool
+    status: str
+    solver: str
+    weights: SeparationWeights
+    channels: list[Channel]
+    gains: np.ndarray | None = None
+    lyapunov: dict[str, np.ndarray] = field(default_factory=dict)
+    bounds: dict[str, float] = field(default_factory=dict)
+    physical: dict[str, float] = field(default_factory=dict)
+    checks: dict[str, PointCheck] = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+    objective: float | None = None
+    n_blocks: int = 0
+    block_size: int = 0
+    n_variables: int = 0
+    build_time_s: float = 0.0
+    solve_time_s: float = 0.0
+
+
+def _objective(chans: list[Channel]):
+    """``sum_c w_c g_c^2`` as a function of the decision matrices (affine)."""
+    def objective(v: Mapping[str, np.ndarray]) -> float:
+        total = 0.0
+        for c in chans:
+            g2 = np.trace(v["Z"]) if c.kind == "noise" else np.trace(
+                c.B.T @ v[f"P_{c.name}"] @ c.B)
+            total += c.weight * g2
+        return total
+    return objective
+
+
+def _solve(aug: AugmentedModel, beta: float, data: dict, relaxation: str, margin: float,
+           solver: str, bound: float | None = None) -> SdpOutcome:
+    """The dilated SDP on the exactly reduced index set (``h`` collapsed when ``Tt``, ``U``
+    are common, as for the triple families); ``bound``: a central point with the objective
+    below it instead of the minimum."""
+    fam = SYNTHESIS_FAMILY
+    index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
+    return solve_lmi(lambda v: assemble(fam, aug, beta, v, relaxation, data, index),
+                     fam.variables(aug, data), objective=_objective(data["channels"]),
+                     floors={"P": DECAY_FLOOR}, margin=margin, solver=solver, bound=bound)
+
+
+def _solve_with_slack(aug: AugmentedModel, beta: float, data: dict, relaxation: str,
+                      margin: float, solver: str) -> SdpOutcome:
+    """The minimum; where its point misses the margin (it lies on the boundary), a central
+    point with the objective within :data:`OBJECTIVE_SLACK` of it (as the kappa families
+    of :mod:`observer.synthesis` do)."""
+    outcome = _solve(aug, beta, data, relaxation, margin, solver)
+    if outcome.values is None or check_point(
+            SYNTHESIS_FAMILY, aug, beta, outcome.values, margin, relaxation=relaxation,
+            data=data).blocks_hold:
+        return outcome
+    best = float(_objective(data["channels"])(outcome.values))
+    second = _solve(aug, beta, data, relaxation, margin, solver,
+                    bound=OBJECTIVE_SLACK * best + margin)
+    second.build_time_s += outcome.build_time_s
+    second.solve_time_s += outcome.solve_time_s
+    return second if second.values is not None else outcome
+
+
+def _decay_check(aug: AugmentedModel, beta: float, P: np.ndarray, W: np.ndarray,
+                 margin: float, relaxation: str, vertices) -> PointCheck:
+    """``decay`` (and ``meanvalue`` on ``vertices``) at ``P`` normalised to ``>= I``."""
+    Pn = P / np.linalg.eigvalsh(P)[0]
+    values = {"P": Pn, "L": Pn @ W}
+    check = check_point(decay.FAMILY, aug, beta, values, margin, relaxation=relaxation)
+    if vertices is None:
+        return check
+    mv = check_point(meanvalue.FAMILY, aug, beta, values, margin, relaxation=relaxation,
+                     data={"vertices": vertices})
+    return mv if mv.max_block_eigenvalue > check.max_block_eigenvalue else check
+
+
+def _channel_check(aug: AugmentedModel, beta: float, values: dict, data: dict,
+                   relaxation: str, margin: float) -> PointCheck:
+    """The dissipation inequalities (``FAMILY``) at the point, full index set; the
+    Lyapunov floor is replaced by ``P_c > 0`` (their scale is the channel's own)."""
+    check = check_point(FAMILY, aug, beta, values, margin, relaxation=relaxation, data=data)
+    lam = min(np.linalg.eigvalsh(values[f"P_{c.name}"])[0] for c in data["channels"]) \
+        if data["channels"] else 1.0
+    return PointCheck(check.max_block_eigenvalue, check.worst_block,
+                      1.0 if lam > 0 else float(lam), margin)
+
+
+def _bounds(chans: list[Channel], values: dict, scale: tuple[float, ...]
+            ) -> tuple[dict[str, float], dict[str, float]]:
+    """``g_c`` (units of ``fault_scale``) and the same in SI for the fault channels."""
+    bounds, physical = {}, {}
+    for c in chans:
+        P = values["Z"] if c.kind == "noise" else c.B.T @ values[f"P_{c.name}"] @ c.B
+        bounds[c.name] = float(np.sqrt(max(np.trace(P), 0.0)))
+        if c.kind == "noise":
+            physical[c.name] = bounds[c.name]
+            continue
+        outs = [c.fault] if c.kind == "own" else [k for k in range(len(scale)) if k != c.fault]
+        physical[c.name] = bounds[c.name] * max(scale[k] for k in outs) / scale[c.fault]
+    return bounds, physical
+
+
+def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
+                      margin: float = 1e-4, relaxation: str = "none",
+                      solver: str = "CLARABEL", vertices: np.ndarray | None = None
+                      ) -> SeparationDesign:
+    """Solve the ``separation`` LMI and verify its point (module docstring).
+
+    Parameters
+    ----------
+    aug : AugmentedModel
+        Eq. (16); its faults ``f = X1[r:]`` are the channels' faults.
+    beta : float
+        Decay rate ``0 < b < 1`` certified for the error (eq. 36, section 7).
+    weights : SeparationWeights or mapping, optional
+        The objective's weights (:class:`~observer.lmi.separation.SeparationWeights`).
+    margin, relaxation, solver
+        As for :func:`observer.synthesize`.
+    vertices : ndarray (nv, n1, n1), optional
+        ``Qt(s_v)`` of the mean-value region (docs/method.md section 9): every block then
+        also holds there, so decay and bounds hold with the premise from the estimate.
+
+    Returns
+    -------
+    SeparationDesign
+    """
+    w = SeparationWeights.from_mapping(weights).checked(aug, beta)
+    data = {"channels": channels(aug, w), "vertices": vertices}
+    outcome = _solve_with_slack(aug, beta, data, relaxation, margin, solver)
+    K, s, _ = outcome.shape
+    design = SeparationDesign(False, outcome.status, outcome.solver, w, data["channels"],
+                              n_blocks=int(K), block_size=int(s),
+                              n_variables=outcome.n_variables,
+                              build_time_s=outcome.build_time_s,
+                              solve_time_s=outcome.solve_time_s)
+    if outcome.values is None:
+        design.problems.append(f"the solver found no point (status {outcome.status!r})")
+        return design
+    _verify(design, aug, beta, outcome.values, data, relaxation, margin)
+    return design
+
+
+def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, v: dict,
+            data: dict, relaxation: str, margin: float) -> None:
+    """The three checks of the module docstring into ``design``."""
+    W = np.linalg.solve(v["G"], v["F"])
+    design.checks["dilated"] = check_point(SYNTHESIS_FAMILY, aug, beta, v, margin,
+                                           relaxation=relaxation, data=data)
+    design.checks["decay"] = _decay_check(aug, beta, v["P"], W, margin, relaxation,
+                                          data["vertices"])
+    Pn = v["P"] / np.linalg.eigvalsh(v["P"])[0]
+    values = {**{k: x for k, x in v.items() if k.startswith("P_") or k == "Z"},
+              "P": Pn, "L": Pn @ W}
+    design.checks["channels"] = _channel_check(aug, beta, values, data, relaxation, margin)
+    for name, check in design.checks.items():
+        found = check.problems(design.status)
+        if name == "dilated":  # its P is asked >= DECAY_FLOOR only: the blocks count
+            found = found if not check.blocks_hold else []
+        design.problems += [f"{name} check: {p}" for p in found]
+    design.feasible = not design.problems
+    design.objective = float(_objective(data["channels"])(v))
+    design.gains = W
+    design.lyapunov = {"P": Pn, **{k: x for k, x in v.items() if k.startswith("P_")}}
+    design.bounds, design.physical = _bounds(data["channels"], v, design.weights.fault_scale)
