@@ -19,7 +19,7 @@ import time
 
 import mujoco
 
-from testbed.runner import run_scenario
+from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
 

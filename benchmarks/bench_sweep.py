@@ -22,8 +22,8 @@ from pathlib import Path
 from bench_run import bare_loop  # benchmarks/ is on the path when run as a script
 
 from testbed.scenario import load_scenario
-from testbed.sweep import load_sweep
-from testbed.sweep_run import run_sweep
+from testbed.sweep.run import run_sweep
+from testbed.sweep.spec import load_sweep
 
 SWEEP = """scenario = "paper"
 [set]

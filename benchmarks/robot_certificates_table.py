@@ -36,8 +36,9 @@ from observer import augmented_model, synthesize
 from observer.certify import ANY_DECAY, certified_decay, largest_certified_region
 from testbed.plant import DEFAULT_MJCF
 from testbed.report.figures import region_decay_figure
-from testbed.robot_certificates import mean_value_vertices, vertices_of_region
-from testbed.robot_model import RobotParameters, robot_ts_model
+from testbed.robot.certificates import mean_value_vertices, vertices_of_region
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.ts_model import robot_ts_model
 
 REGIONS_DEG = (10, 30, 60, 90, 105, 120, 135, 150, 180)
 CURVE_DEG = tuple(range(5, 181, 5))

@@ -14,7 +14,8 @@ import pytest
 
 from observer import augmented_model
 from testbed.plant import DEFAULT_MJCF
-from testbed.robot_model import RobotParameters, robot_ts_model
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.ts_model import robot_ts_model
 
 
 @pytest.fixture(scope="session")

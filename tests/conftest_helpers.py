@@ -1,6 +1,6 @@
 """Synthetic runs for the recording and report tests (no MuJoCo simulation, no solver).
 
-:func:`make_record` builds a :class:`~testbed.record.RunRecord` shaped like the robot's
+:func:`make_record` builds a :class:`~testbed.run.record.RunRecord` shaped like the robot's
 (6 descriptor states, actuator and sensor faults, 3 outputs with dropped samples, 2
 rules) (its summary: tests/summary_factory.py); :data:`TWO_HINGE_MJCF` a tiny model
 whose ``nq`` matches the record's ``qpos``; :data:`OWN_MODEL` a model file.
@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.record import FaultWindow, RunRecord
-from testbed.robot_model import STATE_NAMES, STATE_UNITS
+from testbed.plant.signals import FaultWindow
+from testbed.robot.parameters import STATE_NAMES, STATE_UNITS
+from testbed.run.record import RunRecord
 
 __all__ = [
     "OWN_MODEL",

@@ -1,7 +1,7 @@
 """Typed run summaries for synthetic records (no MuJoCo, no solver), built field by field.
 
-:func:`make_run_summary` gives a :class:`~testbed.summary.RunSummary` that matches a
-:class:`~testbed.record.RunRecord` from ``conftest_helpers.make_record``: one settled
+:func:`make_run_summary` gives a :class:`~testbed.run.summary.RunSummary` that matches a
+:class:`~testbed.run.record.RunRecord` from ``conftest_helpers.make_record``: one settled
 event per window edge, one metric per state and fault. The values are invented but of
 the right types, so ``summary.to_json()`` is a valid ``summary.json``.
 """
@@ -12,8 +12,8 @@ import dataclasses
 import json
 from pathlib import Path
 
-from testbed.record import RunRecord
-from testbed.summary import (
+from testbed.run.record import RunRecord
+from testbed.run.summary import (
     FaultEvent,
     ObserverSettings,
     PlantSummary,

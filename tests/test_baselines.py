@@ -1,4 +1,4 @@
-"""testbed.baselines: the robot's EKF and Kalman filter (issue 8).
+"""testbed.estimators.ekf, .kalman, .baselines: the robot's EKF and Kalman filter (issue 8).
 
 * the EKF's transition (RK4, 4 substeps) against an adaptive reference, and its Jacobian
   against central differences;
@@ -12,14 +12,12 @@ import pytest
 import scipy.integrate
 from conftest_helpers import REFERENCE
 
-from testbed.baselines import (
-    RobotFilterSetup,
-    kalman_matrices,
-    rk4_step,
-    robot_kalman,
-    run_baselines,
-)
-from testbed.robot_model import RobotParameters, continuous_dynamics, robot_ts_model
+from testbed.estimators.baselines import run_baselines
+from testbed.estimators.ekf import rk4_step
+from testbed.estimators.kalman import kalman_matrices, robot_kalman
+from testbed.estimators.noise_rule import RobotFilterSetup
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.ts_model import continuous_dynamics, robot_ts_model
 
 # The reference robot of docs/method.md section 8.
 PARAMS = RobotParameters(**REFERENCE)
@@ -143,7 +141,8 @@ def test_unknown_baseline_is_rejected():
 
 @pytest.fixture(scope="module")
 def paper_record():
-    from testbed.runner import build, run_scenario
+    from testbed.run.build import build
+    from testbed.run.pipeline import run_scenario
     from testbed.scenario import load_scenario, read_scenario_data, resolve_scenario_path
 
     # the first actuator and sensor windows only ([15, 30) and [20, 35)), 36 s
@@ -176,7 +175,7 @@ def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
 
 
 def test_scalar_rhs_is_continuous_dynamics():
-    from testbed.baselines import _rhs
+    from testbed.estimators.ekf import _rhs
 
     rng = np.random.default_rng(3)
     for s in rng.normal(0.0, 2.0, (20, 4)):

@@ -73,7 +73,7 @@ def test_certify_default_design_reports_every_search(capsys, region):
 def test_synth_designs_on_the_scenario_s_region_like_run(capsys):
     """meanvalue_swing designs on its own region_rad (1.8 rad): synth prints the gains that
     testbed run uses, not gains for a default region."""
-    from testbed.runner import build, design_observer
+    from testbed.run.build import build, design_observer
     from testbed.scenario import load_scenario
 
     assert main(["synth", "meanvalue_swing"]) == 0

@@ -202,6 +202,6 @@ def test_synth_on_a_users_own_model(tmp_path, capsys):
 
 def test_cli_method_choices_are_the_observers():
     from observer.synthesis import METHODS as OBSERVER_METHODS
-    from testbed.cli import METHODS as CLI_METHODS
+    from testbed.cli.synth import METHODS as CLI_METHODS
 
     assert tuple(CLI_METHODS) == tuple(OBSERVER_METHODS)

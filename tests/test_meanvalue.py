@@ -22,17 +22,14 @@ from observer import (
 from observer.lmi.decay import contraction
 from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF
-from testbed.robot_certificates import (
+from testbed.robot.certificates import (
     check_mean_value_structure,
     mean_value_vertices,
     vertices_of_region,
 )
-from testbed.robot_model import (
-    RobotParameters,
-    premise_from_estimate,
-    robot_ts_model,
-    sector_weights,
-)
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.premise import premise_from_estimate, sector_weights
+from testbed.robot.ts_model import robot_ts_model
 
 REGION = math.pi / 2
 LINK = 1  # X1 = [thm, thl, wm, wl, fa, fs]
@@ -171,7 +168,7 @@ def test_meanvalue_refuses_models_without_the_structure(robot):
 
 
 def test_region_check_reports_the_first_exit_after_the_transient():
-    from testbed.robot_certificates import region_check
+    from testbed.robot.certificates import region_check
 
     t = np.arange(10) * 0.5
     thl = np.array([2.0, 0.1, 0.2, 0.3, 0.2, 0.1, 1.7, 0.0, 0.0, 0.0])

@@ -1,9 +1,9 @@
-"""The settle-time and error-after-settling definitions of testbed.metrics."""
+"""The settle-time and error-after-settling definitions of testbed.run.metrics."""
 
 import numpy as np
 import pytest
 
-from testbed.metrics import settle_time, transient_mask
+from testbed.run.metrics import settle_time, transient_mask
 
 T = 0.01
 t = np.arange(200) * T
@@ -39,7 +39,7 @@ def test_transient_mask_covers_start_and_every_event():
 
 def _record(f_est_fa, windows, f_true_fa):
     """A minimal RunRecord with one fault channel 'fa' and one state."""
-    from testbed.record import RunRecord
+    from testbed.run.record import RunRecord
 
     n = t.size
     z = np.zeros((n, 1))
@@ -53,8 +53,8 @@ def _record(f_est_fa, windows, f_true_fa):
 
 
 def test_evaluate_bands_ends_bounds_and_ramps():
-    from testbed.metrics import evaluate
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
+    from testbed.run.metrics import evaluate
     from testbed.scenario import BoundsConfig
 
     f_true = np.where((t >= 0.5) & (t < 1.5), 0.2, 0.0)
@@ -81,8 +81,8 @@ def test_evaluate_bands_ends_bounds_and_ramps():
 
 
 def test_error_after_settling_excludes_transients_only():
-    from testbed.metrics import evaluate
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
+    from testbed.run.metrics import evaluate
     from testbed.scenario import BoundsConfig
 
     f_true = np.where(t >= 1.0, 0.1, 0.0)
@@ -97,7 +97,7 @@ def test_error_after_settling_excludes_transients_only():
 
 def _two_fault_case():
     """fa steps 0.2 at 0.5 s (ends 1.5 s), fs steps 0.1 at 1.0 s; hand-made estimates."""
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
 
     fa = np.where((t >= 0.5) & (t < 1.5), 0.2, 0.0)
     fs = np.where(t >= 1.0, 0.1, 0.0)
@@ -115,7 +115,7 @@ def _two_fault_case():
 
 
 def test_estimator_metrics_hand_computed_peaks_settles_and_convergence():
-    from testbed.metrics import estimator_metrics
+    from testbed.run.metrics import estimator_metrics
     from testbed.scenario import BoundsConfig
 
     f_true, f_est, windows = _two_fault_case()
@@ -154,7 +154,7 @@ def test_estimator_metrics_hand_computed_peaks_settles_and_convergence():
 
 
 def test_peak_window_stops_at_the_next_event():
-    from testbed.metrics import estimator_metrics
+    from testbed.run.metrics import estimator_metrics
     from testbed.scenario import BoundsConfig
 
     f_true, f_est, windows = _two_fault_case()
@@ -169,8 +169,8 @@ def test_peak_window_stops_at_the_next_event():
 
 
 def test_never_converging_start_is_none():
-    from testbed.metrics import estimator_metrics
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
+    from testbed.run.metrics import estimator_metrics
     from testbed.scenario import BoundsConfig
 
     f_true = np.where(t >= 1.0, 0.2, 0.0)[:, None]
@@ -182,8 +182,8 @@ def test_never_converging_start_is_none():
 
 
 def test_channel_without_windows_has_no_convergence_time_and_is_left_out():
-    from testbed.metrics import estimator_metrics
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
+    from testbed.run.metrics import estimator_metrics
     from testbed.scenario import BoundsConfig
 
     fs = np.where(t >= 1.0, 0.1, 0.0)
@@ -201,8 +201,8 @@ def test_channel_without_windows_has_no_convergence_time_and_is_left_out():
 def test_every_estimator_gets_the_same_metrics_keys_and_its_own_numbers():
     from types import SimpleNamespace
 
-    from testbed.metrics import estimators_metrics
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
+    from testbed.run.metrics import estimators_metrics
     from testbed.scenario import BoundsConfig
 
     f_true = np.where((t >= 0.5) & (t < 1.5), 0.2, 0.0)
@@ -225,7 +225,7 @@ def test_the_bias_is_the_signed_mean_outside_every_transient():
     """A constant offset of -0.02 with a spike of +5 inside the transient after an event at
     t = 2 s: the bias is -0.02 exactly (the spike is excluded, the sign kept), the max |e|
     after settling 0.02."""
-    from testbed.metrics import _signal_errors
+    from testbed.run.metrics import _signal_errors
     from testbed.scenario import BoundsConfig
 
     t = np.arange(0, 6, 0.01)

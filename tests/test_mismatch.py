@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
-from testbed.runner import build, run_scenario
+from testbed.run.build import build
+from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
 MJCF = Path(__file__).resolve().parents[1] / "mjcf"

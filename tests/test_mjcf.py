@@ -102,7 +102,7 @@ MODEL_FILES = [p for p in MJCF_FILES if p.name not in PLANT_ONLY]
 @pytest.mark.parametrize("path", MODEL_FILES, ids=_ids(MODEL_FILES))
 def test_passes_the_form_check_of_the_observer_s_model(path):
     # Every shipped file but the plant-only ones may serve as the observer's model.
-    from testbed.robot_model import check_model_form
+    from testbed.robot.parameters import check_model_form
 
     check_model_form(mujoco.MjModel.from_xml_path(str(path)), source=path.name)
 
@@ -110,7 +110,7 @@ def test_passes_the_form_check_of_the_observer_s_model(path):
 @pytest.mark.parametrize("name", sorted(PLANT_ONLY))
 def test_a_plant_only_file_is_refused_as_the_observer_s_model(name):
     from testbed.errors import PlantModelError
-    from testbed.robot_model import check_model_form
+    from testbed.robot.parameters import check_model_form
 
     with pytest.raises(PlantModelError, match=PLANT_ONLY[name]):
         check_model_form(mujoco.MjModel.from_xml_path(str(MJCF_DIR / name)), source=name)

@@ -1,4 +1,4 @@
-"""Perturbations of the plant's compiled model (testbed.perturb) against hand-computed values.
+"""Perturbations of the plant's compiled model (testbed.plant.perturb) against hand-computed values.
 
 References: the robot's parameters of docs/method.md section 8 (those of the MJCF); each scale
 factor must change its parameter alone, both as read back from the compiled model and as
@@ -16,19 +16,15 @@ import pytest
 from conftest_helpers import REFERENCE
 
 from testbed.errors import BadInputError, PlantModelError
-from testbed.perturb import (
-    SCALED_FIELD,
-    apply_perturbation,
-    plant_parameters,
-    relative_mismatch,
-)
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
-from testbed.robot_model import (
+from testbed.plant.perturb import apply_perturbation, plant_parameters, relative_mismatch
+from testbed.robot.parameters import (
+    SCALED_FIELD,
     RobotParameters,
     check_model_form,
-    continuous_dynamics,
     read_robot_parameters,
 )
+from testbed.robot.ts_model import continuous_dynamics
 from testbed.scenario import PerturbConfig
 
 # Reference: docs/method.md section 8 (the values written in mjcf/flexible_joint_robot.xml).

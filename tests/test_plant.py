@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
-from testbed.robot_model import RobotParameters
+from testbed.robot.parameters import RobotParameters
 
 # Reference parameters: docs/method.md section 8 (reconstructed from the seed's printed entries).
 J_M, J_L, K, B_V, K_TAU, M, H, G = 3.7e-3, 9.3e-3, 0.18, 4.6e-2, 0.08, 0.21, 0.155, 9.81

@@ -10,7 +10,7 @@ import pytest
 from conftest_helpers import make_record
 from summary_factory import PAPER_REASON, make_run_summary, make_synthesis
 
-from testbed.cli import _print_summary
+from testbed.cli.run import _print_summary
 from testbed.errors import BadInputError
 
 

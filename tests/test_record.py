@@ -1,4 +1,4 @@
-"""testbed.record: record.npz round trip, fault channels, and every malformed file refused."""
+"""testbed.run.record: record.npz round trip, fault channels, and every malformed file refused."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import pytest
 from conftest_helpers import make_record
 
 from testbed.errors import BadInputError
-from testbed.record import ARRAY_NAMES, LEGACY_FAULT_CHANNELS, FaultWindow, RunRecord
+from testbed.plant.signals import FaultWindow
+from testbed.run.record import ARRAY_NAMES, LEGACY_FAULT_CHANNELS, RunRecord
 
 N = 40
 

@@ -19,7 +19,7 @@ import rerun as rr
 from conftest_helpers import make_record, write_mjcf
 from rerun.chunk import RrdReader
 
-from testbed.recording import write_recording
+from testbed.recording.log import write_recording
 
 N_SAMPLES = 300
 
@@ -236,7 +236,7 @@ def test_every_time_series_view_shows_logged_entities(tmp_path, with_baselines):
     """
     import fnmatch
 
-    from testbed.blueprint import default_blueprint
+    from testbed.recording.blueprint import default_blueprint
 
     record = _with_baselines(make_record()) if with_baselines else make_record()
     logged = _logged(write_recording(record, tmp_path / "bp.rrd"))
@@ -318,8 +318,8 @@ def _rgba(rgb) -> int:
 
 
 def test_one_colour_and_legend_name_per_estimator(chunks_b, record):
-    from testbed.blueprint import error_path, estimate_path
-    from testbed.recording import ESTIMATOR_COLOURS
+    from testbed.recording.blueprint import error_path, estimate_path
+    from testbed.recording.styles import ESTIMATOR_COLOURS
 
     legend = {"ts": "T-S", "ekf": "EKF", "kalman": "Kalman"}
     colours = {}
@@ -344,7 +344,7 @@ def test_one_colour_and_legend_name_per_estimator(chunks_b, record):
 
 
 def test_fault_and_error_views_show_every_estimator(record_b):
-    from testbed.blueprint import default_blueprint
+    from testbed.recording.blueprint import default_blueprint
 
     views = {v.name: list(v.contents)
              for v in _time_series_views(default_blueprint(record_b, has_3d=False).root_container)}

@@ -174,9 +174,9 @@ def _with_baseline(record, tmp_path, name="run"):
     a summary whose ``estimators`` are the metrics of both, as the runner computes them."""
     import dataclasses
 
-    from testbed.metrics import estimator_metrics
+    from testbed.run.metrics import estimator_metrics
+    from testbed.run.summary import EstimatorSummary
     from testbed.scenario import BoundsConfig
-    from testbed.summary import EstimatorSummary
 
     f_ekf = np.vstack([record.f_est[:1].repeat(5, axis=0), record.f_est[:-5]])
     fs_onset = next(w.onset_s for w in record.windows if w.name == "fs")
@@ -244,7 +244,7 @@ def test_older_summary_sections_say_what_is_missing(runs):
 def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch):
     import dataclasses
 
-    from testbed.record import FaultWindow
+    from testbed.plant.signals import FaultWindow
     from testbed.report import figures
 
     drawn = {}

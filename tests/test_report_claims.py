@@ -21,7 +21,7 @@ from testbed.report.claims import (
     settling_claim,
     theorem_claims,
 )
-from testbed.summary import RunSummary
+from testbed.run.summary import RunSummary
 
 
 @pytest.fixture(scope="module")

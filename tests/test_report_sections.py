@@ -32,7 +32,7 @@ from testbed.report.sections import (
     estimator_lines,
     plant_model_lines,
 )
-from testbed.summary import (
+from testbed.run.summary import (
     CertificateSummary,
     EstimatorEvent,
     EstimatorSummary,

@@ -14,20 +14,16 @@ from scipy.integrate import solve_ivp
 from observer.model import DescriptorTSModel
 from testbed.errors import PlantModelError
 from testbed.plant import DEFAULT_MJCF
-from testbed.robot_model import (
+from testbed.robot.elements import UnmodelledEffects, read_unmodelled_effects
+from testbed.robot.parameters import (
     STATE_NAMES,
     STATE_UNITS,
     RobotParameters,
-    UnmodelledEffects,
     check_model_form,
-    continuous_dynamics,
-    premise_from_estimate,
     read_robot_parameters,
-    read_unmodelled_effects,
-    robot_ts_model,
-    sector_ok,
-    sector_weights,
 )
+from testbed.robot.premise import premise_from_estimate, sector_ok, sector_weights
+from testbed.robot.ts_model import continuous_dynamics, robot_ts_model
 
 T = 0.012
 
@@ -448,7 +444,7 @@ def test_premise_mismatch_lipschitz_bounds_the_mismatch():
     tight (within a factor 3 of the worst sample seen), or it certifies too little.
     """
     from observer import augmented_model
-    from testbed.robot_model import (
+    from testbed.robot.premise import (
         SINC_LIPSCHITZ,
         premise_from_estimate,
         premise_mismatch_lipschitz,

@@ -13,11 +13,7 @@ import numpy as np
 import pytest
 
 from observer import FuzzyObserver, check_assumptions, decompose, synthesize
-from testbed.robot_model import (
-    premise_from_estimate,
-    sector_ok,
-    sector_weights,
-)
+from testbed.robot.premise import premise_from_estimate, sector_ok, sector_weights
 
 # docs/method.md section 8.
 T = 0.012

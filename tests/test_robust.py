@@ -15,13 +15,10 @@ from observer.lmi.decay import closed_loop
 from observer.lmi.robust import model_error_coupling
 from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF
-from testbed.robot_certificates import parameter_box_plant
-from testbed.robot_model import (
-    RobotParameters,
-    premise_from_estimate,
-    robot_ts_model,
-    sector_weights,
-)
+from testbed.robot.certificates import parameter_box_plant
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.premise import premise_from_estimate, sector_weights
+from testbed.robot.ts_model import robot_ts_model
 
 RANGES = {"stiffness": (0.9, 1.1), "mass": (0.9, 1.1)}
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from testbed.plant import DEFAULT_MJCF
-from testbed.robot_model import RobotParameters, continuous_dynamics
-from testbed.runner import run_scenario
+from testbed.robot.parameters import RobotParameters
+from testbed.robot.ts_model import continuous_dynamics
+from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
 
@@ -111,8 +112,8 @@ def test_observer_offline_equals_the_interleaved_loop(paper_run):
     """The observer never feeds back into the plant, so running (17) over the record after
     the physics gives the interleaved loop's numbers: re-run step by step and compare."""
     from observer import FuzzyObserver, augmented_model
-    from testbed.robot_model import premise_from_estimate
-    from testbed.runner import build
+    from testbed.robot.premise import premise_from_estimate
+    from testbed.run.build import build
 
     rec = paper_run.record
     aug = augmented_model(build(load_scenario("paper")).model)

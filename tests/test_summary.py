@@ -1,4 +1,4 @@
-"""testbed.summary: the typed summary.json, its exact round trip and its field checks."""
+"""testbed.run.summary: the typed summary.json, its exact round trip and its field checks."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from testbed.errors import BadInputError
+from testbed.run.summary import FaultEvent, RunSummary, SynthesisSummary, load_summary
 from testbed.scenario import load_scenario
-from testbed.summary import FaultEvent, RunSummary, SynthesisSummary, load_summary
 
 #: summary.json files written by `testbed run` before the typed summary existed (kept as
 #: data: they must still load, and round-trip exactly).
@@ -21,7 +21,7 @@ BASELINE_SUMMARIES = sorted(DATA.glob("*.json"))
 @pytest.fixture(scope="module")
 def fresh_summary() -> dict:
     """summary.json of a fresh (short) run, as ``testbed run`` would write it."""
-    from testbed.runner import run_scenario
+    from testbed.run.pipeline import run_scenario
 
     faults = [
         {"channel": "actuator", "start_s": 4.0, "end_s": 9.0, "magnitude": 0.3},

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
-from testbed.runner import run_scenario
-from testbed.sweep import check_path, load_sweep, set_dotted
-from testbed.sweep_run import run_sweep
-from testbed.sweep_table import JOURNAL, WALL_CLOCK_COLUMNS, read_table, summary_row
+from testbed.run.pipeline import run_scenario
+from testbed.sweep.run import run_sweep
+from testbed.sweep.spec import check_path, load_sweep, set_dotted
+from testbed.sweep.table import JOURNAL, WALL_CLOCK_COLUMNS, read_table, summary_row
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -314,7 +314,7 @@ def test_address_only_for_a_cluster_executor(tmp_path, capsys):
 # ---------------------------------------------------------------------- synthesis cache
 def test_synthesis_key_is_the_nominal_model_and_observer_settings_only():
     from testbed.scenario import load_scenario
-    from testbed.sweep_worker import synthesis_key
+    from testbed.sweep.worker import synthesis_key
 
     base = load_scenario("paper")
     same = [load_scenario("paper", seed=3), load_scenario("paper", horizon_s=70.0),
@@ -329,8 +329,8 @@ def test_synthesis_key_is_the_nominal_model_and_observer_settings_only():
 
 
 def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
-    from testbed import sweep_worker
     from testbed.scenario import load_scenario
+    from testbed.sweep import worker as sweep_worker
 
     calls = []
 
@@ -352,9 +352,9 @@ def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
 def test_a_cached_synthesis_gives_the_uncached_run_bit_for_bit(monkeypatch):
     """The cache is an optimisation only: the second member with the same key (its gains
     and certificate reused) has the summary an uncached run of it has."""
-    from testbed import sweep_worker
-    from testbed.runner import run_scenario
+    from testbed.run.pipeline import run_scenario
     from testbed.scenario import load_scenario
+    from testbed.sweep import worker as sweep_worker
 
     monkeypatch.setattr(sweep_worker, "_SYNTHESES", {})
     short = {"horizon_s": 3.0, "baselines": ["kalman"],
@@ -375,7 +375,7 @@ def test_a_cached_synthesis_gives_the_uncached_run_bit_for_bit(monkeypatch):
 
 # ------------------------------------------------------------------------------ report
 def test_quantiles_count_missing_values_and_reasons_group():
-    from testbed.sweep_report import pass_rates, quantiles, reason_class
+    from testbed.sweep.report import pass_rates, quantiles, reason_class
 
     rows = [{"m": 1.0, "pass": True, "v": 2}, {"m": 3.0, "pass": False, "v": 1},
             {"m": 2.0, "pass": True, "v": 2}, {"m": None, "pass": False, "v": 1}]

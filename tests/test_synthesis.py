@@ -14,11 +14,7 @@ from model_factory import random_model
 
 import observer.synthesis as synthesis
 from observer import FuzzyObserver, SynthesisError, augmented_model, lmi_blocks, synthesize
-from testbed.robot_model import (
-    premise_from_estimate,
-    sector_ok,
-    sector_weights,
-)
+from testbed.robot.premise import premise_from_estimate, sector_ok, sector_weights
 
 # Blocks are sums of a few products of O(1)-O(10) matrices: agreement to 1e-10 relative
 # to the largest entry leaves ~4 orders of magnitude above double rounding.

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from summary_factory import make_run_summary
 
 from testbed.errors import BadInputError
-from testbed.summary import RunSummary
+from testbed.run.summary import RunSummary
 from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection, decode, encode
 
 
@@ -166,7 +166,7 @@ def _optional_keys() -> set[str]:
     """JSON keys of every field marked OPTIONAL (left out when None) in the summary."""
     import dataclasses
 
-    from testbed import summary as module
+    from testbed.run import summary as module
 
     keys = set()
     for cls in vars(module).values():

@@ -2,7 +2,7 @@
 
 For each parameter of the plant off by +-5 % (the observer on the nominal model, decay
 gains at beta 0.9 as in the paper scenario), the exact equilibrium of plant and observer
-(:func:`observer.steady_state_bias` through :func:`testbed.robot_certificates.worst_steady_bias`)
+(:func:`observer.steady_state_bias` through :func:`testbed.robot.certificates.worst_steady_bias`)
 at the paper scenario's largest input (the sum of its sine amplitudes, 0.7 V), with both
 faults on at the scenario's magnitudes (0.3 V, 0.05 rad),
 next to the largest error after settling the sweep measured
@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from observer import augmented_model
-from testbed.perturb import SCALED_FIELD
-from testbed.robot_certificates import parameter_box_plant, worst_steady_bias
-from testbed.runner import build, design_observer, model_options
+from testbed.robot.certificates import parameter_box_plant, worst_steady_bias
+from testbed.robot.parameters import SCALED_FIELD
+from testbed.run.build import build, design_observer, model_options
 from testbed.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

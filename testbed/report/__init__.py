@@ -11,7 +11,7 @@ certificate and whether the run stayed inside its region, and sets the plant's
 parameters beside the observer's model's when they differ.
 
 Every number shown comes from ``summary.json`` (metrics, synthesis) or from the
-:class:`~testbed.record.RunRecord` (curves, weight mismatch); a missing value is written
+:class:`~testbed.run.record.RunRecord` (curves, weight mismatch); a missing value is written
 ``n/a`` rather than guessed.
 
 Modules: :mod:`~testbed.report.runs` loads and checks the inputs,

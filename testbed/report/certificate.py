@@ -1,7 +1,7 @@
 """What is proven about a run: its gains' mean-value certificate and whether the run stayed
 inside the proven region (issue 9; method.md section 9).
 
-Pure: a function of the typed :class:`~testbed.summary.RunSummary`.  The certificate is
+Pure: a function of the typed :class:`~testbed.run.summary.RunSummary`.  The certificate is
 one quadratic Lyapunov function that decays at rate ``decay`` per sample while
 ``|θl|, |θ̂l| <= region_rad``, with the rule weights computed from the estimate (the
 premise is not measured).  A run is *covered* when its gains are certified on the region
@@ -23,7 +23,7 @@ from typing import Literal
 
 from testbed.report.mismatch import plant_model_finding
 from testbed.report.text import fmt
-from testbed.summary import RunSummary
+from testbed.run.summary import RunSummary
 
 __all__ = ["SCOPE", "CertificateFinding", "certificate_finding"]
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from testbed.report.certificate import certificate_finding
 from testbed.report.text import fmt, missing, verdict
-from testbed.summary import RunSummary, SynthesisSummary
+from testbed.run.summary import RunSummary, SynthesisSummary
 
 __all__ = [
     "ABOUT_FACTOR",

@@ -1,10 +1,10 @@
 """The estimators side by side (issue 8): the T-S observer against the EKF and the Kalman filter.
 
-Pure functions from a typed :class:`~testbed.summary.RunSummary` (its ``estimators``
+Pure functions from a typed :class:`~testbed.run.summary.RunSummary` (its ``estimators``
 section) to table rows and to plain findings ("which estimator wins on what"); nothing
 here reads a file or draws.
 
-Definitions (as in ``testbed.metrics.estimator_metrics``):
+Definitions (as in ``testbed.run.metrics.estimator_metrics``):
 
 * *own peak* of fault ``c``: the largest ``max |fh_c - f_c|`` over the transient windows
   after the changes of ``c`` itself. The estimate at the event is a prediction from
@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from testbed.report.text import fmt, missing
-from testbed.summary import EstimatorSummary, RunSummary
+from testbed.run.summary import EstimatorSummary, RunSummary
 
 __all__ = [
     "ESTIMATOR_TITLES",

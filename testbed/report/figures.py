@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from testbed.record import FaultWindow
+from testbed.plant.signals import FaultWindow
 from testbed.report.claims import CLAIMED_SETTLE_S
 from testbed.report.runs import ReportRun
 from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
-from testbed.summary import FaultEvent
+from testbed.run.summary import FaultEvent
 
 __all__ = ["estimator_figures", "main_figure", "region_decay_figure", "run_figures"]
 
@@ -165,7 +165,7 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     """Settling after one fault event (an onset or an end) in the band the metrics used.
 
     The band is the event's own (``FaultEvent.band``: ``max(band_rel |step|, band_abs)``
-    from the scenario's bounds, :mod:`testbed.metrics`); none is drawn when it is 0.
+    from the scenario's bounds, :mod:`testbed.run.metrics`); none is drawn when it is 0.
     Returns False if the event cannot be drawn.
     """
     rec, name, onset = run.record, event.name, event.time_s

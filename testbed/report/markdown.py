@@ -20,7 +20,7 @@ from testbed.report.claims import (
 from testbed.report.runs import ReportRun, overview_runs
 from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
 from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
-from testbed.summary import RunSummary, SynthesisSummary
+from testbed.run.summary import RunSummary, SynthesisSummary
 
 __all__ = ["report_markdown", "run_section"]
 

@@ -1,6 +1,6 @@
 """The plant against the observer's model (issue 7, section 1): parameters side by side.
 
-Pure: a function of the typed :class:`~testbed.summary.RunSummary`.
+Pure: a function of the typed :class:`~testbed.run.summary.RunSummary`.
 ``plant.parameters`` is what MuJoCo simulates (read back from the compiled, perturbed
 plant), ``model.parameters`` what the observer was designed on, and ``model.mismatch``
 the relative difference ``(plant - model) / |model|`` per parameter.  Effects the T-S
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from testbed.report.text import fmt, missing
-from testbed.summary import RunSummary, mismatched_parameters, plant_effects
+from testbed.run.summary import RunSummary, mismatched_parameters, plant_effects
 
 __all__ = ["PlantModelFinding", "plant_model_finding"]
 

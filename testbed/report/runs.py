@@ -1,8 +1,8 @@
 """Loading the run directories a report is made from, every input checked first.
 
 A run directory holds ``summary.json`` (read as a typed
-:class:`~testbed.summary.RunSummary`) and ``record.npz`` (a
-:class:`~testbed.record.RunRecord`), and possibly the run's ``.rrd``. :func:`load_runs`
+:class:`~testbed.run.summary.RunSummary`) and ``record.npz`` (a
+:class:`~testbed.run.record.RunRecord`), and possibly the run's ``.rrd``. :func:`load_runs`
 reads and checks all of them before the caller writes anything.
 """
 
@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from testbed.errors import BadInputError
-from testbed.record import RunRecord
 from testbed.report.claims import RunEvidence, max_weight_mismatch
 from testbed.report.text import run_tag, slug
-from testbed.summary import RunSummary, load_summary
+from testbed.run.record import RunRecord
+from testbed.run.summary import RunSummary, load_summary
 
 __all__ = ["RUN_FILES", "ReportRun", "load_run", "load_runs", "overview_runs", "run_labels"]
 

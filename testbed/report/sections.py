@@ -21,7 +21,7 @@ from testbed.report.estimators import (
 )
 from testbed.report.mismatch import plant_model_finding
 from testbed.report.text import fmt, table
-from testbed.summary import RunSummary
+from testbed.run.summary import RunSummary
 
 __all__ = ["certificate_lines", "estimator_lines", "plant_model_lines"]
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from testbed.summary import SynthesisSummary
+from testbed.run.summary import SynthesisSummary
 
 __all__ = [
     "cell",

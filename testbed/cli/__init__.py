@@ -1,0 +1,111 @@
+"""Command line: ``testbed run | sweep | synth | certify | list | report`` (also ``python -m
+testbed``).
+
+Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
+LMI is infeasible, 2 bad input (one line on stderr, nothing written).
+
+One module per command (:mod:`testbed.cli.run`, ...), in :data:`_COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tomllib
+
+from testbed.cli import certify, report, run, sweep, synth
+from testbed.cli import list as list_command
+from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
+from testbed.errors import RunFailedError as RunFailed
+
+__all__ = [
+    "main",
+]
+
+#: The commands, in the order of ``testbed --help``: each module has ``add_parser(sub)``
+#: and ``command(args) -> exit code`` and imports what it runs inside ``command``.
+_COMMANDS = {"run": run, "synth": synth, "certify": certify, "list": list_command, "sweep": sweep,
+             "report": report}
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (no usage block), exit 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {' '.join(message.split())} "
+                                  f"(see {self.prog} --help)\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _OneLineParser(
+        prog="testbed",
+        description="MuJoCo-in-the-loop validation of fuzzy fault-estimation observers "
+        "for discrete-time T-S singular models.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
+    for command in _COMMANDS.values():
+        command.add_parser(sub)
+    return p
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message on one line (MuJoCo's XML errors span several)."""
+    return " ".join(str(exc).split())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``testbed`` console script."""
+    args = _parser().parse_args(argv)
+    _quiet_libraries()
+    try:
+        return _COMMANDS[args.command].command(args)
+    except KeyboardInterrupt:
+        print(f"testbed {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `testbed list | head`: the reader left, nothing is wrong
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except Exception as exc:  # every error becomes one line; its type picks the exit code
+        code, label = _classify(exc)
+        if code is None:
+            raise
+        print(f"testbed {args.command}: {label}{_one_line(exc)}", file=sys.stderr)
+        return code
+
+
+def _quiet_libraries() -> None:
+    """Keep stderr to the one line a command owes: what the libraries would print there is
+    reported in the summary instead (MuJoCo's warnings in ``mujoco_warnings``, a run that
+    blew up in ``failure``), and nothing is written to the working directory (MuJoCo's
+    default warning handler appends to ``MUJOCO_LOG.TXT``)."""
+    import logging
+    import warnings
+
+    from testbed.plant import keep_mujoco_warnings_in_the_counters
+
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
+    logging.getLogger("cvxpy").setLevel(logging.ERROR)
+    keep_mujoco_warnings_in_the_counters()
+
+
+def _classify(exc: BaseException) -> tuple[int | None, str]:
+    """``(exit code, message prefix)`` of an exception, by its type; ``None``: a bug."""
+    from observer.exceptions import DivergenceError, ObserverError, SynthesisError
+
+    if isinstance(exc, RunFailed):
+        return exit_code(exc), ""
+    if isinstance(exc, SynthesisError):
+        return EXIT_FAIL, "solver failure: "
+    if isinstance(exc, DivergenceError):
+        return EXIT_FAIL, "the estimate diverged: "
+    if isinstance(exc, TestbedError):  # each testbed error states its exit code
+        return exit_code(exc), "error: "
+    if isinstance(exc, ObserverError | OSError | tomllib.TOMLDecodeError):
+        return EXIT_BAD_INPUT, "error: "
+    return None, ""
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

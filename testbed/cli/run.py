@@ -1,0 +1,166 @@
+"""``testbed run``: one scenario, headless; its summary table on stdout.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from observer.vocabulary import METHODS  # no cvxpy: --help stays fast
+from testbed.cli.common import load_scenario_arg
+from testbed.errors import EXIT_FAIL, EXIT_OK
+from testbed.errors import RunFailedError as RunFailed
+from testbed.outdir import OutputDirectory, is_previous_run_entry
+
+__all__ = [
+    "add_parser",
+    "command",
+]
+
+
+def add_parser(sub) -> None:
+    run = sub.add_parser("run", help="run a scenario headless; exit 0 pass, 1 fail, 2 bad input")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help="scenario file or name in scenarios/ (default: paper)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: runs/<scenario name>/)")
+    run.add_argument("--method", choices=METHODS, default=None,
+                     help="override the scenario's synthesis method")
+    run.add_argument("--beta", type=float, default=None, help="override the decay rate")
+    run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
+    run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
+
+
+def _fmt(x, spec=".3f"):
+    return "n/a" if x is None else format(x, spec)
+
+
+def _print_summary(summary, out_dir: Path, stream) -> None:
+    """The run's verdict, synthesis, every fault event and bounded signal, then timing.
+
+    ``summary`` is a :class:`~testbed.summary.RunSummary` (or its ``summary.json`` dict).
+    """
+    from testbed.run.summary import RunSummary
+
+    if not isinstance(summary, RunSummary):
+        summary = RunSummary.from_dict(summary, source="run summary")
+    syn, w = summary.synthesis, stream.write
+    judged = "" if summary.judged_by is None else f", bounds judged on {summary.judged_by}"
+    w(f"scenario {summary.scenario}: {'PASS' if summary.passed else 'FAIL'}"
+      f" (expected {summary.expect}{judged})\n")
+    w(f"  synthesis {syn.method} beta={syn.beta}: "
+      f"{'feasible' if syn.feasible else 'INFEASIBLE'}, achieved decay "
+      f"{_fmt(syn.achieved_decay, '.4f')}, cond(P) {_fmt(syn.condition_number, '.3g')}\n")
+    bounded = {n: s for n, s in summary.signals.items() if s.bound is not None or not s.passed}
+    if not syn.feasible:  # the reason first, not after a page of n/a and nan lines
+        w(f"  {summary.failure or 'no observer: synthesis infeasible: ' + str(syn.reason)}\n")
+        w(f"  FAIL {len(summary.faults)} fault event(s) and {len(bounded)} bounded signal(s)"
+          " not evaluated: no observer\n")
+    pt = summary.paper_theorem
+    if pt is not None:
+        w(f"  paper's Theorem (31) at beta={pt.beta:g}: "
+          f"{'feasible' if pt.feasible else 'INFEASIBLE'}"
+          " (testbed synth --method paper says why)\n")
+    for f in summary.faults if syn.feasible else ():
+        mark = "ok  " if f.passed else "FAIL"  # f.event: the fault's onset or its end
+        w(f"  {mark} {f.name} {f.event:5s} at {f.time_s:6.2f} s: settle "
+          f"{_fmt(f.settle_time_s)} s (bound {_fmt(f.settle_bound_s)} s)\n")
+    for name, s in bounded.items() if syn.feasible else ():
+        mark = "ok  " if s.passed else "FAIL"
+        w(f"  {mark} {name}: max error after settling "
+          f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
+    if not summary.sector_ok:
+        w(f"  FAIL the link angle left the sector |thl| <= pi "
+          f"(max {summary.max_abs_link_angle:.3f} rad)\n")
+    if summary.failure is not None and syn.feasible:
+        w(f"  {summary.failure}\n")
+    _print_plant_vs_model(summary, w)
+    _print_certificate(summary, w)
+    _print_estimators(summary, w)
+    t = summary.timing
+    w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "
+      f"simulation {t.simulate_s:.2f} s) -> {out_dir}\n")
+
+
+def _print_plant_vs_model(summary, w) -> None:
+    """Which parameters differ between the plant MuJoCo simulates and the observer's model."""
+    model, plant = summary.model, summary.plant
+    if model is None:
+        return
+    from testbed.run.summary import mismatched_parameters, plant_effects
+
+    differ, effects = mismatched_parameters(model), plant_effects(plant)
+    if not (differ or effects):
+        w("  plant = model: the observer's model has the plant's parameters\n")
+        return
+    parts = [f"{k} {'+' if v >= 0 else ''}{100 * v:.1f} %" if v is not None
+             else f"{k} {plant.parameters[k]:g} (model 0)" for k, v in differ.items()]
+    parts += [f"{k} {v}" for k, v in effects.items()]
+    w(f"  plant != model: {', '.join(parts)}\n")
+
+
+def _print_certificate(summary, w) -> None:
+    """What is proven for these gains with the premise from the estimate."""
+    c = summary.certificate
+    if c is None:
+        return
+    if not c.certified:
+        w(f"  certificate: none on |thl|, |thl_hat| <= {c.region_rad:.3f} rad ({c.reason})\n")
+        return
+    where = ("the whole run stayed inside" if c.left_region_at_s is None
+             else f"left at t = {c.left_region_at_s:.3f} s")
+    scope = ("" if c.plant_matches_model is not False
+             else " (a proof about the model: this plant is not the model)")
+    w(f"  certificate: decay {c.decay:.4f} proven on |thl|, |thl_hat| <= {c.region_rad:.3f} "
+      f"rad (mean value); {where}{scope}\n")
+
+
+def _print_estimators(summary, w) -> None:
+    """The T-S observer beside the baselines: settle, steady error, peak transient, cost."""
+    from testbed.report.estimators import cross_peak
+
+    est = summary.estimators or {}
+    if len(est) < 2:
+        return
+    faults = [n for n in summary.signals if n in ("fa", "fs")]
+    # "peak x": the largest error in this fault's estimate after a change of ANOTHER fault
+    # (cross-coupling); its own changes always give at least the step (a prediction).
+    w(f"  {'estimator':9s} {'slowest settle':>14s} "
+      + " ".join(f"{n + ' after settle':>15s} {n + ' peak x':>9s}" for n in faults)
+      + f" {'us/sample':>10s}\n")
+    for name, e in est.items():
+        cells = " ".join(f"{_fmt(e.signals[n]['max_abs_error_after_settling'], '.3g'):>15s} "
+                         f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
+        w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
+          f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
+
+
+def command(args) -> int:
+    from testbed.run.build import build, paper_theorem_check
+    from testbed.run.pipeline import run_scenario
+
+    scenario = load_scenario_arg(args.scenario, args.method, args.beta)
+    out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+    output = OutputDirectory(out_dir, "--out", is_previous_run_entry)
+    # Build everything that can fail on bad input before anything is written.
+    built = build(scenario)
+    try:
+        result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty(),
+                              built=built,
+                              paper_theorem=paper_theorem_check(scenario, built.model))
+    except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
+        raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
+    with output as tmp:  # a temporary sibling, moved into place once everything is written
+        result.record.save_npz(tmp / "record.npz")
+        if not args.no_rrd:
+            from testbed.recording.log import write_recording
+
+            rrd = tmp / f"{scenario.name}.rrd"
+            write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path(),
+                            summary=result.summary.to_dict())
+            result.summary.recording = str(out_dir / rrd.name)
+        with open(tmp / "summary.json", "w") as fh:
+            fh.write(result.summary.to_json())
+    if not args.quiet:
+        _print_summary(result.summary, out_dir, sys.stdout)
+    return EXIT_OK if result.summary.passed else EXIT_FAIL

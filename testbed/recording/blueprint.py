@@ -1,0 +1,355 @@
+"""Entity paths and the default Rerun layout of one run.
+
+:mod:`testbed.recording` logs every signal of a :class:`~testbed.run.record.RunRecord` under
+the paths built here, and :func:`default_blueprint` lays them out so that
+``rerun runs/<scenario>/<scenario>.rrd`` opens ready to read: time-series views (one per
+fault and per state, every estimator in it: the T-S observer and the baselines; then the
+rule weights, residuals, input and outputs), the robot in 3D, the run metadata and the
+fault events.
+
+Both modules use the same path functions, so a renamed signal cannot leave an empty
+view behind.
+"""
+
+from __future__ import annotations
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from testbed.run.record import RunRecord
+
+__all__ = [
+    "EVENTS_PATH",
+    "META_PATH",
+    "ROBOT_PATH",
+    "SAMPLE_TIMELINE",
+    "SIM_TIMELINE",
+    "TS_ESTIMATOR",
+    "default_blueprint",
+    "entity_path",
+    "error_path",
+    "estimate_path",
+    "estimators",
+    "state_groups",
+]
+
+SIM_TIMELINE = "sim_time"
+"""Duration timeline carrying the simulation time ``t[k]`` in seconds."""
+
+SAMPLE_TIMELINE = "sample"
+"""Sequence timeline carrying the observer sample index ``k``."""
+
+META_PATH = "meta"
+"""Static markdown document with the run's metadata."""
+
+EVENTS_PATH = "events"
+"""Text log of fault onsets and ends."""
+
+ROBOT_PATH = "robot"
+"""Root of the 3D view: ``robot/<body>/<geom>``."""
+
+
+def entity_path(*parts: str) -> str:
+    """Join unescaped path parts into one Rerun entity path.
+
+    Parameters
+    ----------
+    *parts : str
+        Path components, e.g. ``("plant", "state", "motor_angle")``. Each part is escaped
+        with :func:`rerun.escape_entity_path_part`, so a signal name may hold spaces or
+        slashes without splitting the path.
+
+    Returns
+    -------
+    str
+        The entity path, e.g. ``"plant/state/motor_angle"``.
+    """
+    return "/".join(rr.escape_entity_path_part(str(p)) for p in parts)
+
+
+TS_ESTIMATOR = "ts"
+"""Name of the paper's T-S observer among the estimators (``summary.json``'s
+``estimators.ts``); its estimates and errors keep their historical paths."""
+
+_KINDS = ("state", "fault")
+_RESERVED_ESTIMATOR_NAMES = (TS_ESTIMATOR, *_KINDS)
+
+
+def estimators(record: RunRecord) -> list[str]:
+    """The estimators a record holds: the T-S observer first, then its baselines.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run; only ``baselines`` is read (its keys, in insertion order).
+
+    Returns
+    -------
+    list of str
+        ``["ts", *record.baselines]``, e.g. ``["ts", "ekf", "kalman"]``.
+
+    Raises
+    ------
+    ValueError
+        If a baseline is named ``"ts"``, ``"state"`` or ``"fault"`` (its paths would be
+        mistaken for the T-S observer's).
+    """
+    reserved = [name for name in record.baselines if name in _RESERVED_ESTIMATOR_NAMES]
+    if reserved:
+        raise ValueError(f"RunRecord.baselines: {reserved[0]!r} is reserved "
+                         f"(names {list(_RESERVED_ESTIMATOR_NAMES)} are not baselines)")
+    return [TS_ESTIMATOR, *record.baselines]
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in _KINDS:
+        raise ValueError(f"kind must be one of {list(_KINDS)}, got {kind!r}")
+
+
+def estimate_path(estimator: str, kind: str, name: str) -> str:
+    """Entity path of one estimator's estimate of one state or fault.
+
+    Parameters
+    ----------
+    estimator : str
+        ``"ts"`` (the T-S observer) or a baseline's name (``"ekf"``, ``"kalman"``).
+    kind : {"state", "fault"}
+    name : str
+        The state or fault name, e.g. ``"link_angle"`` or ``"fa"``.
+
+    Returns
+    -------
+    str
+        ``observer/<kind>/<name>`` for the T-S observer, ``estimate/<estimator>/<kind>/<name>``
+        for a baseline.
+    """
+    _check_kind(kind)
+    if estimator == TS_ESTIMATOR:
+        return entity_path("observer", kind, name)
+    return entity_path("estimate", estimator, kind, name)
+
+
+def error_path(estimator: str, kind: str, name: str) -> str:
+    """Entity path of one estimator's error (estimate - true) on one state or fault.
+
+    Returns
+    -------
+    str
+        ``error/<kind>/<name>`` for the T-S observer, ``error/<estimator>/<kind>/<name>``
+        for a baseline (parameters as :func:`estimate_path`).
+    """
+    _check_kind(kind)
+    if estimator == TS_ESTIMATOR:
+        return entity_path("error", kind, name)
+    return entity_path("error", estimator, kind, name)
+
+
+def _state_kind(name: str, unit: str) -> str:
+    """Classify one state as an angle, a velocity, an acceleration or something else."""
+    u = unit.replace(" ", "").lower()
+    if any(tag in u for tag in ("s^2", "s²", "s**2", "/s2")):
+        return "accelerations"
+    if u.endswith("/s"):
+        return "velocities"
+    if u in ("rad", "deg", "m"):
+        return "angles"
+    n = name.lower()
+    if "acc" in n:
+        return "accelerations"
+    if "vel" in n:
+        return "velocities"
+    if "angle" in n or "pos" in n:
+        return "angles"
+    return "other states"
+
+
+def state_groups(record: RunRecord) -> dict[str, list[int]]:
+    """Group the descriptor state columns by physical kind.
+
+    The unit decides first (``rad`` → angle, ``…/s`` → velocity, ``…/s^2`` →
+    acceleration), the name second (``angle``, ``vel``, ``acc``), so the grouping does
+    not depend on a fixed state order.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run; only ``state_names`` and ``state_units`` are read.
+
+    Returns
+    -------
+    dict of str to list of int
+        Keys among ``"angles"``, ``"velocities"``, ``"accelerations"`` and
+        ``"other states"`` (only non-empty groups), values the column indices into
+        ``z_true`` / ``z_est``, in record order.
+    """
+    groups: dict[str, list[int]] = {}
+    units = tuple(record.state_units) + ("",) * len(record.state_names)
+    for i, name in enumerate(record.state_names):
+        groups.setdefault(_state_kind(name, units[i]), []).append(i)
+    order = ("angles", "velocities", "accelerations", "other states")
+    return {k: groups[k] for k in order if k in groups}
+
+
+def _series_view(name: str, contents: list[str], end: float | None) -> rrb.TimeSeriesView:
+    """One time-series view over explicit entities, its x axis opening on the whole run.
+
+    The x axis opens on ``[0, end]`` s. Rerun ignores ``view_range`` on an axis linked
+    to the global one (``LinkToGlobal``: a window of about 60 s centred on the time
+    cursor, i.e. the last 30 s of a run plus empty space when the viewer opens), so the
+    axes are independent: zooming one view leaves the others as they are.
+    """
+    view_range = None
+    if end is not None:
+        view_range = rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=end),
+        )
+    return rrb.TimeSeriesView(
+        origin="/",
+        contents=contents,
+        name=name,
+        axis_x=rrb.TimeAxis(link="Independent", view_range=view_range),
+        plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
+    )
+
+
+def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
+    """Build the layout stored in the ``.rrd`` of a run.
+
+    Four tabs on the left: *Faults & errors* (per fault: injected vs every estimator's
+    estimate, and every estimator's error; then the rule weights from the true state vs
+    from the estimate, and the output residuals), *States* (per state: true vs every
+    estimator's estimate), *State errors* (per state: every estimator's error) and
+    *Input & outputs*. One view per fault and per state, so each plot has one unit and
+    the estimators (:func:`estimators`) are told apart by colour. On the right: the robot
+    in 3D (when ``has_3d``), the metadata document and the fault event log. The time
+    panel opens on the ``sim_time`` timeline; every time axis opens on the whole run
+    (:func:`_series_view`).
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run whose signals are laid out (names and the baselines' names only).
+    has_3d : bool
+        Whether ``robot/`` holds geometry (an MJCF was given to the recorder).
+
+    Returns
+    -------
+    rerun.blueprint.Blueprint
+        The blueprint, ready for ``RecordingStream.send_blueprint``.
+    """
+    end = float(record.t[-1]) if record.n_samples else None
+    tabs = rrb.Tabs(
+        rrb.Grid(*_fault_tab(record, end), grid_columns=2, name="Faults & errors"),
+        rrb.Grid(*_state_tab(record, end), grid_columns=2, name="States"),
+        rrb.Grid(*_state_error_tab(record, end), grid_columns=2, name="State errors"),
+        rrb.Vertical(*_io_tab(record, end), name="Input & outputs"),
+        active_tab=0,
+    )
+    row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            tabs,
+            rrb.Vertical(*_side_views(has_3d), row_shares=row_shares),
+            column_shares=[3.0, 1.0],
+        ),
+        rrb.TimePanel(timeline=SIM_TIMELINE),
+        rrb.SelectionPanel(expanded=False),
+        collapse_panels=False,
+    )
+
+
+def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """Per fault: injected vs estimates; per fault: the errors; rule weights; residuals."""
+    names = estimators(record)
+    return [
+        _series_view(
+            f"{f}: injected vs estimate",
+            [entity_path("fault", "injected", f)] + [estimate_path(e, "fault", f) for e in names],
+            end,
+        )
+        for f in record.fault_names
+    ] + [
+        _series_view(
+            f"{f} estimation error (estimate - true)",
+            [error_path(e, "fault", f) for e in names],
+            end,
+        )
+        for f in record.fault_names
+    ] + [
+        _series_view(
+            "Rule weights: from true state vs from estimate",
+            [entity_path("weights", "true") + "/**", entity_path("weights", "estimate") + "/**"],
+            end,
+        ),
+        _series_view(
+            "Output residuals y_est - y",
+            [entity_path("residual", y) for y in record.output_names],
+            end,
+        ),
+    ]
+
+
+def _states_in_group_order(record: RunRecord) -> list[str]:
+    """State names grouped by kind (:func:`state_groups`): angles, velocities, ..."""
+    return [record.state_names[i] for idx in state_groups(record).values() for i in idx]
+
+
+def _state_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """One view per state, true vs every estimator's estimate, grouped by kind."""
+    names = estimators(record)
+    return [
+        _series_view(
+            f"{s}: true vs estimate",
+            [entity_path("plant", "state", s)] + [estimate_path(e, "state", s) for e in names],
+            end,
+        )
+        for s in _states_in_group_order(record)
+    ]
+
+
+def _state_error_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """One view per state: every estimator's error, grouped by kind."""
+    names = estimators(record)
+    return [
+        _series_view(
+            f"{s} estimation error (estimate - true)",
+            [error_path(e, "state", s) for e in names],
+            end,
+        )
+        for s in _states_in_group_order(record)
+    ]
+
+
+def _io_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
+    """The applied input and the measured vs estimated outputs."""
+    return [
+        _series_view("Input", [entity_path("input", u) for u in record.input_names], end),
+        _series_view(
+            "Outputs: measured vs estimate",
+            [entity_path("plant", "output", y) for y in record.output_names]
+            + [entity_path("observer", "output", y) for y in record.output_names],
+            end,
+        ),
+    ]
+
+
+def _side_views(has_3d: bool) -> list[rrb.View]:
+    """The robot in 3D (when there is geometry), the metadata and the fault events."""
+    side: list[rrb.View] = []
+    if has_3d:
+        # Look along the hinge axis (world y, from +y: the housing and mount sit at -y and
+        # would hide the link) at the joint, 0.6 m above the floor, so the
+        # rotor and the swinging link are seen side on.
+        side.append(
+            rrb.Spatial3DView(
+                origin=ROBOT_PATH,
+                name="Robot (MuJoCo)",
+                eye_controls=rrb.EyeControls3D(
+                    position=[0.3, 1.0, 0.7], look_target=[0.0, 0.0, 0.45], eye_up=[0, 0, 1]
+                ),
+            )
+        )
+    side.append(rrb.TextDocumentView(origin=META_PATH, name="Run metadata"))
+    side.append(rrb.TextLogView(origin=EVENTS_PATH, name="Fault events"))
+    return side

@@ -1,0 +1,181 @@
+"""What a run is built from: the plant, the observer's nominal model, its design and certificate.
+
+:func:`build` the MuJoCo plant and the observer's model from the scenario's MJCF,
+:func:`design_observer` (the LMI synthesis the scenario asks for), :func:`certify_design`
+(the robot's certificate of that design) and :func:`paper_theorem_check`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from observer import SynthesisResult, augmented_model, synthesize
+from observer.certify import Certificate, certified_decay
+from observer.decomposition import AugmentedModel
+from observer.model import DescriptorTSModel
+from testbed.errors import BadInputError, PlantModelError
+from testbed.plant.mujoco_plant import FlexibleJointPlant
+from testbed.robot.certificates import (
+    mean_value_vertices,
+    method_data,
+    parameter_box_plant,
+)
+from testbed.robot.parameters import SCALED_FIELD, RobotParameters
+from testbed.robot.premise import (
+    premise_mismatch_lipschitz,
+)
+from testbed.robot.ts_model import robot_ts_model
+from testbed.scenario import Scenario
+
+__all__ = [
+    "Built",
+    "build",
+    "certify_design",
+    "design_observer",
+    "model_options",
+    "paper_theorem_check",
+]
+
+
+@dataclass
+class Built:
+    """What a run is built from: the MuJoCo plant and the observer's nominal model.
+
+    Attributes
+    ----------
+    plant : FlexibleJointPlant
+        The "true" plant, simulated by MuJoCo.
+    params : RobotParameters
+        The physical parameters the observer's model was derived from.
+    model : DescriptorTSModel
+        The observer's T-S descriptor model (eq. 1), from the compiled MJCF.
+    """
+
+    plant: FlexibleJointPlant
+    params: RobotParameters
+    model: DescriptorTSModel
+
+
+def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
+    """The MuJoCo plant of ``[plant]``, with its ``[plant.perturb]`` applied."""
+    try:
+        return FlexibleJointPlant(
+            scenario.mjcf_path(),
+            integrator=scenario.plant.integrator,
+            timestep=scenario.plant.timestep_s,
+            perturbation=scenario.plant.perturb,
+        )
+    except PlantModelError as exc:
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
+                              f"{exc}") from None
+    except BadInputError as exc:  # a refused perturbation; its message names the field
+        raise BadInputError(f"{scenario.path}: {exc}") from None
+    except ValueError as exc:  # MuJoCo's XML parser
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
+            from None
+
+
+def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
+    """The plant and the observer's T-S model, each from its own compiled MJCF.
+
+    The plant is ``[plant].mjcf`` with ``[plant.perturb]`` applied; the observer's nominal
+    model is derived from ``[model].mjcf`` (default: the plant's file, compiled afresh and
+    never perturbed), which must be of the form the T-S model assumes.
+
+    Raises
+    ------
+    PlantModelError
+        An MJCF cannot be compiled, or the model's is not of the assumed form (one line
+        naming the scenario file, the field and the MJCF).
+    BadInputError
+        A perturbation the plant refuses.
+    """
+    plant = _open_plant(scenario) if plant is None else plant
+    field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
+    try:
+        params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+    except PlantModelError as exc:
+        raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
+    model = robot_ts_model(params, **model_options(scenario))
+    return Built(plant=plant, params=params, model=model)
+
+
+def model_options(scenario: Scenario) -> dict:
+    """The keyword arguments of :func:`robot_ts_model` a scenario asks for (besides the
+    parameters): sample time, outputs, fault channels, discretisation."""
+    return {"sample_time": scenario.sampling.sample_time_s,
+            "outputs": tuple(scenario.sampling.outputs),
+            "sensor_fault_output": scenario.sampling.sensor_fault_output,
+            "actuator_fault": True,
+            "discretisation": scenario.observer.discretisation}
+
+
+def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str | None = None,
+                    beta: float | None = None, aug=None,
+                    params: RobotParameters | None = None) -> SynthesisResult:
+    """Synthesise the gains for the scenario's observer settings (or overrides).
+
+    ``params``: the nominal parameters ``model`` was built from (:attr:`Built.params`),
+    needed by method ``robust`` only; read from ``[model].mjcf`` when not given.
+    """
+    obs = scenario.observer
+    aug = augmented_model(model) if aug is None else aug
+    method = method or obs.method
+    ell = None
+    if method == "lipschitz":
+        ell = premise_mismatch_lipschitz(aug, obs.link_angle_bound_rad)
+    try:
+        extra = method_data(aug, method, obs.region_rad)  # meanvalue: the DMVT vertices
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+    if method == "robust":
+        if params is None:
+            params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
+        extra["plant"] = _robust_plant(scenario, params)
+    return synthesize(
+        aug,
+        method=method,
+        beta=obs.beta if beta is None else beta,
+        margin=obs.margin,
+        relaxation=obs.relaxation,
+        lipschitz_constant=ell,
+        **extra,
+    )
+
+
+def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.ndarray]:
+    """The plant vertices of ``observer.robust_scale`` around the nominal parameters."""
+    ranges = {SCALED_FIELD[k]: v for k, v in scenario.observer.robust_scale.items()}
+    return parameter_box_plant(params, ranges, **model_options(scenario))
+
+
+def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
+                   ) -> Certificate | None:
+    """The best decay the gains are proven to have on ``observer.region_rad`` with the
+    premise from the estimate (mean-value certificate, :mod:`testbed.robot_certificates`).
+
+    None when the model is not of the structure the certificate needs (e.g. ZOH rules, which
+    are not affine in ``sin thl``) or there are no gains. It depends on the gains only, so
+    a sweep computes it once per synthesis, like the gains.
+    """
+    if not synthesis.feasible:
+        return None
+    try:
+        vertices = mean_value_vertices(aug, scenario.observer.region_rad)
+    except BadInputError:
+        return None
+    return certified_decay(aug, synthesis.gains, vertices,
+                           region=scenario.observer.region_rad, margin=scenario.observer.margin)
+
+
+def paper_theorem_check(scenario: Scenario, model: DescriptorTSModel, aug=None
+                        ) -> SynthesisResult:
+    """The paper's Theorem (31) at its stated ``beta = 0.5`` (infeasible: the reasons).
+
+    It does not depend on the run, so it is asked once by the caller (``testbed run``, the
+    report), not by every run of a sweep.
+    """
+    aug = augmented_model(model) if aug is None else aug
+    return synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)

@@ -1,0 +1,266 @@
+"""The arrays of one closed-loop run: what the metrics, the Rerun log and the report read.
+
+One :class:`RunRecord` is produced by :func:`testbed.run.pipeline.run_scenario`; every consumer
+(metrics, ``testbed.recording`` for Rerun, ``testbed.report``) reads it and nothing else,
+so the numbers in ``summary.json``, the ``.rrd`` and the figures are the same numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from testbed.errors import BadInputError
+from testbed.plant.signals import FaultChannel, FaultWindow
+from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
+
+__all__ = ["ARRAY_NAMES", "LEGACY_FAULT_CHANNELS", "RunRecord"]
+
+ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu_true",
+               "mu_est", "qpos")
+"""The arrays of a ``record.npz``, besides its ``labels``."""
+
+_NAME_LABELS = ("state_names", "state_units", "fault_names", "fault_units", "output_names",
+                "input_names")
+
+LEGACY_FAULT_CHANNELS: dict[str, FaultChannel] = {"fa": "actuator", "fs": "sensor"}
+"""The channel of each fault name in records written before windows stored their channel
+(the runner has always named the actuator fault ``fa`` and the sensor fault ``fs``)."""
+
+
+@dataclass
+class RunRecord:
+    """Sampled signals of a run, one row per observer sample ``k`` (time ``t[k] = k T``).
+
+    Shapes: ``N`` samples, ``n`` descriptor states, ``nf`` faults, ``p`` outputs,
+    ``m`` inputs, ``q`` rules.
+
+    Attributes
+    ----------
+    t : (N,) simulation time in seconds.
+    u : (N, m) input applied (volts) over ``[t_k, t_k + T)``, before the actuator fault.
+    z_true : (N, n) descriptor state of the MuJoCo plant at ``t_k``: angles, velocities,
+        accelerations.
+    z_est : (N, n) observer estimate ``[X1h_k (differential part); X2h_k]``.
+    f_true : (N, nf) injected fault values (actuator then sensor), as the observer
+        should see them (e.g. a stuck sensor's effective additive offset).
+    f_est : (N, nf) observer fault estimates.
+    y : (N, p) measured outputs handed to the observer (faults, noise, NaN for drops).
+    y_est : (N, p) output estimate ``yh_k``.
+    mu_true : (N, q) rule weights from the true state.
+    mu_est : (N, q) rule weights from the estimate (what the observer uses).
+    qpos : (N, nq) MuJoCo ``qpos`` at each sample, for the 3D view.
+    state_names, state_units, fault_names, fault_units, output_names, input_names :
+        labels, aligned with the columns above.
+    windows : list of FaultWindow
+    meta : dict
+        JSON-serialisable: scenario name and path, mjcf path, synthesis method, beta,
+        gains, pass/fail, seed.
+    fault_channels : tuple of str
+        The channel (``"actuator"``, ``"sensor"``) of each column of ``f_true``/``f_est``,
+        aligned with ``fault_names``; empty when the builder did not give them (then
+        :meth:`fault_channel` reads the windows).
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    z_true: np.ndarray
+    z_est: np.ndarray
+    f_true: np.ndarray
+    f_est: np.ndarray
+    y: np.ndarray
+    y_est: np.ndarray
+    mu_true: np.ndarray
+    mu_est: np.ndarray
+    qpos: np.ndarray
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    fault_names: tuple[str, ...]
+    fault_units: tuple[str, ...]
+    output_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    windows: list[FaultWindow] = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+    fault_channels: tuple[str, ...] = ()
+    #: Baseline estimators on the same samples: ``name -> (z_est, f_est)``, shaped like
+    #: ``z_est`` and ``f_est`` (testbed.estimators).
+    baselines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples ``N``."""
+        return int(self.t.shape[0])
+
+    def fault_channel(self, name: str) -> str | None:
+        """The channel of fault ``name``: from :attr:`fault_channels`, else from a window of
+        that name that states it; None when neither says."""
+        if name in self.fault_names and len(self.fault_channels) == len(self.fault_names):
+            return self.fault_channels[self.fault_names.index(name)]
+        for w in self.windows:
+            if w.name == name and w.channel is not None:
+                return w.channel
+        return None
+
+    def save_npz(self, path) -> None:
+        """Write the arrays and labels to ``path`` (``.npz``), for the report and tests."""
+        labels = _Labels(
+            **{name: list(getattr(self, name)) for name in _NAME_LABELS},
+            windows=[_WindowLabel(**w.__dict__) for w in self.windows],
+            meta=self.meta,
+            fault_channels=list(self.fault_channels) or None,
+            baselines=list(self.baselines) or None,
+        )
+        arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
+        for name, (z_est, f_est) in self.baselines.items():
+            arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
+        np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
+
+    @classmethod
+    def load_npz(cls, path) -> RunRecord:
+        """Read a record written by :meth:`save_npz`, checking what it holds.
+
+        Raises
+        ------
+        BadInputError
+            One line naming the file: not an ``.npz``, an array missing, not numeric or of
+            the wrong shape, labels that are not the expected JSON.
+        """
+        path = Path(path)
+        arrays, labels_text = _read_npz(path)
+        try:
+            raw = json.loads(labels_text)
+        except json.JSONDecodeError as exc:
+            raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
+        labels = _Labels.from_dict(raw, source=f"{path}: labels")
+        baselines = _read_baselines(path, labels.baselines or [])
+        windows = [FaultWindow(**w.__dict__) for w in labels.windows]
+        channels = tuple(labels.fault_channels or ())
+        if _legacy_labels(raw):  # written before windows stated their channel
+            windows = [replace(w, channel=LEGACY_FAULT_CHANNELS.get(w.name)) for w in windows]
+            if all(name in LEGACY_FAULT_CHANNELS for name in labels.fault_names):
+                channels = tuple(LEGACY_FAULT_CHANNELS[name] for name in labels.fault_names)
+        record = cls(
+            **arrays,
+            **{name: tuple(getattr(labels, name)) for name in _NAME_LABELS},
+            windows=windows,
+            meta=labels.meta,
+            fault_channels=channels,
+            baselines=baselines,
+        )
+        _check_shapes(record, path)
+        for name, (z_est, f_est) in baselines.items():
+            if z_est.shape != record.z_est.shape or f_est.shape != record.f_est.shape:
+                raise BadInputError(f"{path}: {name}_z_est, {name}_f_est: expected shapes "
+                                    f"{record.z_est.shape} and {record.f_est.shape}")
+        return record
+
+
+@dataclass
+class _WindowLabel(JsonSection):
+    """A :class:`FaultWindow` as stored in the labels (``channel`` absent in old records)."""
+
+    name: str
+    kind: Literal["step", "ramp", "stuck"]
+    onset_s: float
+    end_s: float
+    magnitude: float
+    channel: FaultChannel | None = field(default=None, metadata=ABSENT_IS_NONE)
+
+
+@dataclass
+class _Labels(JsonSection):
+    """The ``labels`` entry of a ``record.npz``: names, units, windows and meta."""
+
+    state_names: list[str]
+    state_units: list[str]
+    fault_names: list[str]
+    fault_units: list[str]
+    output_names: list[str]
+    input_names: list[str]
+    windows: list[_WindowLabel]
+    meta: dict[str, Any]
+    fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
+    baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
+
+
+def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The baselines' ``(z_est, f_est)`` arrays a record's labels announce."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        for name in names:
+            keys = (f"{name}_z_est", f"{name}_f_est")
+            missing = [k for k in keys if k not in data.files]
+            if missing:
+                raise BadInputError(f"{path}: lacks the array {missing[0]!r}")
+            z_est, f_est = (data[k] for k in keys)
+            if z_est.dtype.kind != "f" or f_est.dtype.kind != "f":
+                raise BadInputError(f"{path}: {keys[0]}: expected a float array")
+            out[name] = (z_est, f_est)
+    return out
+
+
+def _legacy_labels(raw: dict[str, Any]) -> bool:
+    """Labels of a record written before channels were stored: no window names one."""
+    return "fault_channels" not in raw and not any("channel" in w for w in raw["windows"])
+
+
+def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
+    """The numeric arrays and the labels text of a ``record.npz``."""
+    try:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise BadInputError(f"{path}: not an .npz archive (a single array)")
+        with data:
+            for name in (*ARRAY_NAMES, "labels"):
+                if name not in data.files:
+                    raise BadInputError(f"{path}: lacks the array {name!r}")
+            arrays = {name: data[name] for name in ARRAY_NAMES}
+            labels = data["labels"]
+    except BadInputError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise BadInputError(f"{path}: not a readable record.npz: {' '.join(str(exc).split())}") \
+            from None
+    for name, a in arrays.items():
+        if a.dtype.kind not in "fiu":
+            raise BadInputError(f"{path}: {name}: expected a numeric array, got dtype {a.dtype}")
+    if labels.dtype.kind != "U" or labels.ndim != 0:
+        raise BadInputError(f"{path}: labels: expected one string, got dtype {labels.dtype} "
+                            f"shape {labels.shape}")
+    return arrays, str(labels)
+
+
+def _check_shapes(record: RunRecord, path: Path) -> None:
+    """Every array has one row per sample and one column per label."""
+    n = record.t.shape[0] if record.t.ndim == 1 else -1
+    if n < 1:
+        raise BadInputError(f"{path}: t: expected a non-empty 1-D array, got shape "
+                            f"{record.t.shape}")
+    columns = {"u": len(record.input_names), "z_true": len(record.state_names),
+               "z_est": len(record.state_names), "f_true": len(record.fault_names),
+               "f_est": len(record.fault_names), "y": len(record.output_names),
+               "y_est": len(record.output_names), "mu_true": None, "mu_est": None,
+               "qpos": None}
+    for name, width in columns.items():
+        a = getattr(record, name)
+        if a.ndim != 2 or a.shape[0] != n or (width is not None and a.shape[1] != width):
+            want = f"({n}, {width if width is not None else 'any'})"
+            raise BadInputError(f"{path}: {name}: expected shape {want}, got {a.shape}")
+    if record.mu_true.shape != record.mu_est.shape:
+        raise BadInputError(f"{path}: mu_est: expected shape {record.mu_true.shape} (as "
+                            f"mu_true), got {record.mu_est.shape}")
+    for label in ("state_units", "fault_units"):
+        names = "state_names" if label == "state_units" else "fault_names"
+        if len(getattr(record, label)) != len(getattr(record, names)):
+            raise BadInputError(f"{path}: labels: {label}: expected one per {names}")
+    if record.fault_channels and len(record.fault_channels) != len(record.fault_names):
+        raise BadInputError(f"{path}: labels: fault_channels: expected one per fault_names")
+    for w in record.windows:
+        if w.name not in record.fault_names:
+            raise BadInputError(f"{path}: labels: windows: fault {w.name!r} is not one of "
+                                f"fault_names {list(record.fault_names)}")

@@ -1,0 +1,414 @@
+"""The schema of a scenario file (``scenarios/*.toml``): pydantic models and their checks.
+
+A bad field gives one line that names the file, the field and the problem
+(:class:`ScenarioError`, a ``ValueError``; the message is formed by
+:mod:`testbed.scenario.load`). The format is documented in the README ("Scenario format")
+and in ``scenarios/paper.toml``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from observer.vocabulary import Discretisation, Method, Relaxation
+from testbed.errors import BadInputError
+from testbed.robot.parameters import SCALED_FIELD, STATE_NAMES
+from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
+
+__all__ = [
+    "MAX_PHYSICS_STEPS",
+    "MAX_SAMPLES",
+    "MAX_STEPS_PER_SAMPLE",
+    "PERTURBABLE_PARAMETERS",
+    "BoundsConfig",
+    "FaultConfig",
+    "InitialState",
+    "InputConfig",
+    "ModelConfig",
+    "ObserverConfig",
+    "PerturbConfig",
+    "PlantConfig",
+    "SamplingConfig",
+    "Scenario",
+    "ScenarioError",
+    "SensorConfig",
+]
+
+
+#: Limits that keep a run within this machine's memory and a working day.
+MAX_SAMPLES = 1_000_000
+MAX_STEPS_PER_SAMPLE = 10_000
+MAX_PHYSICS_STEPS = 50_000_000
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+StateName = Literal[
+    "motor_angle", "link_angle", "motor_velocity", "link_velocity",
+    "motor_acceleration", "link_acceleration",
+]
+
+
+class ScenarioError(BadInputError):
+    """A scenario file is missing, unreadable or invalid; the message is one line."""
+
+
+class _Strict(BaseModel):
+    # No NaN or infinity anywhere: a non-finite number is a bad field, named as such.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class InitialState(_Strict):
+    """Initial plant state (rad, rad/s)."""
+
+    motor_angle: float = 0.0
+    link_angle: float = 0.0
+    motor_velocity: float = 0.0
+    link_velocity: float = 0.0
+
+
+#: Physical parameters of the robot that ``[plant.perturb].scale`` may scale (see
+#: ``testbed.plant.perturb``); each factor changes that parameter alone, the others held.
+PERTURBABLE_PARAMETERS = tuple(SCALED_FIELD)
+ScaleFactor = Annotated[float, Field(gt=0, le=10)]
+
+
+class PerturbConfig(_Strict):
+    """Changes applied to the plant's compiled MuJoCo model only, never to the observer's.
+
+    ``scale`` multiplies named physical parameters (:data:`PERTURBABLE_PARAMETERS`); the
+    other fields add effects the T-S model does not have: Coulomb friction
+    (``frictionloss``, N m) and viscous damping (N m s/rad) on either joint, actuator
+    saturation (``|u + fa| <= ctrl_limit_v``), and delays of whole samples on the
+    measurements and on the input.
+    """
+
+    scale: dict[Literal[PERTURBABLE_PARAMETERS], ScaleFactor] = {}
+    motor_frictionloss_nm: NonNegative = 0.0
+    link_frictionloss_nm: NonNegative = 0.0
+    motor_extra_damping_nms: NonNegative = 0.0
+    link_damping_nms: NonNegative = 0.0
+    ctrl_limit_v: Positive | None = None
+    measurement_delay_samples: Annotated[int, Field(ge=0, le=100)] = 0
+    input_delay_samples: Annotated[int, Field(ge=0, le=100)] = 0
+
+    @property
+    def is_nominal(self) -> bool:
+        """No change at all: the plant is the observer's model."""
+        return self == PerturbConfig()
+
+
+class PlantConfig(_Strict):
+    """The MuJoCo plant: MJCF path, integrator, step.
+
+    ``mjcf`` is relative to the scenario file; left out, it is the robot shipped with the
+    testbed (:data:`ROBOT_MJCF`), wherever the scenario file lies.
+    """
+
+    mjcf: str | None = None
+    integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
+    timestep_s: Positive = 0.001
+    initial: InitialState = InitialState()
+    perturb: PerturbConfig = PerturbConfig()
+
+
+class ModelConfig(_Strict):
+    """Where the observer's nominal model comes from: an MJCF (default: the plant's file).
+
+    The path is relative to the scenario file. Only this model must be of the form the
+    T-S builder assumes; the plant may hold friction, link damping and the like.
+    """
+
+    mjcf: str | None = None
+
+
+class SensorConfig(_Strict):
+    """Measurement imperfections of one output channel."""
+
+    noise_std: NonNegative = 0.0
+    quantisation: NonNegative = 0.0
+
+
+class SamplingConfig(_Strict):
+    """Which outputs the observer sees, every ``sample_time_s``, and which carries fs."""
+
+    sample_time_s: Positive = 0.012
+    outputs: list[StateName] = ["motor_angle", "link_angle", "motor_velocity"]
+    sensor_fault_output: StateName | None = "link_angle"
+    drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    sensors: dict[StateName, SensorConfig] = {}
+
+    @field_validator("sensor_fault_output", mode="before")
+    @classmethod
+    def _none_string(cls, v):
+        # TOML has no null: "none" means no sensor-fault channel.
+        return None if v == "none" else v
+
+    @field_validator("outputs")
+    @classmethod
+    def _unique(cls, v):
+        if not v:
+            raise ValueError("at least one output is needed")
+        if len(set(v)) != len(v):
+            raise ValueError("outputs must not repeat")
+        return v
+
+    @model_validator(mode="after")
+    def _fault_output_measured(self):
+        if self.sensor_fault_output is not None and self.sensor_fault_output not in self.outputs:
+            raise ValueError(
+                f"sensor_fault_output {self.sensor_fault_output!r} is not among outputs"
+            )
+        for name in self.sensors:
+            if name not in self.outputs:
+                raise ValueError(f"sensors.{name}: not among outputs")
+        return self
+
+
+class InputConfig(_Strict):
+    """The input u (volts).
+
+    ``kind``: ``"sines"`` (sum of ``amplitudes[i] sin(frequencies_rad_s[i] t + phases[i])``
+    plus ``offset``), ``"steps"`` (value ``values[i]`` from ``times_s[i]``), ``"chirp"``
+    (``amplitude sin(phase(t))``, frequency sweeping linearly from ``f0_hz`` to ``f1_hz``
+    over the horizon), ``"pd"`` (``kp (r - thm_measured) - kd wm_measured`` with the
+    reference ``r`` a sum of sines given by ``amplitudes``/``frequencies_rad_s``).
+    """
+
+    kind: Literal["sines", "steps", "chirp", "pd"] = "sines"
+    amplitudes: list[float] = [0.5, 0.2]
+    frequencies_rad_s: list[NonNegative] = [0.5, 1.3]
+    phases: list[float] | None = None
+    offset: float = 0.0
+    times_s: list[NonNegative] = []
+    values: list[float] = []
+    amplitude: float = 0.5
+    f0_hz: NonNegative = 0.05
+    f1_hz: NonNegative = 1.0
+    kp: float = 2.0
+    kd: float = 0.2
+    limit_v: Positive | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.kind in ("sines", "pd"):
+            if len(self.amplitudes) != len(self.frequencies_rad_s):
+                raise ValueError("amplitudes and frequencies_rad_s must have the same length")
+            if self.phases is not None and len(self.phases) != len(self.amplitudes):
+                raise ValueError("phases must have the same length as amplitudes")
+        if self.kind == "steps":
+            if not self.times_s or len(self.times_s) != len(self.values):
+                raise ValueError("steps need times_s and values of the same, non-zero length")
+            if any(b <= a for a, b in zip(self.times_s, self.times_s[1:], strict=False)):
+                raise ValueError("times_s must increase")
+        return self
+
+
+class FaultConfig(_Strict):
+    """One fault episode on ``[start_s, end_s)``.
+
+    ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (added to the
+    sampling's ``sensor_fault_output``). ``kind``: ``"step"`` (piecewise constant,
+    Assumption 2), ``"ramp"`` (drift from 0 to ``magnitude`` over the window, then gone),
+    ``"stuck"`` (sensor only: the reading freezes at its value at ``start_s``).
+    """
+
+    channel: Literal["actuator", "sensor"]
+    kind: Literal["step", "ramp", "stuck"] = "step"
+    start_s: NonNegative
+    end_s: Positive
+    magnitude: float = 0.0
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.end_s <= self.start_s:
+            raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
+        if self.kind == "stuck" and self.channel != "sensor":
+            raise ValueError("a stuck fault is a sensor fault (channel = 'sensor')")
+        if self.kind in ("step", "ramp") and self.magnitude == 0.0:
+            raise ValueError("magnitude must be non-zero for a step or ramp fault")
+        return self
+
+
+class ObserverConfig(_Strict):
+    """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
+
+    method: Method = "decay"
+    beta: Annotated[float, Field(gt=0, lt=1)] = 0.9
+    # The region |thl|, |thl_hat| <= region_rad (rad) of the mean-value certificate: where
+    # method "meanvalue" designs its gains, and where every run's gains are certified.
+    region_rad: Annotated[float, Field(gt=0, le=math.pi)] = math.pi / 2
+    # The region of the lipschitz certificate: |thl| <= link_angle_bound_rad (rad).
+    link_angle_bound_rad: Positive = 0.02
+    relaxation: Relaxation = "none"
+    margin: Positive = 1e-4
+    discretisation: Discretisation = "euler"
+    premise: Literal["estimate", "measured"] = "estimate"
+    initial_estimate: list[float] | None = None
+    # Method "robust": the box of plant parameters the gains must tolerate, as factors on
+    # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
+    # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
+    robust_scale: dict[Literal[PERTURBABLE_PARAMETERS], tuple[ScaleFactor, ScaleFactor]] = {}
+
+    @model_validator(mode="after")
+    def _robust_box(self):
+        if self.method == "robust" and not self.robust_scale:
+            raise ValueError("robust_scale: method 'robust' needs the parameter box, e.g. "
+                             "{ spring_stiffness = [0.95, 1.05] }")
+        for name, (low, high) in self.robust_scale.items():
+            if low > high:
+                raise ValueError(f"robust_scale.{name}: low {low} is above high {high}")
+        return self
+
+
+class BoundsConfig(_Strict):
+    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+
+    settle_time_s: Positive | None = 0.3
+    band_rel: Positive = 0.05
+    # A floor on the band in the fault's unit: one number for every fault, or one per
+    # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
+    band_abs: NonNegative | dict[Literal["fa", "fs"], NonNegative] = 0.0
+    check_fault_ends: bool = True
+    transient_s: NonNegative = 1.0
+    fault_error: dict[str, Positive] = {}
+    state_error: dict[StateName, Positive] = {}
+    require_sector: bool = True
+    # Fail the run unless its gains carry the mean-value certificate on observer.region_rad
+    # and the plant and the estimate stayed inside that region after transient_s.
+    require_certified_region: bool = False
+    # Which estimator the bounds judge: the T-S observer (the testbed's subject) or one of
+    # the scenario's baselines; every estimator's metrics are in the summary either way.
+    judge: Literal["ts", "ekf", "kalman"] = "ts"
+
+    def band_abs_for(self, fault: str) -> float:
+        """The band's floor for fault ``fault`` (0 when a per-fault table omits it)."""
+        if isinstance(self.band_abs, dict):
+            return float(self.band_abs.get(fault, 0.0))
+        return float(self.band_abs)
+
+    @field_validator("fault_error")
+    @classmethod
+    def _fault_names(cls, v):
+        for name in v:
+            if name not in ("fa", "fs"):
+                raise ValueError(f"unknown fault {name!r} (use 'fa' or 'fs')")
+        return v
+
+
+class Scenario(_Strict):
+    """A whole scenario file."""
+
+    # The default output directory is runs/<name>: a plain name, no path.
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$", max_length=100)]
+    description: str = ""
+    expect: Literal["pass", "fail"] = "pass"
+    expect_reason: str = ""
+    horizon_s: Positive = 80.0
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
+    plant: PlantConfig = PlantConfig()
+    model: ModelConfig = ModelConfig()
+    sampling: SamplingConfig = SamplingConfig()
+    input: InputConfig = InputConfig()
+    faults: list[FaultConfig] = []
+    observer: ObserverConfig = ObserverConfig()
+    # Estimators run beside the T-S observer on the same samples (testbed.estimators);
+    # pass/fail stays the T-S observer's.
+    baselines: list[Literal["ekf", "kalman"]] = []
+    bounds: BoundsConfig = BoundsConfig()
+    path: str = ""
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        T = self.sampling.sample_time_s
+        dt = self.plant.timestep_s
+        ratio = T / dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(
+                f"sampling.sample_time_s ({T}) must be a whole multiple of plant.timestep_s ({dt})"
+            )
+        if self.horizon_s < 10 * T:
+            raise ValueError("horizon_s: shorter than ten samples")
+        if self.horizon_s / T > MAX_SAMPLES:
+            raise ValueError(f"horizon_s: {self.horizon_s / T:.3g} samples of {T} s; at most "
+                             f"{MAX_SAMPLES} fit a run's memory")
+        if round(ratio) > MAX_STEPS_PER_SAMPLE:
+            raise ValueError(f"plant.timestep_s: {round(ratio)} physics steps per sample; at "
+                             f"most {MAX_STEPS_PER_SAMPLE}")
+        if self.horizon_s / dt > MAX_PHYSICS_STEPS:
+            raise ValueError(f"plant.timestep_s: {self.horizon_s / dt:.3g} physics steps over "
+                             f"horizon_s; at most {MAX_PHYSICS_STEPS:.0e} (about an hour)")
+        for k, f in enumerate(self.faults):
+            last_sample = (self.n_samples - 1) * T
+            if f.start_s > last_sample + 1e-9:
+                raise ValueError(f"faults[{k}].start_s ({f.start_s}) is after the last sample "
+                                 f"({last_sample:g} s) of horizon_s")
+            if f.channel == "sensor" and self.sampling.sensor_fault_output is None:
+                raise ValueError(f"faults[{k}]: sensor fault but sampling.sensor_fault_output "
+                                 "is not set")
+        for ch in ("actuator", "sensor"):
+            windows = sorted((f.start_s, f.end_s) for f in self.faults if f.channel == ch)
+            for (a0, a1), (b0, _) in itertools.pairwise(windows):
+                if b0 < a1:
+                    raise ValueError(f"faults: two {ch} episodes overlap ({a0}-{a1} and {b0}-)")
+        for name in self.bounds.fault_error:
+            if name not in self.fault_names:
+                raise ValueError(f"bounds.fault_error.{name}: this scenario has no fault {name!r} "
+                                 "(sampling.sensor_fault_output is 'none')")
+        if self.input.kind == "pd" and "motor_angle" not in self.sampling.outputs:
+            raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
+        if len(set(self.baselines)) != len(self.baselines):
+            raise ValueError("baselines: a baseline is named twice")
+        if self.bounds.judge != "ts" and self.bounds.judge not in self.baselines:
+            raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
+        ie = self.observer.initial_estimate
+        n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
+        if ie is not None and len(ie) != n1:
+            raise ValueError(f"observer.initial_estimate: needs {n1} values "
+                             "(z1..z4, fa, fs as configured)")
+        if not all(math.isfinite(a) for a in self.input.amplitudes):
+            raise ValueError("input.amplitudes must be finite")
+        return self
+
+    # ---------------------------------------------------------------- helpers
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps between two observer samples."""
+        return round(self.sampling.sample_time_s / self.plant.timestep_s)
+
+    @property
+    def n_samples(self) -> int:
+        """Observer samples over the horizon."""
+        return int(math.floor(self.horizon_s / self.sampling.sample_time_s + 1e-9))
+
+    def _relative_to_file(self, path: str) -> Path:
+        """A path from the scenario file, resolved (relative to its folder)."""
+        base = Path(self.path).parent if self.path else SCENARIO_DIR
+        return (base / path).resolve()
+
+    def mjcf_path(self) -> Path:
+        """The plant's MJCF file: ``plant.mjcf`` from the scenario file, or the robot."""
+        if self.plant.mjcf is None:
+            return ROBOT_MJCF.resolve()
+        return self._relative_to_file(self.plant.mjcf)
+
+    def model_mjcf_path(self) -> Path:
+        """The MJCF the observer's nominal model is derived from (default: the plant's)."""
+        if self.model.mjcf is None:
+            return self.mjcf_path()
+        return self._relative_to_file(self.model.mjcf)
+
+    @property
+    def fault_names(self) -> tuple[str, ...]:
+        """Fault channels the observer estimates, actuator first: ``("fa", "fs")``."""
+        names = ["fa"]
+        if self.sampling.sensor_fault_output is not None:
+            names.append("fs")
+        return tuple(names)
+
+
+assert set(StateName.__args__) == set(STATE_NAMES)  # one list of state names
