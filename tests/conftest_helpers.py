@@ -52,6 +52,33 @@ def write_mjcf(directory: Path) -> Path:
     return path
 
 
+def _step_faults(t: np.ndarray, rng: np.random.Generator
+                 ) -> tuple[list[FaultWindow], np.ndarray, np.ndarray]:
+    """An actuator and a sensor step over parts of ``t``, and estimates that catch up."""
+    n_samples, horizon = t.size, t[-1]
+    windows = [
+        FaultWindow("fa", "step", 0.25 * horizon, 0.6 * horizon, 0.3),
+        FaultWindow("fs", "step", 0.45 * horizon, 0.8 * horizon, 0.1),
+    ]
+    f_true = np.zeros((n_samples, 2))
+    f_est = np.zeros((n_samples, 2))
+    for j, w in enumerate(windows):
+        active = (t >= w.onset_s) & (t < w.end_s)
+        f_true[active, j] = w.magnitude
+        # First-order catch-up of the estimate after each edge (time constant 0.07 s).
+        est = np.zeros(n_samples)
+        for k in range(1, n_samples):
+            est[k] = est[k - 1] + (T / 0.07) * (f_true[k, j] - est[k - 1])
+        f_est[:, j] = est + 2e-3 * rng.standard_normal(n_samples)
+    return windows, f_true, f_est
+
+
+def _weights(theta: np.ndarray) -> np.ndarray:
+    """The robot's rule weights of a link angle: ``mu_2 = sin(x)/x``, ``mu_1 = 1 - mu_2``."""
+    mu2 = np.sinc(theta / np.pi)  # sin(x)/x, 1 at x = 0
+    return np.column_stack([1.0 - mu2, mu2])
+
+
 def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -> RunRecord:
     """A plausible synthetic run: smooth states, step faults, estimates that converge.
 
@@ -66,7 +93,6 @@ def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -
     """
     rng = np.random.default_rng(seed)
     t = np.arange(n_samples) * T
-    horizon = t[-1]
     u = (0.5 * np.sin(5.0 * t) + 0.2 * np.sin(13.0 * t))[:, None]
     thm = 0.3 * np.sin(2.0 * t)
     thl = 0.25 * np.sin(2.0 * t - 0.3)
@@ -83,31 +109,13 @@ def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -
     decay = np.exp(-t / 0.08)[:, None]
     z_est = z_true + 0.05 * decay * np.ones((1, 6)) + 1e-3 * rng.standard_normal(z_true.shape)
 
-    windows = [
-        FaultWindow("fa", "step", 0.25 * horizon, 0.6 * horizon, 0.3),
-        FaultWindow("fs", "step", 0.45 * horizon, 0.8 * horizon, 0.1),
-    ]
-    f_true = np.zeros((n_samples, 2))
-    f_est = np.zeros((n_samples, 2))
-    for j, w in enumerate(windows):
-        active = (t >= w.onset_s) & (t < w.end_s)
-        f_true[active, j] = w.magnitude
-        # First-order catch-up of the estimate after each edge (time constant 0.07 s).
-        est = np.zeros(n_samples)
-        for k in range(1, n_samples):
-            est[k] = est[k - 1] + (T / 0.07) * (f_true[k, j] - est[k - 1])
-        f_est[:, j] = est + 2e-3 * rng.standard_normal(n_samples)
-
+    windows, f_true, f_est = _step_faults(t, rng)
     y = z_true[:, :3] + 1e-3 * rng.standard_normal((n_samples, 3))
     y[:, 1] += f_true[:, 1]
     y_est = z_est[:, :3].copy()
     y_est[:, 1] += f_est[:, 1]
     drops = rng.choice(n_samples, size=max(3, n_samples // 50), replace=False)
     y[drops, rng.integers(0, 3, size=drops.size)] = np.nan
-
-    def weights(theta: np.ndarray) -> np.ndarray:
-        mu2 = np.sinc(theta / np.pi)  # sin(x)/x, 1 at x = 0
-        return np.column_stack([1.0 - mu2, mu2])
 
     return RunRecord(
         t=t,
@@ -118,8 +126,8 @@ def make_record(n_samples: int = 400, *, seed: int = 0, method: str = "decay") -
         f_est=f_est,
         y=y,
         y_est=y_est,
-        mu_true=weights(thl),
-        mu_est=weights(z_est[:, 1]),
+        mu_true=_weights(thl),
+        mu_est=_weights(z_est[:, 1]),
         qpos=np.column_stack([thm, thl - thm]),
         state_names=STATE_NAMES,
         state_units=STATE_UNITS,

@@ -147,10 +147,10 @@ def test_unknown_channel_is_not_guessed_from_the_name(tmp_path):
 
 def test_zoom_uses_the_metrics_band_and_names_the_event(tmp_path, monkeypatch):
     """The band drawn is the summary's ``band`` (as the metrics used), not 5 % of the step."""
-    from testbed.report import figures
+    from testbed.report import canvas
 
     drawn = []
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append((path.name, fig)))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.append((path.name, fig)))
     record = with_channels(slim(make_record(120)))
     summary = make_run_summary(record)
     summary = replace_event(summary, 1, band=0.0123)  # the end of the fa window
@@ -195,10 +195,10 @@ def _with_baseline(record, tmp_path, name="run"):
 
 
 def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
-    from testbed.report import figures
+    from testbed.report import canvas
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     run, record = _with_baseline(with_channels(make_record(N_SAMPLES, seed=3)), tmp_path)
     text = write_report([run]).read_text()
     for fault in ("fa", "fs"):
@@ -245,10 +245,10 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
     import dataclasses
 
     from testbed.plant.signals import FaultWindow
-    from testbed.report import figures
+    from testbed.report import canvas
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     record = with_channels(slim(make_record(80)))
     other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2,
                                                              "actuator")])
@@ -264,10 +264,10 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
 
 
 def test_region_decay_figure_marks_where_nothing_is_certified(tmp_path, monkeypatch):
-    from testbed.report import figures
+    from testbed.report import canvas, figures
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     curves = {"decay": ([10, 20, 30, 40], [0.83, 0.85, None, None]),
               "meanvalue": ([10, 20, 30, 40], [0.80, 0.81, 0.95, 0.99])}
     figures.region_decay_figure(curves, tmp_path / "region_decay.png", beta=0.9)

@@ -70,7 +70,8 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
     plant-vs-model sections those of :mod:`testbed.report.sections`.
     """
-    from testbed.report.figures import estimator_figures, main_figure, run_figures
+    from testbed.report.estimator_figures import estimator_figures
+    from testbed.report.figures import main_figure, run_figures
 
     runs = load_runs([Path(d) for d in run_dirs])
     out = Path(out_dir) if out_dir is not None else runs[0].directory

@@ -1,112 +1,24 @@
 """The report's matplotlib figures: the paper's Figs. 1-8 analogues, zooms, ``main.png``.
 
-Each function draws one figure into a file with the Agg canvas (no pyplot, no global
-state); matplotlib is imported only when a figure is drawn.
+Each function draws one figure into a file on the Agg canvas (:mod:`testbed.report.canvas`);
+the estimators overlaid per fault are :mod:`testbed.report.estimator_figures`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from testbed.plant.signals import FaultWindow
+from testbed.report import canvas
 from testbed.report.claims import CLAIMED_SETTLE_S
 from testbed.report.runs import ReportRun
 from testbed.report.text import fault_kind, fmt, missing, pretty, slug, unit_text, verdict
 from testbed.run.summary import FaultEvent
 
-__all__ = ["estimator_figures", "main_figure", "region_decay_figure", "run_figures"]
-
-_DPI = 110
-_FAULT_COLOURS = ("tab:red", "tab:purple", "tab:olive", "tab:cyan")
-_RUN_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:gray")
-
-
-
-def _new_figure(
-    figsize: tuple[float, float],
-    nrows: int = 1,
-    ncols: int = 1,
-    *,
-    margins: dict[str, float] | None = None,
-    **kw: Any,
-):
-    """A figure drawn by the Agg canvas, outside pyplot (no global state).
-
-    With ``margins`` (``subplots_adjust`` fractions) the layout is fixed, about 1.5 x
-    faster to render than matplotlib's constrained layout, which is kept for the one
-    figure whose content varies most (``main.png``).
-    """
-    fig = _blank_figure(figsize, constrained=not margins)
-    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
-    if margins:
-        fig.subplots_adjust(**margins)
-    return fig, axes
-
-
-def _blank_figure(figsize: tuple[float, float], *, constrained: bool = False):
-    """A figure without axes on the Agg canvas (matplotlib's constrained layout, or none)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained" if constrained else None)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _shade(ax, windows: list[FaultWindow], fault_names: tuple[str, ...], only: str | None = None):
-    """Shade each fault window, one colour per fault channel, labelled once per channel."""
-    seen: set[str] = set()
-    for w in windows:
-        if only is not None and w.name != only:
-            continue
-        j = fault_names.index(w.name) if w.name in fault_names else len(fault_names)
-        ax.axvspan(
-            w.onset_s,
-            w.end_s,
-            color=_FAULT_COLOURS[j % len(_FAULT_COLOURS)],
-            alpha=0.10,
-            lw=0,
-            label=None if w.name in seen else f"{w.name} active",
-        )
-        seen.add(w.name)
-
-
-def _save(fig, path: Path) -> None:
-    fig.savefig(path, dpi=_DPI)
-
-
-def _figure_legend(fig, axes, ncols: int = 4, *, fixed: bool = False) -> None:
-    """One legend for the whole figure, below the axes: it never hides a curve.
-
-    (``loc="best"`` inside the axes would also cost seconds on long runs.)
-    """
-    handles, labels = [], []
-    for ax in np.ravel(axes):
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            if lab not in labels:
-                handles.append(h)
-                labels.append(lab)
-    if not handles:
-        return
-    ncols = min(ncols, len(labels))
-    if fixed:
-        fig.legend(
-            handles,
-            labels,
-            loc="lower center",
-            bbox_to_anchor=(0.5, 0.0),
-            ncols=ncols,
-            fontsize=8,
-            frameon=False,
-        )
-    else:
-        fig.legend(
-            handles, labels, loc="outside lower center", ncols=ncols, fontsize=8, frameon=False
-        )
+__all__ = ["main_figure", "region_decay_figure", "run_figures"]
 
 
 def _signal_figure(
@@ -122,18 +34,18 @@ def _signal_figure(
     fault_names: tuple[str, ...],
     only: str | None = None,
 ) -> None:
-    fig, axes = _new_figure(
+    fig, axes = canvas.new_figure(
         (9.0, 3.6), margins={"left": 0.085, "right": 0.985, "top": 0.9, "bottom": 0.26}
     )
     ax = axes[0, 0]
-    _shade(ax, windows, fault_names, only)
+    canvas.shade(ax, windows, fault_names, only)
     ax.plot(t, true, color="black", lw=1.6, label=true_label)
     ax.plot(t, est, color="tab:blue", lw=1.1, ls="--", label="observer estimate")
     ax.set(xlabel="time [s]", ylabel=ylabel, xlim=(t[0], t[-1]))
     ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=11, y=0.985)
-    _figure_legend(fig, axes, fixed=True)
-    _save(fig, path)
+    canvas.figure_legend(fig, axes, fixed=True)
+    canvas.save(fig, path)
 
 
 def _zoom_span(event: FaultEvent) -> float:
@@ -182,7 +94,7 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     unit = unit_text(rec.fault_units, j)
     band_label = f"settling band ±{band:.3g} {unit}".rstrip()
 
-    fig, axes = _new_figure(
+    fig, axes = canvas.new_figure(
         (8.0, 5.4),
         2,
         1,
@@ -191,7 +103,7 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
         margins={"left": 0.1, "right": 0.98, "top": 0.93, "bottom": 0.2, "hspace": 0.08},
     )
     top, bottom = axes[0, 0], axes[1, 0]
-    _shade(top, rec.windows, rec.fault_names, only=name)
+    canvas.shade(top, rec.windows, rec.fault_names, only=name)
     if band > 0:
         top.fill_between(ts, ft - band, ft + band, color="tab:green", alpha=0.18, label=band_label)
         bottom.axhspan(-band, band, color="tab:green", alpha=0.18, label=band_label)
@@ -211,8 +123,8 @@ def _zoom_figure(path: Path, run: ReportRun, event: FaultEvent) -> bool:
     bottom.set(
         xlabel="time [s]", ylabel=f"error [{unit}]" if unit else "error", xlim=(ts[0], ts[-1])
     )
-    _figure_legend(fig, axes, ncols=4, fixed=True)
-    _save(fig, path)
+    canvas.figure_legend(fig, axes, ncols=4, fixed=True)
+    canvas.save(fig, path)
     return True
 
 
@@ -300,7 +212,7 @@ def _main_column(top, bottom, runs: list[ReportRun], j: int, name: str) -> None:
     unit = unit_text(first.fault_units, j) if first.fault_names else ""
     kind = fault_kind(first.fault_channel(name))
     for ax in (top, bottom):
-        _shade(ax, first.windows, first.fault_names, only=name)
+        canvas.shade(ax, first.windows, first.fault_names, only=name)
         ax.grid(alpha=0.3)
     if first.fault_names:
         top.plot(first.t, first.f_true[:, j], color="black", lw=1.8, label="injected fault")
@@ -310,7 +222,7 @@ def _main_column(top, bottom, runs: list[ReportRun], j: int, name: str) -> None:
         if name not in rec.fault_names:
             continue
         jj = rec.fault_names.index(name)
-        colour = _RUN_COLOURS[r % len(_RUN_COLOURS)]
+        colour = canvas.RUN_COLOURS[r % len(canvas.RUN_COLOURS)]
         top.plot(rec.t, rec.f_est[:, jj], color=colour, lw=1.1, ls="--",
                  label=f"estimate, {run.tag}")
         bottom.plot(rec.t, rec.f_est[:, jj] - rec.f_true[:, jj], color=colour, lw=1.0)
@@ -329,157 +241,17 @@ def _main_column(top, bottom, runs: list[ReportRun], j: int, name: str) -> None:
 def main_figure(runs: list[ReportRun], path: Path) -> None:
     """``main.png``: faults (injected vs each run's estimate) over their estimation errors."""
     names = runs[0].record.fault_names or ("(no fault)",)
-    fig, axes = _new_figure((11.0, 6.4), 2, len(names), sharex="col")
+    fig, axes = canvas.new_figure((11.0, 6.4), 2, len(names), sharex="col")
     for j, name in enumerate(names):
         _main_column(axes[0, j], axes[1, j], runs, j, name)
     fig.suptitle(
         "T-S descriptor observer on the MuJoCo flexible-joint robot: fault estimation", fontsize=12
     )
-    _figure_legend(fig, axes, ncols=3)
-    _save(fig, path)
+    canvas.figure_legend(fig, axes, ncols=3)
+    canvas.save(fig, path)
 
 
-# ----------------------------------------------------------------- estimators overlaid
 
-_ESTIMATOR_COLOURS = {"ts": "tab:blue", "ekf": "tab:orange", "kalman": "tab:green"}
-_ESTIMATOR_STYLES = {"ts": "-", "ekf": "--", "kalman": ":"}
-
-
-def _fault_estimates(run: ReportRun, j: int) -> dict[str, np.ndarray]:
-    """Column ``j`` of every estimator's fault estimate: the T-S observer's, the baselines'."""
-    rec = run.record
-    out = {"ts": rec.f_est[:, j]}
-    for name, (_z, f_est) in rec.baselines.items():
-        out[name] = np.asarray(f_est)[:, j]
-    return out
-
-
-def _event_settles(run: ReportRun, event: FaultEvent) -> list[float]:
-    """Settle times of ``event`` for every estimator that settled after it."""
-    times = [] if missing(event.settle_time_s) else [event.settle_time_s]
-    for e in (run.summary.estimators or {}).values():
-        times += [ev.settle_time_s for ev in e.events
-                  if (ev.name, ev.event, ev.onset_s) == (event.name, event.event, event.time_s)
-                  and not missing(ev.settle_time_s)]
-    return times
-
-
-def _overlay(ax, t: np.ndarray, true: np.ndarray, estimates: dict[str, np.ndarray],
-             sel: np.ndarray | slice, *, labels: bool) -> None:
-    ax.plot(t[sel], true[sel], color="black", lw=1.8, label="injected fault" if labels else None)
-    for name, est in estimates.items():
-        ax.plot(t[sel], est[sel], color=_ESTIMATOR_COLOURS.get(name, "tab:gray"),
-                ls=_ESTIMATOR_STYLES.get(name, "-."), lw=1.2,
-                label=f"{name} estimate" if labels else None)
-    ax.grid(alpha=0.3)
-
-
-def _zoom_panel(ax, run: ReportRun, j: int, event: FaultEvent, title: str, *,
-                clip: bool) -> None:
-    """Fault ``j`` (its truth, every estimate, its band) around one fault change.
-
-    With ``clip`` the y axis shows the step's scale (one step either side of the truth),
-    so settling into the band stays visible under a transient many steps high; the
-    clipped peak is written on the panel.
-    """
-    rec = run.record
-    t = np.asarray(rec.t, dtype=float)
-    settles = _event_settles(run, event)
-    span = max([0.6, 2.0 * CLAIMED_SETTLE_S] + [1.5 * s for s in settles])
-    sel = (t >= event.time_s - 0.2 * span) & (t <= event.time_s + span)
-    true = rec.f_true[:, j]
-    own = [f for f in run.summary.faults if f.name == rec.fault_names[j]]
-    band = own[0].band if own and not missing(own[0].band) else 0.0
-    if band > 0:
-        unit = unit_text(rec.fault_units, j)
-        ax.fill_between(t[sel], true[sel] - band, true[sel] + band, color="tab:green",
-                        alpha=0.15, lw=0, label=f"settling band ±{band:.3g} {unit}".rstrip())
-    estimates = _fault_estimates(run, j)
-    _overlay(ax, t, true, estimates, sel, labels=False)
-    ax.axvline(event.time_s, color="gray", lw=1.0, ls=":")
-    if clip and not missing(event.magnitude) and event.magnitude != 0:
-        step = abs(event.magnitude)
-        lo, hi = float(np.min(true[sel])) - step, float(np.max(true[sel])) + step
-        peak = {k: (float(np.min(v[sel])), float(np.max(v[sel]))) for k, v in estimates.items()}
-        out = [k for k, (vmin, vmax) in peak.items() if vmin < lo or vmax > hi]
-        if out:
-            ax.set_ylim(lo, hi)
-            ax.text(0.99, 0.04, "clipped: " + ", ".join(
-                f"{k} spans [{peak[k][0]:.3g}, {peak[k][1]:.3g}]" for k in out),
-                transform=ax.transAxes, fontsize=7.5, ha="right", va="bottom", color="0.3")
-    ax.set(title=title, xlabel="time [s]", xlim=(t[sel][0], t[sel][-1]))
-    ax.title.set_fontsize(9)
-
-
-def _zoom_events(run: ReportRun, name: str) -> tuple[FaultEvent | None, FaultEvent | None]:
-    """The first change of fault ``name`` and the first change of another fault."""
-    own = [f for f in run.summary.faults if f.name == name]
-    other = [f for f in run.summary.faults if f.name != name]
-    return (min(own, key=lambda f: f.time_s) if own else None,
-            min(other, key=lambda f: f.time_s) if other else None)
-
-
-def _estimator_figure(path: Path, run: ReportRun, j: int) -> str:
-    """Fault ``j`` of one run: every estimator over the run, and two zooms; the caption."""
-    rec, name = run.record, run.record.fault_names[j]
-    unit = unit_text(rec.fault_units, j)
-    own, other = _zoom_events(run, name)
-    fig = _blank_figure((11.0, 7.0))
-    grid = fig.add_gridspec(2, 2, left=0.085, right=0.985, top=0.9, bottom=0.13, hspace=0.42,
-                            wspace=0.16)
-    top = fig.add_subplot(grid[0, :])
-    t, true = np.asarray(rec.t, dtype=float), rec.f_true[:, j]
-    estimates = _fault_estimates(run, j)
-    _shade(top, rec.windows, rec.fault_names, only=name)
-    _overlay(top, t, true, estimates, slice(None), labels=True)
-    _clip_overlay(top, true, estimates, unit)
-    kind = fault_kind(rec.fault_channel(name))
-    top.set(title=f"{kind.capitalize()} {name}: every estimator over the run",
-            xlabel="time [s]", ylabel=f"{name} [{unit}]" if unit else name, xlim=(t[0], t[-1]))
-    zooms = [(own, f"settling after {name} {own.event} at t = {own.time_s:.4g} s")
-             if own else None,
-             (other, f"cross-coupling: {name} after {other.name} {other.event} at "
-                     f"t = {other.time_s:.4g} s") if other else None]
-    for col, zoom in enumerate(zooms):
-        ax = fig.add_subplot(grid[1, col])
-        if zoom is None:
-            ax.set_axis_off()
-            continue
-        _zoom_panel(ax, run, j, *zoom, clip=col == 0)
-        if col == 0:
-            ax.set_ylabel(f"{name} [{unit}]" if unit else name)
-    fig.suptitle(f"{run.tag}: {name} estimated by {', '.join(estimates)}", fontsize=11,
-                 y=0.975)
-    _figure_legend(fig, fig.axes, ncols=len(estimates) + 2, fixed=True)
-    _save(fig, path)
-    return (f"Estimators compared on {kind} {name}: the whole run, the settling after its "
-            "first change and the cross-coupling after the other fault's first change")
-
-
-def _clip_overlay(ax, true: np.ndarray, estimates: dict[str, np.ndarray], unit: str) -> None:
-    """Clip the whole-run panel to the fault's scale when transient peaks dwarf it."""
-    scale = float(np.nanmax(np.abs(true))) or 1.0
-    peaks = {k: float(np.nanmax(np.abs(v))) for k, v in estimates.items() if np.isfinite(v).any()}
-    if peaks and max(peaks.values()) > 2.0 * scale:
-        ax.set_ylim(-1.0 * scale, 2.0 * scale)
-        worst = max(peaks, key=peaks.get)
-        ax.text(0.01, 0.96, f"axis clipped: {worst}'s transient peaks reach "
-                f"{peaks[worst]:.3g} {unit} (see the zooms)", transform=ax.transAxes,
-                fontsize=8, va="top", color="0.3")
-
-
-def estimator_figures(run: ReportRun, out_dir: Path) -> list[tuple[str, str]]:
-    """One overlay figure per fault when the record holds baseline estimates (else none)."""
-    if not run.record.baselines:
-        return []
-    figures = []
-    for j, name in enumerate(run.record.fault_names):
-        file = f"{run.label}_estimators_{slug(name)}.png"
-        figures.append((_estimator_figure(out_dir / file, run, j), file))
-    return figures
-
-
-# ------------------------------------------------------------ region against decay
 
 def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]],
                         path: Path, *, beta: float | None = None,
@@ -497,11 +269,11 @@ def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]
         A decay drawn as a reference line (the designs' target).
     title : str
     """
-    fig, axes = _new_figure((8.0, 4.8), margins={"left": 0.1, "right": 0.98, "top": 0.92,
+    fig, axes = canvas.new_figure((8.0, 4.8), margins={"left": 0.1, "right": 0.98, "top": 0.92,
                                                  "bottom": 0.21})
     ax = axes[0, 0]
     for k, (name, (regions, decays)) in enumerate(curves.items()):
-        colour = _RUN_COLOURS[k % len(_RUN_COLOURS)]
+        colour = canvas.RUN_COLOURS[k % len(canvas.RUN_COLOURS)]
         r = np.asarray(regions, dtype=float)
         d = np.array([np.nan if v is None else v for v in decays], dtype=float)
         ax.plot(r, d, color=colour, marker="o", ms=3, lw=1.4, label=name)
@@ -517,5 +289,5 @@ def region_decay_figure(curves: dict[str, tuple[list[float], list[float | None]]
             "(markers of equal regions overlap)", transform=ax.transAxes, fontsize=8,
             color="0.3")
     ax.grid(alpha=0.3)
-    _figure_legend(fig, axes, ncols=3, fixed=True)
-    _save(fig, path)
+    canvas.figure_legend(fig, axes, ncols=3, fixed=True)
+    canvas.save(fig, path)

@@ -110,7 +110,7 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
         initial_estimate=scenario.observer.initial_estimate,
     ) if scenario.baselines else {}
     t0 = time.perf_counter()
-    x1, x2, y_hat, mu = observe(scenario, aug, synthesis, trace)
+    x1, x2, y_hat, mu = observe(scenario, aug, synthesis, trace.u, trace.y, trace.z_true)
     cost = (time.perf_counter() - t0) / trace.t.size * 1e6 if synthesis.feasible else None
     return Estimates(x1, x2, y_hat, mu, cost, baselines)
 

@@ -13,11 +13,12 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
-from testbed.robot.parameters import SCALED_FIELD, STATE_NAMES
+from testbed.robot.parameters import SCALED_FIELD
+from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 
 __all__ = [
@@ -45,24 +46,11 @@ MAX_SAMPLES = 1_000_000
 MAX_STEPS_PER_SAMPLE = 10_000
 MAX_PHYSICS_STEPS = 50_000_000
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-StateName = Literal[
-    "motor_angle", "link_angle", "motor_velocity", "link_velocity",
-    "motor_acceleration", "link_acceleration",
-]
-
-
 class ScenarioError(BadInputError):
     """A scenario file is missing, unreadable or invalid; the message is one line."""
 
 
-class _Strict(BaseModel):
-    # No NaN or infinity anywhere: a non-finite number is a bad field, named as such.
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class InitialState(_Strict):
+class InitialState(Strict):
     """Initial plant state (rad, rad/s)."""
 
     motor_angle: float = 0.0
@@ -77,7 +65,7 @@ PERTURBABLE_PARAMETERS = tuple(SCALED_FIELD)
 ScaleFactor = Annotated[float, Field(gt=0, le=10)]
 
 
-class PerturbConfig(_Strict):
+class PerturbConfig(Strict):
     """Changes applied to the plant's compiled MuJoCo model only, never to the observer's.
 
     ``scale`` multiplies named physical parameters (:data:`PERTURBABLE_PARAMETERS`); the
@@ -102,7 +90,7 @@ class PerturbConfig(_Strict):
         return self == PerturbConfig()
 
 
-class PlantConfig(_Strict):
+class PlantConfig(Strict):
     """The MuJoCo plant: MJCF path, integrator, step.
 
     ``mjcf`` is relative to the scenario file; left out, it is the robot shipped with the
@@ -116,7 +104,7 @@ class PlantConfig(_Strict):
     perturb: PerturbConfig = PerturbConfig()
 
 
-class ModelConfig(_Strict):
+class ModelConfig(Strict):
     """Where the observer's nominal model comes from: an MJCF (default: the plant's file).
 
     The path is relative to the scenario file. Only this model must be of the form the
@@ -126,14 +114,14 @@ class ModelConfig(_Strict):
     mjcf: str | None = None
 
 
-class SensorConfig(_Strict):
+class SensorConfig(Strict):
     """Measurement imperfections of one output channel."""
 
     noise_std: NonNegative = 0.0
     quantisation: NonNegative = 0.0
 
 
-class SamplingConfig(_Strict):
+class SamplingConfig(Strict):
     """Which outputs the observer sees, every ``sample_time_s``, and which carries fs."""
 
     sample_time_s: Positive = 0.012
@@ -169,7 +157,7 @@ class SamplingConfig(_Strict):
         return self
 
 
-class InputConfig(_Strict):
+class InputConfig(Strict):
     """The input u (volts).
 
     ``kind``: ``"sines"`` (sum of ``amplitudes[i] sin(frequencies_rad_s[i] t + phases[i])``
@@ -208,7 +196,7 @@ class InputConfig(_Strict):
         return self
 
 
-class FaultConfig(_Strict):
+class FaultConfig(Strict):
     """One fault episode on ``[start_s, end_s)``.
 
     ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (added to the
@@ -234,7 +222,7 @@ class FaultConfig(_Strict):
         return self
 
 
-class ObserverConfig(_Strict):
+class ObserverConfig(Strict):
     """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
 
     method: Method = "decay"
@@ -265,7 +253,7 @@ class ObserverConfig(_Strict):
         return self
 
 
-class BoundsConfig(_Strict):
+class BoundsConfig(Strict):
     """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
 
     settle_time_s: Positive | None = 0.3
@@ -300,7 +288,7 @@ class BoundsConfig(_Strict):
         return v
 
 
-class Scenario(_Strict):
+class Scenario(Strict):
     """A whole scenario file."""
 
     # The default output directory is runs/<name>: a plain name, no path.
@@ -409,6 +397,3 @@ class Scenario(_Strict):
         if self.sampling.sensor_fault_output is not None:
             names.append("fs")
         return tuple(names)
-
-
-assert set(StateName.__args__) == set(STATE_NAMES)  # one list of state names

@@ -1,0 +1,33 @@
+"""The field types every section of a scenario file shares.
+
+:class:`Strict` refuses unknown keys, NaN and infinity; :data:`StateName` is the robot's
+state names (:data:`testbed.robot.parameters.STATE_NAMES`, checked on import).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from testbed.robot.parameters import STATE_NAMES
+
+__all__ = ["NonNegative", "Positive", "StateName", "Strict"]
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+StateName = Literal[
+    "motor_angle", "link_angle", "motor_velocity", "link_velocity",
+    "motor_acceleration", "link_acceleration",
+]
+
+
+class Strict(BaseModel):
+    """A section of a scenario file: no unknown key, no NaN or infinity, frozen."""
+
+    # No NaN or infinity anywhere: a non-finite number is a bad field, named as such.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+
+assert set(StateName.__args__) == set(STATE_NAMES)  # one list of state names
