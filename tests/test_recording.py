@@ -318,7 +318,7 @@ def _rgba(rgb) -> int:
 
 
 def test_one_colour_and_legend_name_per_estimator(chunks_b, record):
-    from testbed.recording.blueprint import error_path, estimate_path
+    from testbed.recording.paths import error_path, estimate_path
     from testbed.recording.styles import ESTIMATOR_COLOURS
 
     legend = {"ts": "T-S", "ekf": "EKF", "kalman": "Kalman"}

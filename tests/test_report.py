@@ -195,6 +195,7 @@ def _with_baseline(record, tmp_path, name="run"):
 
 
 def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
+    from testbed.recording.styles import ESTIMATOR_COLOURS
     from testbed.report import canvas
 
     drawn = {}
@@ -215,6 +216,9 @@ def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
         np.testing.assert_array_equal(truth, record.f_true[:, j])
         np.testing.assert_array_equal(ts, record.f_est[:, j])
         np.testing.assert_array_equal(ekf, record.baselines["ekf"][1][:, j])
+        # each estimator in the colour it has in the Rerun views (one definition)
+        colours = [line.get_color() for line in top.get_lines()[1:3]]
+        assert colours == [tuple(c / 255 for c in ESTIMATOR_COLOURS[e]) for e in ("ts", "ekf")]
     # fa: the EKF's 12 V spike (40 x the 0.3 V step) clips the whole-run axis to the
     # fault's scale, [-1, 2] x 0.3 V, and says so.
     top = drawn["run_estimators_fa.png"].axes[0]

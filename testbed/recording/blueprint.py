@@ -1,148 +1,38 @@
-"""Entity paths and the default Rerun layout of one run.
+"""The default Rerun layout of one run.
 
-:mod:`testbed.recording` logs every signal of a :class:`~testbed.run.record.RunRecord` under
-the paths built here, and :func:`default_blueprint` lays them out so that
+:mod:`testbed.recording.log` logs every signal of a :class:`~testbed.run.record.RunRecord`
+under the paths of :mod:`testbed.recording.paths`, and :func:`default_blueprint` lays
+them out so that
 ``rerun runs/<scenario>/<scenario>.rrd`` opens ready to read: time-series views (one per
 fault and per state, every estimator in it: the T-S observer and the baselines; then the
 rule weights, residuals, input and outputs), the robot in 3D, the run metadata and the
 fault events.
 
-Both modules use the same path functions, so a renamed signal cannot leave an empty
-view behind.
+Both modules build every path with the functions of :mod:`testbed.recording.paths`, so a
+renamed signal cannot leave an empty view behind.
 """
 
 from __future__ import annotations
 
-import rerun as rr
 import rerun.blueprint as rrb
 
+from testbed.recording.paths import (
+    EVENTS_PATH,
+    META_PATH,
+    ROBOT_PATH,
+    SIM_TIMELINE,
+    error_path,
+    estimate_path,
+    estimators,
+    input_path,
+    output_path,
+    residual_path,
+    true_path,
+    weights_path,
+)
 from testbed.run.record import RunRecord
 
-__all__ = [
-    "EVENTS_PATH",
-    "META_PATH",
-    "ROBOT_PATH",
-    "SAMPLE_TIMELINE",
-    "SIM_TIMELINE",
-    "TS_ESTIMATOR",
-    "default_blueprint",
-    "entity_path",
-    "error_path",
-    "estimate_path",
-    "estimators",
-    "state_groups",
-]
-
-SIM_TIMELINE = "sim_time"
-"""Duration timeline carrying the simulation time ``t[k]`` in seconds."""
-
-SAMPLE_TIMELINE = "sample"
-"""Sequence timeline carrying the observer sample index ``k``."""
-
-META_PATH = "meta"
-"""Static markdown document with the run's metadata."""
-
-EVENTS_PATH = "events"
-"""Text log of fault onsets and ends."""
-
-ROBOT_PATH = "robot"
-"""Root of the 3D view: ``robot/<body>/<geom>``."""
-
-
-def entity_path(*parts: str) -> str:
-    """Join unescaped path parts into one Rerun entity path.
-
-    Parameters
-    ----------
-    *parts : str
-        Path components, e.g. ``("plant", "state", "motor_angle")``. Each part is escaped
-        with :func:`rerun.escape_entity_path_part`, so a signal name may hold spaces or
-        slashes without splitting the path.
-
-    Returns
-    -------
-    str
-        The entity path, e.g. ``"plant/state/motor_angle"``.
-    """
-    return "/".join(rr.escape_entity_path_part(str(p)) for p in parts)
-
-
-TS_ESTIMATOR = "ts"
-"""Name of the paper's T-S observer among the estimators (``summary.json``'s
-``estimators.ts``); its estimates and errors keep their historical paths."""
-
-_KINDS = ("state", "fault")
-_RESERVED_ESTIMATOR_NAMES = (TS_ESTIMATOR, *_KINDS)
-
-
-def estimators(record: RunRecord) -> list[str]:
-    """The estimators a record holds: the T-S observer first, then its baselines.
-
-    Parameters
-    ----------
-    record : RunRecord
-        The run; only ``baselines`` is read (its keys, in insertion order).
-
-    Returns
-    -------
-    list of str
-        ``["ts", *record.baselines]``, e.g. ``["ts", "ekf", "kalman"]``.
-
-    Raises
-    ------
-    ValueError
-        If a baseline is named ``"ts"``, ``"state"`` or ``"fault"`` (its paths would be
-        mistaken for the T-S observer's).
-    """
-    reserved = [name for name in record.baselines if name in _RESERVED_ESTIMATOR_NAMES]
-    if reserved:
-        raise ValueError(f"RunRecord.baselines: {reserved[0]!r} is reserved "
-                         f"(names {list(_RESERVED_ESTIMATOR_NAMES)} are not baselines)")
-    return [TS_ESTIMATOR, *record.baselines]
-
-
-def _check_kind(kind: str) -> None:
-    if kind not in _KINDS:
-        raise ValueError(f"kind must be one of {list(_KINDS)}, got {kind!r}")
-
-
-def estimate_path(estimator: str, kind: str, name: str) -> str:
-    """Entity path of one estimator's estimate of one state or fault.
-
-    Parameters
-    ----------
-    estimator : str
-        ``"ts"`` (the T-S observer) or a baseline's name (``"ekf"``, ``"kalman"``).
-    kind : {"state", "fault"}
-    name : str
-        The state or fault name, e.g. ``"link_angle"`` or ``"fa"``.
-
-    Returns
-    -------
-    str
-        ``observer/<kind>/<name>`` for the T-S observer, ``estimate/<estimator>/<kind>/<name>``
-        for a baseline.
-    """
-    _check_kind(kind)
-    if estimator == TS_ESTIMATOR:
-        return entity_path("observer", kind, name)
-    return entity_path("estimate", estimator, kind, name)
-
-
-def error_path(estimator: str, kind: str, name: str) -> str:
-    """Entity path of one estimator's error (estimate - true) on one state or fault.
-
-    Returns
-    -------
-    str
-        ``error/<kind>/<name>`` for the T-S observer, ``error/<estimator>/<kind>/<name>``
-        for a baseline (parameters as :func:`estimate_path`).
-    """
-    _check_kind(kind)
-    if estimator == TS_ESTIMATOR:
-        return entity_path("error", kind, name)
-    return entity_path("error", estimator, kind, name)
-
+__all__ = ["default_blueprint", "state_groups"]
 
 def _state_kind(name: str, unit: str) -> str:
     """Classify one state as an angle, a velocity, an acceleration or something else."""
@@ -265,7 +155,7 @@ def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]
     return [
         _series_view(
             f"{f}: injected vs estimate",
-            [entity_path("fault", "injected", f)] + [estimate_path(e, "fault", f) for e in names],
+            [true_path("fault", f)] + [estimate_path(e, "fault", f) for e in names],
             end,
         )
         for f in record.fault_names
@@ -279,12 +169,12 @@ def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]
     ] + [
         _series_view(
             "Rule weights: from true state vs from estimate",
-            [entity_path("weights", "true") + "/**", entity_path("weights", "estimate") + "/**"],
+            [weights_path("true") + "/**", weights_path("estimate") + "/**"],
             end,
         ),
         _series_view(
             "Output residuals y_est - y",
-            [entity_path("residual", y) for y in record.output_names],
+            [residual_path(y) for y in record.output_names],
             end,
         ),
     ]
@@ -301,7 +191,7 @@ def _state_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]
     return [
         _series_view(
             f"{s}: true vs estimate",
-            [entity_path("plant", "state", s)] + [estimate_path(e, "state", s) for e in names],
+            [true_path("state", s)] + [estimate_path(e, "state", s) for e in names],
             end,
         )
         for s in _states_in_group_order(record)
@@ -324,11 +214,11 @@ def _state_error_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSerie
 def _io_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]:
     """The applied input and the measured vs estimated outputs."""
     return [
-        _series_view("Input", [entity_path("input", u) for u in record.input_names], end),
+        _series_view("Input", [input_path(u) for u in record.input_names], end),
         _series_view(
             "Outputs: measured vs estimate",
-            [entity_path("plant", "output", y) for y in record.output_names]
-            + [entity_path("observer", "output", y) for y in record.output_names],
+            [output_path("measured", y) for y in record.output_names]
+            + [output_path("estimate", y) for y in record.output_names],
             end,
         ),
     ]

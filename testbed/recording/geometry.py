@@ -8,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from testbed.recording.blueprint import (
+from testbed.recording.paths import (
     ROBOT_PATH,
     entity_path,
 )
 from testbed.run.record import RunRecord
 
-__all__ = [
-]
+__all__: list[str] = []
 
 
 def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:

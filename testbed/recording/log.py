@@ -1,27 +1,8 @@
 """Write one run to a Rerun ``.rrd`` file, headless (no viewer is spawned).
 
 Everything comes from a :class:`~testbed.run.record.RunRecord`; the layout is
-:func:`testbed.recording.blueprint.default_blueprint`. Entity paths mirror the signals::
-
-    plant/state/<state>                  true descriptor state (MuJoCo)
-    observer/state/<state>               T-S observer's estimate
-    fault/injected/<fault>               injected fault, as the observer should see it
-    observer/fault/<fault>               T-S observer's fault estimate
-    error/state/<state>                  T-S estimate - true
-    error/fault/<fault>                  T-S estimate - true
-    estimate/<baseline>/state/<state>    a baseline's estimate (``record.baselines``)
-    estimate/<baseline>/fault/<fault>    a baseline's fault estimate
-    error/<baseline>/state/<state>       the baseline's estimate - true
-    error/<baseline>/fault/<fault>       the baseline's estimate - true
-    plant/output/<output>                measured output y (gaps where a sample was dropped)
-    observer/output/<output>             output estimate y_est
-    residual/<output>                    y_est - y (gaps where y is NaN)
-    weights/true/rule_<i>                rule weights from the true state
-    weights/estimate/rule_<i>            rule weights from the estimate (what the observer uses)
-    input/<input>                        applied input u
-    events                               fault onsets and ends (text log)
-    meta                                 run metadata (markdown)
-    robot/<body>/<geom>                  MuJoCo geometry, body poses per sample
+:func:`testbed.recording.blueprint.default_blueprint`, the entity paths are those of
+:mod:`testbed.recording.paths`.
 
 Each estimator (the T-S observer ``ts`` and the baselines, e.g. ``ekf``, ``kalman``) has
 one colour in every view (:data:`ESTIMATOR_COLOURS`) and its name in every legend
@@ -50,18 +31,22 @@ import numpy as np
 import rerun as rr
 from rerun.error_utils import catch_and_log_exceptions
 
-from testbed.recording.blueprint import (
+from testbed.recording.blueprint import default_blueprint
+from testbed.recording.geometry import _log_robot
+from testbed.recording.paths import (
     EVENTS_PATH,
     META_PATH,
     SAMPLE_TIMELINE,
     SIM_TIMELINE,
     TS_ESTIMATOR,
-    default_blueprint,
-    entity_path,
     error_path,
     estimate_path,
+    input_path,
+    output_path,
+    residual_path,
+    true_path,
+    weights_path,
 )
-from testbed.recording.geometry import _log_robot
 from testbed.recording.styles import (
     _EST_WIDTH,
     _TRUE_COLOUR,
@@ -157,16 +142,14 @@ def _estimator_specs(record: RunRecord, m: dict[str, np.ndarray]) -> list[_Serie
     styles = estimator_styles(record)
     estimates = _estimates(record, m)
     specs: list[_Series] = []
-    for kind, names, units, true, true_path, tag in (
-        ("state", record.state_names, record.state_units, m["z_true"], ("plant", "state"),
-         "true"),
-        ("fault", record.fault_names, record.fault_units, m["f_true"], ("fault", "injected"),
-         "injected"),
+    for kind, names, units, true, tag in (
+        ("state", record.state_names, record.state_units, m["z_true"], "true"),
+        ("fault", record.fault_names, record.fault_units, m["f_true"], "injected"),
     ):
         column = 0 if kind == "state" else 1
         units = tuple(units) + (None,) * len(names)
         for i, name in enumerate(names):
-            specs.append(_Series(entity_path(*true_path, name), true[:, i],
+            specs.append(_Series(true_path(kind, name), true[:, i],
                                  _label(name, units[i], tag), _TRUE_COLOUR, _TRUE_WIDTH))
             for est, arrays in estimates.items():
                 label, colour = styles[est]
@@ -195,19 +178,19 @@ def _series_specs(record: RunRecord) -> list[_Series]:
         unit = (record.state_units[record.state_names.index(name)]
                 if name in record.state_names else None)
         specs += _true_and_estimate(
-            entity_path("plant", "output", name), entity_path("observer", "output", name),
+            output_path("measured", name), output_path("estimate", name),
             y[:, i], y_est[:, i], _label(name, unit, "measured"), _label(name, unit, "est"),
             _colour(i))
         # NaN in y (a dropped sample) propagates to the residual: logged as a gap.
-        specs.append(_Series(entity_path("residual", name), y_est[:, i] - y[:, i],
+        specs.append(_Series(residual_path(name), y_est[:, i] - y[:, i],
                              f"r_{name} = {name}_est - {name}", _colour(i), _EST_WIDTH))
     for i in range(m["mu_true"].shape[1]):
         rule = f"rule_{i + 1}"
         specs += _true_and_estimate(
-            entity_path("weights", "true", rule), entity_path("weights", "estimate", rule),
+            weights_path("true", rule), weights_path("estimate", rule),
             m["mu_true"][:, i], m["mu_est"][:, i], f"mu_{i + 1}(true state)",
             f"mu_{i + 1}(estimate)", _colour(i))
-    specs += [_Series(entity_path("input", name), m["u"][:, i], _label(name, "V"), _colour(i),
+    specs += [_Series(input_path(name), m["u"][:, i], _label(name, "V"), _colour(i),
                       _TRUE_WIDTH) for i, name in enumerate(record.input_names)]
     return specs
 

@@ -7,7 +7,7 @@ in every view (:data:`ESTIMATOR_COLOURS`) and their name in every legend
 
 from __future__ import annotations
 
-from testbed.recording.blueprint import (
+from testbed.recording.paths import (
     TS_ESTIMATOR,
     estimators,
 )
@@ -67,7 +67,7 @@ def estimator_styles(record: RunRecord) -> dict[str, tuple[str, tuple[int, int, 
     Parameters
     ----------
     record : RunRecord
-        The run; the estimators are :func:`testbed.blueprint.estimators`.
+        The run; the estimators are :func:`testbed.recording.paths.estimators`.
 
     Returns
     -------

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from testbed.recording.styles import estimator_styles
 from testbed.report import canvas
 from testbed.report.claims import CLAIMED_SETTLE_S
 from testbed.report.runs import ReportRun
@@ -18,7 +19,7 @@ from testbed.run.summary import FaultEvent
 
 __all__ = ["estimator_figures"]
 
-_ESTIMATOR_COLOURS = {"ts": "tab:blue", "ekf": "tab:orange", "kalman": "tab:green"}
+#: Line style per estimator (the colours are the recording's, one definition).
 _ESTIMATOR_STYLES = {"ts": "-", "ekf": "--", "kalman": ":"}
 
 
@@ -43,11 +44,19 @@ def _event_settles(run: ReportRun, event: FaultEvent) -> list[float]:
     return times
 
 
-def _overlay(ax, t: np.ndarray, true: np.ndarray, estimates: dict[str, np.ndarray],
+def _colours(run: ReportRun) -> dict[str, tuple[float, float, float]]:
+    """Each estimator's colour in the run's Rerun views, as matplotlib's RGB in [0, 1]."""
+    return {name: tuple(c / 255 for c in rgb)  # type: ignore[misc]
+            for name, (_label, rgb) in estimator_styles(run.record).items()}
+
+
+def _overlay(ax, run: ReportRun, true: np.ndarray, estimates: dict[str, np.ndarray],
              sel: np.ndarray | slice, *, labels: bool) -> None:
+    t = np.asarray(run.record.t, dtype=float)
+    colours = _colours(run)
     ax.plot(t[sel], true[sel], color="black", lw=1.8, label="injected fault" if labels else None)
     for name, est in estimates.items():
-        ax.plot(t[sel], est[sel], color=_ESTIMATOR_COLOURS.get(name, "tab:gray"),
+        ax.plot(t[sel], est[sel], color=colours[name],
                 ls=_ESTIMATOR_STYLES.get(name, "-."), lw=1.2,
                 label=f"{name} estimate" if labels else None)
     ax.grid(alpha=0.3)
@@ -74,7 +83,7 @@ def _zoom_panel(ax, run: ReportRun, j: int, event: FaultEvent, title: str, *,
         ax.fill_between(t[sel], true[sel] - band, true[sel] + band, color="tab:green",
                         alpha=0.15, lw=0, label=f"settling band ±{band:.3g} {unit}".rstrip())
     estimates = _fault_estimates(run, j)
-    _overlay(ax, t, true, estimates, sel, labels=False)
+    _overlay(ax, run, true, estimates, sel, labels=False)
     ax.axvline(event.time_s, color="gray", lw=1.0, ls=":")
     if clip and not missing(event.magnitude) and event.magnitude != 0:
         step = abs(event.magnitude)
@@ -110,7 +119,7 @@ def _estimator_figure(path: Path, run: ReportRun, j: int) -> str:
     t, true = np.asarray(rec.t, dtype=float), rec.f_true[:, j]
     estimates = _fault_estimates(run, j)
     canvas.shade(top, rec.windows, rec.fault_names, only=name)
-    _overlay(top, t, true, estimates, slice(None), labels=True)
+    _overlay(top, run, true, estimates, slice(None), labels=True)
     _clip_overlay(top, true, estimates, unit)
     kind = fault_kind(rec.fault_channel(name))
     top.set(title=f"{kind.capitalize()} {name}: every estimator over the run",
