@@ -11,7 +11,7 @@ certificate and whether the run stayed inside its region, and sets the plant's
 parameters beside the observer's model's when they differ.
 
 Every number shown comes from ``summary.json`` (metrics, synthesis) or from the
-:class:`~testbed.record.RunRecord` (curves, weight mismatch); a missing value is written
+:class:`~testbed.run.record.RunRecord` (curves, weight mismatch); a missing value is written
 ``n/a`` rather than guessed.
 
 Modules: :mod:`~testbed.report.runs` loads and checks the inputs,
@@ -70,7 +70,8 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
     plant-vs-model sections those of :mod:`testbed.report.sections`.
     """
-    from testbed.report.figures import estimator_figures, main_figure, run_figures
+    from testbed.report.estimator_figures import estimator_figures
+    from testbed.report.figures import main_figure, run_figures
 
     runs = load_runs([Path(d) for d in run_dirs])
     out = Path(out_dir) if out_dir is not None else runs[0].directory
