@@ -54,7 +54,7 @@ from observer.diagnosis import (
     psi_spectral_radii,
 )
 from observer.exceptions import ArgumentTypeError, ParameterError, SynthesisError
-from observer.lmi import family, lmi_blocks
+from observer.lmi import DRIVERS, family, lmi_blocks
 from observer.lmi.arguments import FamilyArguments, family_arguments
 from observer.lmi.core import (
     LmiFamily,
@@ -556,6 +556,7 @@ def synthesize(
     vertices: np.ndarray | None = None,
     plant: dict[str, np.ndarray] | None = None,
     residual: bool = False,
+    options: dict | None = None,
 ) -> SynthesisResult:
     """Compute observer gains ``W_j`` from an LMI and verify the certificate.
 
@@ -590,6 +591,11 @@ def synthesize(
         stated parameter box (:func:`testbed.robot_certificates.parameter_box_plant`).
     residual : bool
         ``robust``: add an unmodelled residual in the plant's update to the disturbance.
+    options : dict, optional
+        ``separation``: its weights (:class:`observer.lmi.separation.SeparationWeights`);
+        ``kalman_gains``: ``process``, ``measurement`` covariances and ``alpha``
+        (:class:`observer.lmi.kalman_gains.KalmanNoise`).  These two methods run their own
+        solves (:data:`observer.lmi.DRIVERS`, docs/method.md section 12).
 
     Returns
     -------
@@ -618,6 +624,9 @@ def synthesize(
                                      lipschitz_constant, vertices, plant)
     method, beta, relaxation = args.method, args.beta, args.relaxation
     lipschitz_constant, vertices, fam = args.lipschitz_constant, args.vertices, family(method)
+    if method in DRIVERS:
+        return SynthesisResult(**DRIVERS[method](aug, beta, margin, relaxation, solver,
+                                                 vertices, options))
     if method == "paper" and (obstructions := paper_obstructions(aug, beta)):
         return _diagnosed_infeasible(fam, aug, beta, margin, relaxation, obstructions)
     data = {"ell": lipschitz_constant, "vertices": vertices, "plant": args.plant,

@@ -19,7 +19,8 @@ __all__ = [
 ]
 
 #: LMI families of :func:`observer.synthesize` (see :mod:`observer.lmi`).
-Method = Literal["paper", "decay", "l2", "meanvalue", "robust", "lipschitz", "noise"]
+Method = Literal["paper", "decay", "l2", "meanvalue", "robust", "lipschitz", "noise",
+                 "separation", "kalman_gains"]
 #: Sum relaxation over the rule pairs ``(j, h)``: none, or Tanaka-Wang.
 Relaxation = Literal["none", "tanaka-wang"]
 #: Discretisation of the robot's continuous dynamics into the T-S rules.

@@ -14,16 +14,30 @@ import numpy as np
 
 from observer.decomposition import AugmentedModel
 from observer.exceptions import ArgumentTypeError, ParameterError
-from observer.lmi import decay, l2, lipschitz, meanvalue, noise, paper, robust
+from observer.lmi import (
+    decay,
+    kalman_gains,
+    l2,
+    lipschitz,
+    meanvalue,
+    noise,
+    paper,
+    robust,
+    separation,
+)
 from observer.lmi.core import LmiFamily, assemble, index_grid
+from observer.lmi.drivers import DRIVERS
 from observer.validation import real_array
 from observer.vocabulary import METHODS
 
-__all__ = ["FAMILIES", "family", "lmi_blocks"]
+__all__ = ["DRIVERS", "FAMILIES", "family", "lmi_blocks"]
 
 #: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
+#: ``separation`` and ``kalman_gains`` are solved by their :data:`DRIVERS`; their families
+#: assemble the certificate at a point (:func:`lmi_blocks`).
 FAMILIES: dict[str, LmiFamily] = {
-    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, robust, lipschitz, noise)
+    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, robust, lipschitz, noise,
+                                      separation, kalman_gains)
 }
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
@@ -48,6 +62,7 @@ def lmi_blocks(
     vertices: np.ndarray | None = None,
     plant: Mapping[str, np.ndarray] | None = None,
     residual: bool = False,
+    options: Mapping | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Assemble every LMI block of ``method`` at given decision matrices.
 
@@ -62,7 +77,9 @@ def lmi_blocks(
     values : dict
         ``paper``: ``Y1, Y2`` (n1, n1), ``L`` (q, n1, p); ``decay``: ``P``, ``L``;
         ``l2``, ``noise``: ``P``, ``L``, ``kappa2`` (1, 1); ``lipschitz``: ``P``, ``L``,
-        ``tau`` (1, 1); ``meanvalue``: ``P``, ``L``; ``robust``: ``P``, ``L``, ``kappa2``.
+        ``tau`` (1, 1); ``meanvalue``: ``P``, ``L``; ``robust``: ``P``, ``L``, ``kappa2``;
+        ``kalman_gains``: ``P``, ``L``; ``separation``: ``P``, ``L``, one ``P_<channel>`` per
+        channel of its weights (``options``) and ``Z`` with a noise channel.
     relaxation : {"none", "tanaka-wang"}
         ``"none"``: one block per (i, j, h) (paper, l2) or (j, h) (the others);
         ``"tanaka-wang"``: ``Gamma_jj`` and ``Gamma_jh + Gamma_hj`` for ``j < h``.
@@ -74,6 +91,9 @@ def lmi_blocks(
         ``Qt, Rt, Tt, U`` stacked over the plant's vertices, for ``robust``.
     residual : bool
         ``robust``: the residual's columns in the disturbance.
+    options : mapping, optional
+        ``separation``: its weights (:class:`observer.lmi.separation.SeparationWeights`),
+        which name the channels.
 
     Returns
     -------
@@ -95,6 +115,9 @@ def lmi_blocks(
     values = _checked_values(values)
     data = {"ell": args.lipschitz_constant, "vertices": args.vertices, "plant": args.plant,
             "residual": residual}
+    if args.method == "separation":
+        weights = separation.SeparationWeights.from_mapping(options).checked(aug, beta)
+        data["channels"] = separation.channels(aug, weights)
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
     try:
         blocks = assemble(fam, aug, beta, values, relaxation, data, index)

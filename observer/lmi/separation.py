@@ -79,6 +79,9 @@ class SeparationWeights:
     noise_std : tuple of float or None
         Std of each output's noise (the channel's input ``Rh = diag(noise_std)``).
         None: 1.
+    refine : int
+        At most this many refinement solves after the first (each keeps every
+        certificate and does not increase the objective; docs/method.md section 12).
     """
 
     cross: float | tuple[float, ...] = 1.0
@@ -87,6 +90,7 @@ class SeparationWeights:
     noise: float = 0.0
     fault_scale: tuple[float, ...] | None = None
     noise_std: tuple[float, ...] | None = None
+    refine: int = 8
 
     @classmethod
     def from_mapping(cls, values: Mapping | SeparationWeights | None) -> SeparationWeights:
@@ -122,8 +126,11 @@ class SeparationWeights:
         _require(np.all(std > 0) and np.all(np.isfinite(std)), "noise_std", "> 0")
         _require(0.0 < rate <= 1.0, "rate", "in (0, 1]")
         _require(aug.n_f >= 1, "model", "at least one fault")
-        return SeparationWeights(tuple(cross), float(self.speed), rate, float(self.noise),
-                                 tuple(scale), tuple(std))
+        _require(isinstance(self.refine, int | np.integer) and not isinstance(
+            self.refine, bool) and 0 <= self.refine <= 100, "refine", "an integer in [0, 100]")
+        return SeparationWeights(tuple(float(c) for c in cross), float(self.speed), rate,
+                                 float(self.noise), tuple(float(x) for x in scale),
+                                 tuple(float(x) for x in std), int(self.refine))
 
 
 def _require(ok: bool, name: str, what: str) -> None:

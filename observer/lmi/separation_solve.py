@@ -27,13 +27,15 @@ from observer.lmi.core import assemble, index_grid, outputs_common
 from observer.lmi.sdp import SdpOutcome, solve_lmi
 from observer.lmi.separation import (
     FAMILY,
+    REFINE_FAMILY,
     SYNTHESIS_FAMILY,
     Channel,
     SeparationWeights,
     channels,
 )
 
-__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "SeparationDesign", "design_separation"]
+__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "REFINE_TOL", "SeparationDesign",
+           "design_separation"]
 
 #: The decay matrix is asked ``P >= DECAY_FLOOR I`` (its scale is tied to the channels'
 #: through the common slack ``G``; the verification normalises it to ``>= I``).
@@ -41,6 +43,8 @@ DECAY_FLOOR = 1e-3
 #: Where the minimum misses the margin, a central point with the objective below
 #: ``OBJECTIVE_SLACK`` times the minimum (plus the margin) is returned instead.
 OBJECTIVE_SLACK = 1.02
+#: A refinement solve is kept only when it lowers the objective by more than this fraction.
+REFINE_TOL = 1e-2
 
 
 @dataclass
@@ -68,6 +72,8 @@ class SeparationDesign:
         ``dilated``, ``decay``, ``channels``.
     problems : list of str
         Why the point is no certificate.
+    objective, objectives : float, list of float
+        ``sum_c w_c g_c^2`` at the point, and at each accepted solve (first, refinements).
     """
 
     feasible: bool
@@ -82,6 +88,7 @@ class SeparationDesign:
     checks: dict[str, PointCheck] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
     objective: float | None = None
+    objectives: list[float] = field(default_factory=list)
     n_blocks: int = 0
     block_size: int = 0
     n_variables: int = 0
@@ -174,7 +181,7 @@ def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
                       margin: float = 1e-4, relaxation: str = "none",
                       solver: str = "CLARABEL", vertices: np.ndarray | None = None
                       ) -> SeparationDesign:
-    """Solve the ``separation`` LMI and verify its point (module docstring).
+    """Solve the ``separation`` LMI, refine it, and verify every point (module docstring).
 
     Parameters
     ----------
@@ -193,29 +200,70 @@ def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
     Returns
     -------
     SeparationDesign
+        The last verified point whose objective was lower than the one before.
     """
     w = SeparationWeights.from_mapping(weights).checked(aug, beta)
     data = {"channels": channels(aug, w), "vertices": vertices}
     outcome = _solve_with_slack(aug, beta, data, relaxation, margin, solver)
-    K, s, _ = outcome.shape
-    design = SeparationDesign(False, outcome.status, outcome.solver, w, data["channels"],
-                              n_blocks=int(K), block_size=int(s),
-                              n_variables=outcome.n_variables,
-                              build_time_s=outcome.build_time_s,
-                              solve_time_s=outcome.solve_time_s)
+    design = _design_of(outcome, w, data)
     if outcome.values is None:
         design.problems.append(f"the solver found no point (status {outcome.status!r})")
         return design
-    _verify(design, aug, beta, outcome.values, data, relaxation, margin)
+    v = outcome.values
+    _verify(design, aug, beta, np.linalg.solve(v["G"], v["F"]), v, data, relaxation,
+            margin, (SYNTHESIS_FAMILY, v, data))
+    design.objectives.append(design.objective)
+    if design.feasible:
+        design = _refined(design, aug, beta, data, relaxation, margin, solver)
     return design
 
 
-def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, v: dict,
-            data: dict, relaxation: str, margin: float) -> None:
-    """The three checks of the module docstring into ``design``."""
-    W = np.linalg.solve(v["G"], v["F"])
-    design.checks["dilated"] = check_point(SYNTHESIS_FAMILY, aug, beta, v, margin,
-                                           relaxation=relaxation, data=data)
+def _design_of(outcome: SdpOutcome, w: SeparationWeights, data: dict) -> SeparationDesign:
+    K, s, _ = outcome.shape
+    return SeparationDesign(False, outcome.status, outcome.solver, w, data["channels"],
+                            n_blocks=int(K), block_size=int(s),
+                            n_variables=outcome.n_variables,
+                            build_time_s=outcome.build_time_s,
+                            solve_time_s=outcome.solve_time_s)
+
+
+def _refined(design: SeparationDesign, aug: AugmentedModel, beta: float, data: dict,
+             relaxation: str, margin: float, solver: str) -> SeparationDesign:
+    """Refinement solves (:data:`~observer.lmi.separation.REFINE_FAMILY`): the slacks are
+    the last point's Lyapunov matrices, so that point is (up to the margin) feasible and the
+    objective cannot increase; stop when a solve fails a check or gains less than
+    :data:`REFINE_TOL`."""
+    fam = REFINE_FAMILY
+    index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
+    for _ in range(design.weights.refine):
+        step = {**data, "slack": dict(design.lyapunov)}
+        out = solve_lmi(lambda v, step=step: assemble(fam, aug, beta, v, relaxation, step,
+                                                      index),
+                        fam.variables(aug, step), objective=_objective(data["channels"]),
+                        floors={"P": 1.0}, margin=margin, solver=solver)
+        design.build_time_s += out.build_time_s
+        design.solve_time_s += out.solve_time_s
+        if out.values is None:
+            break
+        nxt = _design_of(out, design.weights, data)
+        _verify(nxt, aug, beta, out.values["W"], out.values, data, relaxation, margin,
+                (fam, out.values, step))
+        if not nxt.feasible or nxt.objective > (1.0 - REFINE_TOL) * design.objective:
+            break
+        nxt.objectives = [*design.objectives, nxt.objective]
+        nxt.build_time_s, nxt.solve_time_s = design.build_time_s, design.solve_time_s
+        nxt.n_blocks, nxt.n_variables = design.n_blocks, design.n_variables
+        design = nxt
+    return design
+
+
+def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, W: np.ndarray,
+            v: dict, data: dict, relaxation: str, margin: float, solved: tuple) -> None:
+    """The three checks of the module docstring into ``design``; ``solved`` is the family,
+    point and data the solver saw (its blocks are checked, its ``P`` floor is not)."""
+    fam, point, fam_data = solved
+    design.checks["dilated"] = check_point(fam, aug, beta, point, margin,
+                                           relaxation=relaxation, data=fam_data)
     design.checks["decay"] = _decay_check(aug, beta, v["P"], W, margin, relaxation,
                                           data["vertices"])
     Pn = v["P"] / np.linalg.eigvalsh(v["P"])[0]

@@ -27,6 +27,7 @@ from testbed.robot.premise import (
     premise_mismatch_lipschitz,
 )
 from testbed.robot.ts_model import robot_ts_model
+from testbed.run.observer_options import method_options
 from testbed.scenario import Scenario
 
 __all__ = [
@@ -134,6 +135,7 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         if params is None:
             params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
         extra["plant"] = _robust_plant(scenario, params)
+    extra.update(method_options(scenario, aug, method, params))  # separation, kalman_gains
     return synthesize(
         aug,
         method=method,

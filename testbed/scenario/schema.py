@@ -30,6 +30,7 @@ __all__ = [
     "FaultConfig",
     "InitialState",
     "InputConfig",
+    "KalmanGainsConfig",
     "ModelConfig",
     "ObserverConfig",
     "PerturbConfig",
@@ -38,6 +39,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SensorConfig",
+    "SeparationConfig",
 ]
 
 
@@ -222,6 +224,30 @@ class FaultConfig(Strict):
         return self
 
 
+class SeparationConfig(Strict):
+    """Method "separation": its weights (observer.lmi.separation.SeparationWeights,
+    docs/method.md section 12); the noise channel's stds come from the sensors."""
+
+    # Weight of each fault's change to the other fault's error: one, or [fa, fs].
+    cross: NonNegative | list[NonNegative] = 1.0
+    speed: NonNegative = 0.0       # weight of each fault's own (time-weighted) error
+    rate: Annotated[float, Field(gt=0, le=1)] | None = None   # of the own channels; None: beta
+    noise: NonNegative = 0.0       # weight of the sensor noise to the fault errors
+    fault_scale: list[Positive] | None = None   # units of [fa, fs]; None: 0.3 V, 0.05 rad
+    refine: Annotated[int, Field(ge=0, le=100)] = 8
+    # Design on the mean-value region observer.region_rad too (where the model allows it).
+    mean_value: bool = True
+
+
+class KalmanGainsConfig(Strict):
+    """Method "kalman_gains": per-rule DARE gains with the baselines' noise rule."""
+
+    # Prescribed degree of stability of each rule's Kalman predictor (None: the plain DARE).
+    alpha: Annotated[float, Field(gt=0, le=1)] | None = None
+    # Per-sample std of the faults' random walks; None: the baselines' (fa 1e-2, fs 1e-3).
+    fault_walk_std: dict[Literal["fa", "fs"], Positive] = {}
+
+
 class ObserverConfig(Strict):
     """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
 
@@ -241,6 +267,8 @@ class ObserverConfig(Strict):
     # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
     # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
     robust_scale: dict[Literal[PERTURBABLE_PARAMETERS], tuple[ScaleFactor, ScaleFactor]] = {}
+    separation: SeparationConfig = SeparationConfig()
+    kalman_gains: KalmanGainsConfig = KalmanGainsConfig()
 
     @model_validator(mode="after")
     def _robust_box(self):
