@@ -22,7 +22,7 @@ import numpy as np
 from observer.exceptions import SynthesisError
 from observer.lmi.core import Var, affine_map, unpack
 
-__all__ = ["CLARABEL_RETRIES", "SdpOutcome", "solve_lmi"]
+__all__ = ["CLARABEL_RETRIES", "REPEAT_TOL", "SdpOutcome", "solve_lmi"]
 
 #: Clarabel settings tried in turn when the previous one raised (cvxpy keyword arguments).
 CLARABEL_RETRIES: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
@@ -50,12 +50,34 @@ def _linear(fn: Callable[[dict], float], variables: list[Var]) -> np.ndarray:
                      for k in range(nx)])
 
 
+#: Blocks whose affine maps agree to this relative precision count as repeats.
+REPEAT_TOL = 1e-12
+
+
+def _distinct_blocks(F, g: np.ndarray, shape: tuple[int, ...]):
+    """Drop the blocks that repeat another one (same affine map to :data:`REPEAT_TOL`,
+    e.g. a mean-value vertex ``Qt(cos(pi/2))`` and the rule ``Qt_1``): the constraint set
+    is unchanged up to that precision (the caller verifies on the full set anyway), and
+    Clarabel fails on repeated cones."""
+    K, s, _ = shape
+    rows = s * s
+    Fd = F.toarray().reshape(K, rows * F.shape[1])
+    key = np.concatenate([Fd, g.reshape(K, rows)], axis=1)
+    key = np.round(key / max(float(np.abs(key).max()), 1e-300), int(-np.log10(REPEAT_TOL)))
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.sort(first)
+    if keep.size == K:
+        return F, g, shape
+    idx = (keep[:, None] * rows + np.arange(rows)).ravel()
+    return F[idx], g[idx], (keep.size, s, s)
+
+
 def _problem(blocks: Callable[[dict], np.ndarray], variables: list[Var],
              objective: Callable[[dict], float] | None, floors: Mapping[str, float],
              margin: float, bound: float | None):
     import cvxpy as cp
 
-    F, g, shape = affine_map(blocks, variables)
+    F, g, shape = _distinct_blocks(*affine_map(blocks, variables))
     K, s, _ = shape
     x = cp.Variable(F.shape[1])
     cons = [cp.PSD(-cp.reshape(F @ x + g, (K, s, s), order="C")

@@ -108,31 +108,26 @@ def _objective(chans: list[Channel]):
     return objective
 
 
-def _solve(aug: AugmentedModel, beta: float, data: dict, relaxation: str, margin: float,
-           solver: str, bound: float | None = None) -> SdpOutcome:
-    """The dilated SDP on the exactly reduced index set (``h`` collapsed when ``Tt``, ``U``
-    are common, as for the triple families); ``bound``: a central point with the objective
-    below it instead of the minimum."""
-    fam = SYNTHESIS_FAMILY
+def _minimise(fam, aug: AugmentedModel, beta: float, data: dict, relaxation: str,
+              margin: float, solver: str, floor: float) -> SdpOutcome:
+    """Minimise the objective over ``fam``'s blocks on the exactly reduced index set (``h``
+    collapsed when ``Tt``, ``U`` are common, as for the triple families).  Where the
+    minimum's point misses the margin (it lies on the boundary), a central point with the
+    objective within :data:`OBJECTIVE_SLACK` of it instead (as the kappa families of
+    :mod:`observer.synthesis` do)."""
     index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
-    return solve_lmi(lambda v: assemble(fam, aug, beta, v, relaxation, data, index),
-                     fam.variables(aug, data), objective=_objective(data["channels"]),
-                     floors={"P": DECAY_FLOOR}, margin=margin, solver=solver, bound=bound)
+    objective = _objective(data["channels"])
 
+    def solve(bound: float | None) -> SdpOutcome:
+        return solve_lmi(lambda v: assemble(fam, aug, beta, v, relaxation, data, index),
+                         fam.variables(aug, data), objective=objective,
+                         floors={"P": floor}, margin=margin, solver=solver, bound=bound)
 
-def _solve_with_slack(aug: AugmentedModel, beta: float, data: dict, relaxation: str,
-                      margin: float, solver: str) -> SdpOutcome:
-    """The minimum; where its point misses the margin (it lies on the boundary), a central
-    point with the objective within :data:`OBJECTIVE_SLACK` of it (as the kappa families
-    of :mod:`observer.synthesis` do)."""
-    outcome = _solve(aug, beta, data, relaxation, margin, solver)
-    if outcome.values is None or check_point(
-            SYNTHESIS_FAMILY, aug, beta, outcome.values, margin, relaxation=relaxation,
-            data=data).blocks_hold:
+    outcome = solve(None)
+    if outcome.values is None or check_point(fam, aug, beta, outcome.values, margin,
+                                             relaxation=relaxation, data=data).blocks_hold:
         return outcome
-    best = float(_objective(data["channels"])(outcome.values))
-    second = _solve(aug, beta, data, relaxation, margin, solver,
-                    bound=OBJECTIVE_SLACK * best + margin)
+    second = solve(OBJECTIVE_SLACK * float(objective(outcome.values)) + margin)
     second.build_time_s += outcome.build_time_s
     second.solve_time_s += outcome.solve_time_s
     return second if second.values is not None else outcome
@@ -204,7 +199,8 @@ def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
     """
     w = SeparationWeights.from_mapping(weights).checked(aug, beta)
     data = {"channels": channels(aug, w), "vertices": vertices}
-    outcome = _solve_with_slack(aug, beta, data, relaxation, margin, solver)
+    outcome = _minimise(SYNTHESIS_FAMILY, aug, beta, data, relaxation, margin, solver,
+                        DECAY_FLOOR)
     design = _design_of(outcome, w, data)
     if outcome.values is None:
         design.problems.append(f"the solver found no point (status {outcome.status!r})")
@@ -234,13 +230,9 @@ def _refined(design: SeparationDesign, aug: AugmentedModel, beta: float, data: d
     objective cannot increase; stop when a solve fails a check or gains less than
     :data:`REFINE_TOL`."""
     fam = REFINE_FAMILY
-    index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
     for _ in range(design.weights.refine):
         step = {**data, "slack": dict(design.lyapunov)}
-        out = solve_lmi(lambda v, step=step: assemble(fam, aug, beta, v, relaxation, step,
-                                                      index),
-                        fam.variables(aug, step), objective=_objective(data["channels"]),
-                        floors={"P": 1.0}, margin=margin, solver=solver)
+        out = _minimise(fam, aug, beta, step, relaxation, margin, solver, 1.0)
         design.build_time_s += out.build_time_s
         design.solve_time_s += out.solve_time_s
         if out.values is None:

@@ -337,9 +337,12 @@ def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
 
 
 def _observer_settings(scenario: Scenario) -> ObserverSettings:
-    """The ``[observer]`` table as run (``robust_scale`` left out when empty)."""
+    """The ``[observer]`` table as run (``robust_scale`` left out when empty, the tables of
+    ``separation`` and ``kalman_gains`` unless the method is theirs)."""
     d = scenario.observer.model_dump()
     d["robust_scale"] = {k: list(v) for k, v in d["robust_scale"].items()} or None
+    for own in ("separation", "kalman_gains"):
+        d[own] = d[own] if scenario.observer.method == own else None
     return ObserverSettings.from_dict(d, source="observer")
 
 

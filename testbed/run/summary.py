@@ -211,6 +211,9 @@ class ObserverSettings(JsonSection):
     initial_estimate: list[float] | None
     #: Method "robust": the parameter box (factor ranges); absent when not given.
     robust_scale: dict[str, list[float]] | None = field(default=None, metadata=OPTIONAL)
+    #: Methods "separation", "kalman_gains": their table; absent for the other methods.
+    separation: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+    kalman_gains: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
