@@ -25,7 +25,11 @@ from observer.exceptions import ParameterError
 from observer.lmi.core import BlockIndex, LmiFamily, Var, pairs_only
 from observer.lmi.decay import contraction, lyapunov_and_gains
 
-__all__ = ["FAMILY", "KalmanNoise", "kalman_gains"]
+__all__ = ["FAMILY", "PSD_TOL", "KalmanNoise", "kalman_gains"]
+
+#: A covariance counts as semidefinite down to ``-PSD_TOL`` times its largest eigenvalue
+#: (rounding of a product ``G G'``), as definite above ``PSD_TOL`` times it.
+PSD_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -72,8 +76,9 @@ def _covariance(name: str, value, size: int, *, definite: bool) -> np.ndarray:
     if M.shape != (size, size) or not np.all(np.isfinite(M)) or not np.allclose(M, M.T):
         raise ParameterError(f"options.{name}: needs a finite symmetric ({size}, {size}) "
                              f"matrix, got shape {M.shape}")
-    low = np.linalg.eigvalsh(M)[0]
-    if low < 0 or (definite and low <= 0):
+    ev = np.linalg.eigvalsh(M)
+    low, tol = ev[0], PSD_TOL * max(float(np.abs(ev).max()), 1e-300)
+    if low < -tol or (definite and low <= tol):
         raise ParameterError(f"options.{name}: must be positive {'' if definite else 'semi'}"
                              f"definite (smallest eigenvalue {low:.3g})")
     return M

@@ -70,6 +70,9 @@ class SeparationDesign:
         scale for several other faults); ``noise`` unchanged.
     checks : dict of PointCheck
         ``dilated``, ``decay``, ``channels``.
+    point : dict of ndarray
+        The certificate's values (``P``, ``L = P W``, ``P_<channel>``, ``Z``): what
+        :func:`observer.lmi.lmi_blocks` ``("separation", ...)`` assembles.
     problems : list of str
         Why the point is no certificate.
     objective, objectives : float, list of float
@@ -86,6 +89,7 @@ class SeparationDesign:
     bounds: dict[str, float] = field(default_factory=dict)
     physical: dict[str, float] = field(default_factory=dict)
     checks: dict[str, PointCheck] = field(default_factory=dict)
+    point: dict[str, np.ndarray] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
     objective: float | None = None
     objectives: list[float] = field(default_factory=list)
@@ -262,6 +266,7 @@ def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, W: np.nd
     values = {**{k: x for k, x in v.items() if k.startswith("P_") or k == "Z"},
               "P": Pn, "L": Pn @ W}
     design.checks["channels"] = _channel_check(aug, beta, values, data, relaxation, margin)
+    design.point = values
     for name, check in design.checks.items():
         found = check.problems(design.status)
         if name == "dilated":  # its P is asked >= DECAY_FLOOR only: the blocks count
