@@ -295,19 +295,29 @@ def refine_blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
                   data: Mapping) -> np.ndarray:
     """The dilated blocks with one *fixed* slack per matrix (``data["slack"][name]``, the
     previous point's ``P`` or ``P_c``) and the gains ``W`` free: affine in ``(W, P, P_c)``,
-    and satisfied by the previous point (there the slack equals the matrix)."""
+    and satisfied by the previous point (there the slack equals the matrix).
+
+    Scaled (``data["scale"][name] = s``, ``data["shift"][name] = m``, defaults 1 and 0):
+    each part is divided by its matrix's scale ``s``, its variable is ``P / s`` (``Z / s``
+    for the noise), and ``m I`` is added, so that ``block <= 0`` asks the unscaled block
+    ``<= -m s I``: every part has entries of order one and keeps its own margin."""
     _, jj, hh = idx
     psi = plant_matrices(aug, data, idx) - v["W"][jj] @ aug.Tt[hh]
-    slack = data["slack"]
+    slack, scale, shift = data["slack"], data.get("scale", {}), data.get("shift", {})
+    eye = np.eye(block_size(aug))
 
     def one_part(kind: str, c: Channel | None, mask: np.ndarray) -> np.ndarray:
         name = "P" if kind == "decay" else f"P_{c.name}"
-        G, P = slack[name], v[name]
+        s = scale.get(name, 1.0)
+        G, P = slack[name] / s, v[name]
         if kind == "decay":
-            return _dilated(beta**2 * P, G @ psi[mask], G + G.T - P)
-        if kind == "channel":
-            return _dilated(c.rate**2 * P - c.C.T @ c.C, G @ psi[mask], G + G.T - P)
-        return _dilated(v["Z"], G @ v["W"][jj[mask]] @ c.B, G + G.T - P)
+            out = _dilated(beta**2 * P, G @ psi[mask], G + G.T - P)
+        elif kind == "channel":
+            out = _dilated(c.rate**2 * P - c.C.T @ c.C / s, G @ psi[mask], G + G.T - P)
+        else:
+            out = _dilated(v["Z"], G @ v["W"][jj[mask]] @ c.B, G + G.T - P)
+        out = _padded(out, eye.shape[0])
+        return out + shift.get(name, 0.0) * eye
 
     return _by_part(aug, idx, data, one_part)
 

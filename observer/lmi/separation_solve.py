@@ -34,7 +34,7 @@ from observer.lmi.separation import (
     channels,
 )
 
-__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "REFINE_TOL", "SeparationDesign",
+__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "REFINE_TOL", "RELATIVE_MARGIN", "SeparationDesign",
            "design_separation"]
 
 #: The decay matrix is asked ``P >= DECAY_FLOOR I`` (its scale is tied to the channels'
@@ -45,6 +45,10 @@ DECAY_FLOOR = 1e-3
 OBJECTIVE_SLACK = 1.02
 #: A refinement solve is kept only when it lowers the objective by more than this fraction.
 REFINE_TOL = 1e-2
+#: A refinement solve asks each scaled part for at least this margin (100 times Clarabel's
+#: tolerance): the absolute margin divided by a part's scale of up to 1e6 would be below
+#: the solver's precision, and its point would miss the verification.
+RELATIVE_MARGIN = 1e-6
 
 
 @dataclass
@@ -100,27 +104,35 @@ class SeparationDesign:
     solve_time_s: float = 0.0
 
 
-def _objective(chans: list[Channel]):
-    """``sum_c w_c g_c^2`` as a function of the decision matrices (affine)."""
+def _objective(chans: list[Channel], unit: Mapping[str, float] | None = None,
+               norm: float | None = None):
+    """``sum_c w_c g_c^2`` as a function of the decision matrices (affine); with ``unit``,
+    of scaled ones (each matrix divided by ``unit[name]``), divided by ``norm``."""
+    unit = {} if unit is None else unit
+    norm = 1.0 if not norm else float(norm)
+
     def objective(v: Mapping[str, np.ndarray]) -> float:
         total = 0.0
         for c in chans:
-            g2 = np.trace(v["Z"]) if c.kind == "noise" else np.trace(
-                c.B.T @ v[f"P_{c.name}"] @ c.B)
+            if c.kind == "noise":
+                g2 = unit.get("Z", 1.0) * np.trace(v["Z"])
+            else:
+                name = f"P_{c.name}"
+                g2 = unit.get(name, 1.0) * np.trace(c.B.T @ v[name] @ c.B)
             total += c.weight * g2
-        return total
+        return total / norm
     return objective
 
 
 def _minimise(fam, aug: AugmentedModel, beta: float, data: dict, relaxation: str,
-              margin: float, solver: str, floor: float) -> SdpOutcome:
+              margin: float, solver: str, floor: float, objective=None) -> SdpOutcome:
     """Minimise the objective over ``fam``'s blocks on the exactly reduced index set (``h``
     collapsed when ``Tt``, ``U`` are common, as for the triple families).  Where the
     minimum's point misses the margin (it lies on the boundary), a central point with the
     objective within :data:`OBJECTIVE_SLACK` of it instead (as the kappa families of
     :mod:`observer.synthesis` do)."""
     index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
-    objective = _objective(data["channels"])
+    objective = _objective(data["channels"]) if objective is None else objective
 
     def solve(bound: float | None) -> SdpOutcome:
         return solve_lmi(lambda v: assemble(fam, aug, beta, v, relaxation, data, index),
@@ -233,17 +245,15 @@ def _refined(design: SeparationDesign, aug: AugmentedModel, beta: float, data: d
     the last point's Lyapunov matrices, so that point is (up to the margin) feasible and the
     objective cannot increase; stop when a solve fails a check or gains less than
     :data:`REFINE_TOL`."""
-    fam = REFINE_FAMILY
     for _ in range(design.weights.refine):
-        step = {**data, "slack": dict(design.lyapunov)}
-        out = _minimise(fam, aug, beta, step, relaxation, margin, solver, 1.0)
+        out, step, solved = _refine_step(design, aug, beta, data, relaxation, margin, solver)
         design.build_time_s += out.build_time_s
         design.solve_time_s += out.solve_time_s
         if out.values is None:
             break
         nxt = _design_of(out, design.weights, data)
         _verify(nxt, aug, beta, out.values["W"], out.values, data, relaxation, margin,
-                (fam, out.values, step))
+                (REFINE_FAMILY, solved, step))
         if not nxt.feasible or nxt.objective > (1.0 - REFINE_TOL) * design.objective:
             break
         nxt.objectives = [*design.objectives, nxt.objective]
@@ -251,6 +261,28 @@ def _refined(design: SeparationDesign, aug: AugmentedModel, beta: float, data: d
         nxt.n_blocks, nxt.n_variables = design.n_blocks, design.n_variables
         design = nxt
     return design
+
+
+def _refine_step(design: SeparationDesign, aug: AugmentedModel, beta: float, data: dict,
+                 relaxation: str, margin: float, solver: str
+                 ) -> tuple[SdpOutcome, dict, dict | None]:
+    """One refinement solve, each part scaled by its slack's largest eigenvalue ``s`` with
+    the margin ``max(margin / s, RELATIVE_MARGIN)`` in the scaled units (the same problem
+    up to that margin,
+    :func:`~observer.lmi.separation.refine_blocks`): unscaled, its entries reach 1e6
+    against a margin of 1e-4 and Clarabel fails or loses the smaller parts.  Returns the
+    outcome with the point in the original scale, the data the solver saw and its point."""
+    scale = {k: float(np.linalg.eigvalsh(P)[-1]) for k, P in design.lyapunov.items()}
+    step = {**data, "slack": dict(design.lyapunov), "scale": scale,
+            "shift": {k: max(margin / s, RELATIVE_MARGIN) for k, s in scale.items()}}
+    noise = next((f"P_{c.name}" for c in data["channels"] if c.kind == "noise"), None)
+    unit = {**scale, "Z": scale.get(noise, 1.0), "W": 1.0}
+    out = _minimise(REFINE_FAMILY, aug, beta, step, relaxation, 0.0, solver,
+                    1.0 / scale["P"], _objective(data["channels"], unit, design.objective))
+    solved = None if out.values is None else dict(out.values)
+    if out.values is not None:
+        out.values = {k: x * unit[k] for k, x in out.values.items()}
+    return out, step, solved
 
 
 def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, W: np.ndarray,
@@ -267,11 +299,9 @@ def _verify(design: SeparationDesign, aug: AugmentedModel, beta: float, W: np.nd
               "P": Pn, "L": Pn @ W}
     design.checks["channels"] = _channel_check(aug, beta, values, data, relaxation, margin)
     design.point = values
-    for name, check in design.checks.items():
-        found = check.problems(design.status)
-        if name == "dilated":  # its P is asked >= DECAY_FLOOR only: the blocks count
-            found = found if not check.blocks_hold else []
-        design.problems += [f"{name} check: {p}" for p in found]
+    for name in ("decay", "channels"):  # the certificate; "dilated" is what the solver saw
+        design.problems += [f"{name} check: {p}"
+                            for p in design.checks[name].problems(design.status)]
     design.feasible = not design.problems
     design.objective = float(_objective(data["channels"])(v))
     design.gains = W
