@@ -64,7 +64,7 @@ def test_scenario_name_must_be_a_plain_name(tmp_path, name):
     ("body", "field", "problem"),
     [
         ("[observer]\nbeta = 1.5\n", "observer.beta", "less than 1"),
-        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'lipschitz' or 'noise'"),
+        ("[observer]\nmethod = \"magic\"\n", "observer.method", "'separation' or 'kalman_gains'"),
         ("horizon_s = inf\n", "horizon_s", "finite number"),
         ("[sampling]\nsample_time_s = nan\n", "sampling.sample_time_s", "finite number"),
         ("[[faults]]\nchannel = \"actuator\"\nstart_s = 1\nend_s = 2\nmagnitude = nan\n",
