@@ -1,16 +1,21 @@
 """Solve and verify the ``separation`` LMI (:mod:`observer.lmi.separation`,
 docs/method.md section 12).
 
-One semidefinite program: the dilated blocks of every channel and of the decay, minimising
-``sum_c w_c g_c^2`` (``g_c^2 = trace(B_c' P_c B_c)``, ``trace Z`` for noise).  The point is
-then verified three ways, each by assembling blocks and taking eigenvalues:
+A first semidefinite program (the dilated blocks of every channel and of the decay with
+one common slack ``G``) minimises ``sum_c w_c g_c^2`` (``g_c^2 = trace(B_c' P_c B_c)``,
+``trace Z`` for noise); then up to ``refine`` solves with each slack fixed at the last
+point's matrix and the gains free, each kept only when it is verified and lowers the
+objective (docs/method.md section 12.3).  Every point is verified by assembling blocks
+and taking eigenvalues:
 
-1. the dilated blocks the solver saw, on the full index set, against ``-margin / 2``;
-2. the decay certificate of ``decay`` (and of ``meanvalue`` on the stated vertices) at
+1. the decay certificate of ``decay`` (and of ``meanvalue`` on the stated vertices) at
    ``P / lambda_min(P) >= I`` and ``L = P W``, against ``-margin / 2``, as every family;
-3. each channel's dissipation inequality ``r^2 P_c - psi' P_c psi - C'C >= margin / 2``
-   and ``P_c > 0`` (:data:`~observer.lmi.separation.FAMILY`), which is what the bounds
-   ``g_c`` rest on.
+2. each channel's dissipation inequality ``r^2 P_c - psi' P_c psi - C'C >= margin / 2``,
+   the noise bound and ``P_c > 0`` (:data:`~observer.lmi.separation.FAMILY`), which is
+   what the bounds ``g_c`` rest on.
+
+The blocks the solver saw are assembled too (``checks["dilated"]``), for information: they
+imply 1 and 2, which are what is certified.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from observer.lmi.separation import (
     channels,
 )
 
-__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "REFINE_TOL", "RELATIVE_MARGIN", "SeparationDesign",
+__all__ = ["DECAY_FLOOR", "OBJECTIVE_SLACK", "REFINE_TOL", "RELATIVE_MARGINS", "SeparationDesign",
            "design_separation"]
 
 #: The decay matrix is asked ``P >= DECAY_FLOOR I`` (its scale is tied to the channels'
@@ -45,10 +50,11 @@ DECAY_FLOOR = 1e-3
 OBJECTIVE_SLACK = 1.02
 #: A refinement solve is kept only when it lowers the objective by more than this fraction.
 REFINE_TOL = 1e-2
-#: A refinement solve asks each scaled part for at least this margin (100 times Clarabel's
-#: tolerance): the absolute margin divided by a part's scale of up to 1e6 would be below
-#: the solver's precision, and its point would miss the verification.
-RELATIVE_MARGIN = 1e-6
+#: A refinement solve asks each scaled part for at least the first of these margins (100
+#: times Clarabel's tolerance; the absolute margin divided by a part's scale of up to 1e6
+#: would be below the solver's precision); where its point fails a check, the step is
+#: solved again with the next, and the loop stops when every one fails.
+RELATIVE_MARGINS = (1e-6, 1e-5, 1e-4)
 
 
 @dataclass
@@ -246,35 +252,50 @@ def _refined(design: SeparationDesign, aug: AugmentedModel, beta: float, data: d
     objective cannot increase; stop when a solve fails a check or gains less than
     :data:`REFINE_TOL`."""
     for _ in range(design.weights.refine):
-        out, step, solved = _refine_step(design, aug, beta, data, relaxation, margin, solver)
-        design.build_time_s += out.build_time_s
-        design.solve_time_s += out.solve_time_s
-        if out.values is None:
+        nxt = None
+        for relative in RELATIVE_MARGINS:
+            nxt = _refined_once(design, aug, beta, data, relaxation, margin, solver, relative)
+            if nxt is not None and nxt.feasible:
+                break
+        if nxt is None or not nxt.feasible or \
+                nxt.objective > (1.0 - REFINE_TOL) * design.objective:
             break
-        nxt = _design_of(out, design.weights, data)
-        _verify(nxt, aug, beta, out.values["W"], out.values, data, relaxation, margin,
-                (REFINE_FAMILY, solved, step))
-        if not nxt.feasible or nxt.objective > (1.0 - REFINE_TOL) * design.objective:
-            break
-        nxt.objectives = [*design.objectives, nxt.objective]
-        nxt.build_time_s, nxt.solve_time_s = design.build_time_s, design.solve_time_s
-        nxt.n_blocks, nxt.n_variables = design.n_blocks, design.n_variables
         design = nxt
     return design
 
 
+def _refined_once(design: SeparationDesign, aug: AugmentedModel, beta: float, data: dict,
+                  relaxation: str, margin: float, solver: str, relative: float
+                  ) -> SeparationDesign | None:
+    """One refinement solve verified (None: no point); its times are added to ``design``'s
+    and the new design carries the totals and the objectives so far."""
+    out, step, solved = _refine_step(design, aug, beta, data, relaxation, margin, solver,
+                                     relative)
+    design.build_time_s += out.build_time_s
+    design.solve_time_s += out.solve_time_s
+    if out.values is None:
+        return None
+    nxt = _design_of(out, design.weights, data)
+    _verify(nxt, aug, beta, out.values["W"], out.values, data, relaxation, margin,
+            (REFINE_FAMILY, solved, step))
+    nxt.objectives = [*design.objectives, nxt.objective]
+    nxt.build_time_s, nxt.solve_time_s = design.build_time_s, design.solve_time_s
+    nxt.n_blocks, nxt.n_variables = design.n_blocks, design.n_variables
+    return nxt
+
+
 def _refine_step(design: SeparationDesign, aug: AugmentedModel, beta: float, data: dict,
-                 relaxation: str, margin: float, solver: str
+                 relaxation: str, margin: float, solver: str, relative: float
                  ) -> tuple[SdpOutcome, dict, dict | None]:
     """One refinement solve, each part scaled by its slack's largest eigenvalue ``s`` with
-    the margin ``max(margin / s, RELATIVE_MARGIN)`` in the scaled units (the same problem
-    up to that margin,
+    the margin ``max(margin / s, relative)`` in the scaled units (the same problem up to
+    that margin,
     :func:`~observer.lmi.separation.refine_blocks`): unscaled, its entries reach 1e6
     against a margin of 1e-4 and Clarabel fails or loses the smaller parts.  Returns the
     outcome with the point in the original scale, the data the solver saw and its point."""
     scale = {k: float(np.linalg.eigvalsh(P)[-1]) for k, P in design.lyapunov.items()}
     step = {**data, "slack": dict(design.lyapunov), "scale": scale,
-            "shift": {k: max(margin / s, RELATIVE_MARGIN) for k, s in scale.items()}}
+            "shift": {k: max(margin / s, relative) for k, s in scale.items()}}
     noise = next((f"P_{c.name}" for c in data["channels"] if c.kind == "noise"), None)
     unit = {**scale, "Z": scale.get(noise, 1.0), "W": 1.0}
     out = _minimise(REFINE_FAMILY, aug, beta, step, relaxation, 0.0, solver,
