@@ -10,8 +10,7 @@ where a number is expected (JSON has one number type); a boolean is never a numb
 
 Field metadata: ``{"key": "pass"}`` maps a field to a JSON key that is no Python name;
 :data:`OPTIONAL` marks a field that is left out of the JSON when ``None`` (and read as
-``None`` when absent); :data:`ABSENT_IS_NONE` one that reads as ``None`` when absent but is
-always written. Subclass :class:`JsonSection` for ``to_dict``/``from_dict``.
+``None`` when absent). Subclass :class:`JsonSection` for ``to_dict``/``from_dict``.
 """
 
 from __future__ import annotations
@@ -27,14 +26,10 @@ import numpy as np
 
 from testbed.errors import BadInputError
 
-__all__ = ["ABSENT_IS_NONE", "OPTIONAL", "JsonSection", "decode", "encode"]
+__all__ = ["OPTIONAL", "JsonSection", "decode", "encode"]
 
 OPTIONAL = {"optional": True}
 """Field metadata: the key is left out of the JSON when the value is ``None``."""
-
-ABSENT_IS_NONE = {"absent_is_none": True}
-"""Field metadata: a missing key reads as ``None`` (files written before the field existed),
-but the key is always written."""
 
 _S = TypeVar("_S")
 
@@ -150,7 +145,7 @@ def _decode_dataclass(cls: type[_S], value: Any, where: str) -> _S:
     for f in dataclasses.fields(cls):
         key = _json_key(f)
         if key not in value:
-            if f.metadata.get("optional") or f.metadata.get("absent_is_none"):
+            if f.metadata.get("optional"):
                 kwargs[f.name] = None
                 continue
             raise _Mismatch(f"{prefix}{key}", "missing")

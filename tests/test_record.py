@@ -11,18 +11,14 @@ import pytest
 from conftest_helpers import make_record
 
 from testbed.errors import BadInputError
-from testbed.plant.signals import FaultWindow
-from testbed.run.record import ARRAY_NAMES, LEGACY_FAULT_CHANNELS, RunRecord
+from testbed.run.record import ARRAY_NAMES, RunRecord
 
 N = 40
 
 
 @pytest.fixture
 def record() -> RunRecord:
-    rec = make_record(N)
-    windows = [dataclasses.replace(w, channel=LEGACY_FAULT_CHANNELS[w.name])
-               for w in rec.windows]
-    return dataclasses.replace(rec, windows=windows)
+    return dataclasses.replace(make_record(N), fault_channels=("actuator", "sensor"))
 
 
 def _arrays_and_labels(path) -> tuple[dict, dict]:
@@ -44,41 +40,22 @@ def test_round_trip_keeps_arrays_labels_and_channels(tmp_path, record):
     for name in ARRAY_NAMES:
         np.testing.assert_array_equal(getattr(back, name), getattr(record, name))
     assert back.windows == record.windows
-    assert [w.channel for w in back.windows] == ["actuator", "sensor"]
+    assert back.fault_channels == ("actuator", "sensor")
     assert back.meta == record.meta and back.fault_names == record.fault_names
 
 
-def test_fault_channels_column_wise_and_from_windows(tmp_path, record):
-    assert record.fault_channel("fs") == "sensor"  # from its window
-    with_columns = dataclasses.replace(record, windows=[], fault_channels=("actuator", "sensor"))
-    assert with_columns.fault_channel("fa") == "actuator"  # no window: the columns say
-    path = tmp_path / "record.npz"
-    with_columns.save_npz(path)
-    assert RunRecord.load_npz(path).fault_channels == ("actuator", "sensor")
-    unknown = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.2, 1.0)])
-    assert unknown.fault_channel("fa") is None  # nobody said: no guess from the name
-
-
-def test_window_without_channel_stays_unknown(tmp_path, record):
-    """A new record with an unstated channel writes null: not read as a legacy record."""
-    rec = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.2, 1.0)])
-    path = tmp_path / "record.npz"
-    rec.save_npz(path)
-    assert _arrays_and_labels(path)[1]["windows"][0]["channel"] is None
-    assert RunRecord.load_npz(path).windows[0].channel is None
-
-
-def test_legacy_record_gets_the_runner_channels(tmp_path, record):
-    """Records written before channels were stored: the runner's fa/fs naming applies."""
+def test_a_fault_channel_is_stored_once_per_column(tmp_path, record):
+    """The channel is the column's (labels.fault_channels); a window names only its fault."""
     path = tmp_path / "record.npz"
     record.save_npz(path)
-    arrays, labels = _arrays_and_labels(path)
-    for w in labels["windows"]:
-        del w["channel"]
-    _rewrite(path, arrays, labels)
-    back = RunRecord.load_npz(path)
-    assert [w.channel for w in back.windows] == ["actuator", "sensor"]
-    assert back.fault_channels == ("actuator", "sensor")
+    labels = _arrays_and_labels(path)[1]
+    assert labels["fault_channels"] == ["actuator", "sensor"]
+    assert all("channel" not in w for w in labels["windows"])
+    assert record.fault_channel("fs") == "sensor" and record.fault_channel("fa") == "actuator"
+    unknown = dataclasses.replace(record, fault_channels=())
+    assert unknown.fault_channel("fa") is None  # nobody said: no guess from the name
+    unknown.save_npz(path)
+    assert RunRecord.load_npz(path).fault_channels == ()
 
 
 def _corruptions():
@@ -105,6 +82,9 @@ def _corruptions():
          r"labels: windows\[0\]\.kind: expected one of"),
         ("window of an unknown fault", lambda a, lab: lab["windows"][0].update(name="fx"),
          r"windows: fault 'fx' is not one of"),
+        # the channel is stored once, per fault column: a window holding one is refused
+        ("window with a channel", lambda a, lab: lab["windows"][0].update(channel="actuator"),
+         r"labels: windows\[0\]\.channel: unknown field"),
         ("t two-dimensional", lambda a, lab: a.update(t=a["t"][:, None]), r"t: expected a"),
         ("z_est one row short", lambda a, lab: a.update(z_est=a["z_est"][:-1]),
          r"z_est: expected shape \(40, 6\)"),

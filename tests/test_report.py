@@ -254,8 +254,7 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
     drawn = {}
     monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     record = with_channels(slim(make_record(80)))
-    other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2,
-                                                             "actuator")])
+    other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2)])
     dirs = [write_typed_run_dir(tmp_path / name, rec, make_run_summary(rec))
             for name, rec in (("a", record), ("b", record), ("c", other))]
     text = write_report(dirs, tmp_path / "out").read_text()

@@ -22,7 +22,7 @@ from summary_factory import make_run_summary
 
 from testbed.errors import BadInputError
 from testbed.run.summary import RunSummary
-from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection, decode, encode
+from testbed.typed_json import OPTIONAL, JsonSection, decode, encode
 
 
 @dataclass
@@ -41,7 +41,6 @@ class Section(JsonSection):
     by_name: dict[str, Inner]
     either: int | str
     maybe: float | None
-    added_later: str | None = field(default=None, metadata=ABSENT_IS_NONE)
     extra: Inner | None = field(default=None, metadata=OPTIONAL)
 
 
@@ -49,7 +48,7 @@ def _example() -> dict:
     return {"name": "a", "count": 2, "ratio": 0.5, "pass": True,
             "inner": {"level": "low", "values": [1.0, 2.5]},
             "by_name": {"x": {"level": "high", "values": []}},
-            "either": "two", "maybe": None, "added_later": None}
+            "either": "two", "maybe": None}
 
 
 def test_round_trip_keeps_order_and_renamed_keys():
@@ -59,13 +58,12 @@ def test_round_trip_keeps_order_and_renamed_keys():
     assert list(section.to_dict()) == list(data) and section.to_dict() == data
 
 
-def test_optional_left_out_absent_is_none_always_written():
+def test_optional_left_out_when_none():
     data = _example()
-    del data["added_later"]  # a file written before the field existed
     section = Section.from_dict(data)
-    assert section.added_later is None and section.extra is None
+    assert section.extra is None
     out = section.to_dict()
-    assert out["added_later"] is None and "extra" not in out
+    assert "extra" not in out
     section.extra = Inner("high", (3.0,))
     assert section.to_dict()["extra"] == {"level": "high", "values": [3.0]}
 

@@ -32,8 +32,9 @@ class FaultWindow:
         Start and end of the episode, seconds of simulation time.
     magnitude : float
         Step height (step), final value (ramp) or 0 (stuck: value frozen at onset).
-    channel : {"actuator", "sensor"} or None
-        Where the fault enters the plant; None when whoever built the window did not say.
+
+    Where the fault enters the plant is its column's channel
+    (:attr:`testbed.run.record.RunRecord.fault_channels`), stored there once.
     """
 
     name: str
@@ -41,7 +42,6 @@ class FaultWindow:
     onset_s: float
     end_s: float
     magnitude: float
-    channel: FaultChannel | None = None
 
 
 class InputSignal:
@@ -124,7 +124,7 @@ class FaultSchedule:
             else:
                 fs[mask] = values[mask]
             windows.append(FaultWindow(name, f.kind, float(f.start_s), float(f.end_s),
-                                       float(f.magnitude), channel=f.channel))
+                                       float(f.magnitude)))
         return cls(actuator=fa, sensor=fs, stuck=stuck, stuck_onset=onset_idx, windows=windows)
 
 

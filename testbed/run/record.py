@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import zipfile
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -17,9 +17,9 @@ import numpy as np
 
 from testbed.errors import BadInputError
 from testbed.plant.signals import FaultChannel, FaultWindow
-from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
+from testbed.typed_json import OPTIONAL, JsonSection
 
-__all__ = ["ARRAY_NAMES", "LEGACY_FAULT_CHANNELS", "RunRecord"]
+__all__ = ["ARRAY_NAMES", "RunRecord"]
 
 ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu_true",
                "mu_est", "qpos")
@@ -27,11 +27,6 @@ ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu
 
 _NAME_LABELS = ("state_names", "state_units", "fault_names", "fault_units", "output_names",
                 "input_names")
-
-LEGACY_FAULT_CHANNELS: dict[str, FaultChannel] = {"fa": "actuator", "fs": "sensor"}
-"""The channel of each fault name in records written before windows stored their channel
-(the runner has always named the actuator fault ``fa`` and the sensor fault ``fs``)."""
-
 
 @dataclass
 class RunRecord:
@@ -63,8 +58,9 @@ class RunRecord:
         gains, pass/fail, seed.
     fault_channels : tuple of str
         The channel (``"actuator"``, ``"sensor"``) of each column of ``f_true``/``f_est``,
-        aligned with ``fault_names``; empty when the builder did not give them (then
-        :meth:`fault_channel` reads the windows).
+        aligned with ``fault_names``: the one place a fault's channel is stored (a window
+        names its fault, whose column has the channel); empty when the builder did not
+        give them.
     """
 
     t: np.ndarray
@@ -97,13 +93,9 @@ class RunRecord:
         return int(self.t.shape[0])
 
     def fault_channel(self, name: str) -> str | None:
-        """The channel of fault ``name``: from :attr:`fault_channels`, else from a window of
-        that name that states it; None when neither says."""
+        """The channel of fault ``name`` (:attr:`fault_channels`); None when not given."""
         if name in self.fault_names and len(self.fault_channels) == len(self.fault_names):
             return self.fault_channels[self.fault_names.index(name)]
-        for w in self.windows:
-            if w.name == name and w.channel is not None:
-                return w.channel
         return None
 
     def save_npz(self, path) -> None:
@@ -140,10 +132,6 @@ class RunRecord:
         baselines = _read_baselines(path, labels.baselines or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
-        if _legacy_labels(raw):  # written before windows stated their channel
-            windows = [replace(w, channel=LEGACY_FAULT_CHANNELS.get(w.name)) for w in windows]
-            if all(name in LEGACY_FAULT_CHANNELS for name in labels.fault_names):
-                channels = tuple(LEGACY_FAULT_CHANNELS[name] for name in labels.fault_names)
         record = cls(
             **arrays,
             **{name: tuple(getattr(labels, name)) for name in _NAME_LABELS},
@@ -162,14 +150,13 @@ class RunRecord:
 
 @dataclass
 class _WindowLabel(JsonSection):
-    """A :class:`FaultWindow` as stored in the labels (``channel`` absent in old records)."""
+    """A :class:`FaultWindow` as stored in the labels (its channel is its fault's)."""
 
     name: str
     kind: Literal["step", "ramp", "stuck"]
     onset_s: float
     end_s: float
     magnitude: float
-    channel: FaultChannel | None = field(default=None, metadata=ABSENT_IS_NONE)
 
 
 @dataclass
@@ -202,11 +189,6 @@ def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray,
                 raise BadInputError(f"{path}: {keys[0]}: expected a float array")
             out[name] = (z_est, f_est)
     return out
-
-
-def _legacy_labels(raw: dict[str, Any]) -> bool:
-    """Labels of a record written before channels were stored: no window names one."""
-    return "fault_channels" not in raw and not any("channel" in w for w in raw["windows"])
 
 
 def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
