@@ -417,42 +417,27 @@ def test_bad_baselines_raise_and_write_nothing(record, tmp_path, baselines, matc
     assert list(tmp_path.iterdir()) == []
 
 
-# --- mismatch: the plant's parameters against the model's, in the metadata document -------
+# --- the run's summary in the metadata document: the report's own sections -------------
 
 
-def test_meta_tabulates_plant_against_model(record, tmp_path):
+def test_meta_holds_the_reports_sections_verbatim(record, tmp_path):
+    """``testbed run`` gives the report's sections on the summary; they are not re-written."""
+    from summary_factory import make_run_summary
 
-    # Plant mass 10 % above the model's, stiffness 10 % below; a link friction the model
-    # lacks. The mismatch column is the runner's (plant - model) / |model|, here given.
-    plant = {"mjcf": "mjcf/heavy.xml", "parameters": {"mass": 0.231, "stiffness": 1.8,
-                                                      "gear": 1.0},
-             "unmodelled": {"link_frictionloss": 0.01, "motor_frictionloss": 0.0,
-                            "ctrl_range": None},
-             "perturb": {"scale": {"link_mass": 1.1}}}
-    model = {"mjcf": "mjcf/robot.xml", "parameters": {"mass": 0.21, "stiffness": 2.0,
-                                                      "gear": 1.0},
-             "mismatch": {"mass": 0.1, "stiffness": -0.1, "gear": 0.0}}
-    summary = {"plant": plant, "model": model, "estimators": None}  # as RunSummary.to_dict()
-    path = write_recording(record, tmp_path / "mm.rrd", summary=summary)
-    chunks = list(RrdReader(path).stream().collect().stream())
+    from testbed.report.sections import fault_units, summary_lines
+
+    sections = summary_lines(make_run_summary(record), fault_units(record))
+    assert "### Estimators compared" in sections and sections[-1] == ""
+    path = write_recording(record, tmp_path / "sections.rrd", sections=sections)
+    doc = _static(list(RrdReader(path).stream().collect().stream()), "meta",
+                  "TextDocument:text")[0]
+    assert "\n".join(sections) in doc
+    assert "### Plant and the observer's model" in doc
+
+
+def test_meta_without_sections_has_no_summary_tables(chunks):
     doc = _static(chunks, "meta", "TextDocument:text")[0]
-    assert "## Plant vs model" in doc
-    assert "| mass | 0.231 | 0.21 | **+10 %** |" in doc
-    assert "| stiffness | 1.8 | 2 | **-10 %** |" in doc
-    assert "| gear | 1 | 1 | 0 |" in doc
-    assert "| link_frictionloss | 0.01 |" in doc
-    assert "motor_frictionloss" not in doc and "ctrl_range" not in doc  # zero / absent
-    assert '"link_mass": 1.1' in doc
-    # the sections are tabled, not also dumped as JSON blocks; no estimators: no table
-    assert "## plant" not in doc and "## model" not in doc and "## Estimators" not in doc
-    # the summary is not copied into the recording's properties (record.meta only)
-    with pytest.raises(AssertionError, match="no static"):
-        _static(chunks, "__properties/run", "plant")
-
-
-def test_meta_without_plant_and_model_has_no_mismatch_table(chunks):
-    doc = _static(chunks, "meta", "TextDocument:text")[0]
-    assert "Plant vs model" not in doc
+    assert "Plant and the observer's model" not in doc and "Estimators compared" not in doc
 
 
 def test_every_time_axis_opens_on_the_whole_run(rrd, record):
@@ -471,35 +456,6 @@ def test_every_time_axis_opens_on_the_whole_run(rrd, record):
     independent = 1  # rerun.blueprint.components.LinkAxis.Independent
     assert set(links) == {independent}
     assert all(r == {"start": 0, "end": round(record.t[-1] * 1e9)} for r in ranges)
-
-
-def _estimator_metrics(settle, converged, peak, after, rmse, cost) -> dict:
-    """One ``EstimatorSummary`` dict (the summary's schema) with the given headline values."""
-    return {"events": [], "peak_transient_error": dict(zip(("fa", "fs"), peak, strict=True)),
-            "slowest_settle_s": settle, "convergence": {"per_fault": {}, "all": converged},
-            "signals": {f: {"rmse": r, "max_abs_error_after_settling": a}
-                        for f, a, r in zip(("fa", "fs"), after, rmse, strict=True)},
-            "cost_per_sample_us": cost}
-
-
-def test_meta_tabulates_every_estimators_metrics(record_b, tmp_path):
-    import dataclasses
-
-    section = {
-        "ts": _estimator_metrics(0.3, 0.5, (1.7, 0.2), (0.01, 0.002), (0.05, 0.004), 12.5),
-        "ekf": _estimator_metrics(None, 1.25, (0.3, 0.05), (0.007, 0.003), (0.011, 0.0015),
-                                  846.3),
-    }
-    meta = {**record_b.meta, "estimators": section}
-    path = write_recording(dataclasses.replace(record_b, meta=meta), tmp_path / "est.rrd")
-    doc = _static(list(RrdReader(path).stream().collect().stream()), "meta",
-                  "TextDocument:text")[0]
-    assert ("| estimator | slowest settle [s] | converged after [s] | peak transient error fa "
-            "[V] | peak transient error fs [rad] |") in doc
-    assert "| T-S | 0.3 | 0.5 | 1.7 | 0.2 | 0.01 | 0.002 | 0.05 | 0.004 | 12.5 |" in doc
-    # never settled: "-"; 4 significant digits
-    assert "| EKF | - | 1.25 | 0.3 | 0.05 | 0.007 | 0.003 | 0.011 | 0.0015 | 846.3 |" in doc
-    assert "## estimators" not in doc  # tabled, not dumped as JSON
 
 
 def test_meta_json_blocks_read_back_with_one_gain_row_a_line(record, tmp_path):

@@ -154,10 +154,12 @@ def command(args) -> int:
         result.record.save_npz(tmp / "record.npz")
         if not args.no_rrd:
             from testbed.recording.log import write_recording
+            from testbed.report.sections import fault_units, summary_lines
 
             rrd = tmp / f"{scenario.name}.rrd"
+            sections = summary_lines(result.summary, fault_units(result.record))
             write_recording(result.record, rrd, mjcf_path=scenario.mjcf_path(),
-                            summary=result.summary.to_dict())
+                            sections=sections)
             result.summary.recording = str(out_dir / rrd.name)
         with open(tmp / "summary.json", "w") as fh:
             fh.write(result.summary.to_json())

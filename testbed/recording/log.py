@@ -7,9 +7,9 @@ Everything comes from a :class:`~testbed.run.record.RunRecord`; the layout is
 Each estimator (the T-S observer ``ts`` and the baselines, e.g. ``ekf``, ``kalman``) has
 one colour in every view (:data:`ESTIMATOR_COLOURS`) and its name in every legend
 (:data:`ESTIMATOR_LABELS`); true and injected signals are translucent light grey and
-thicker. Given the run's summary (``write_recording(..., summary=...)``), the metadata
-document tabulates the plant's parameters against the model's with their mismatch, and
-every estimator's metrics.
+thicker. The metadata document holds ``record.meta``, the labels and the fault windows,
+and the sections the caller gives (``write_recording(..., sections=...)``: ``testbed
+run`` gives the report's sections on the run's summary).
 
 Two timelines: ``sim_time`` (a duration timeline, seconds of simulation) and
 ``sample`` (the observer sample index ``k``). Series are sent column-wise with
@@ -22,10 +22,9 @@ from __future__ import annotations
 import json
 import os
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -260,12 +259,11 @@ def _log_events(rec: rr.RecordingStream, record: RunRecord) -> None:
     )
 
 
-def _log_meta(rec: rr.RecordingStream, record: RunRecord,
-              summary: Mapping[str, Any] | None) -> None:
+def _log_meta(rec: rr.RecordingStream, record: RunRecord, sections: Sequence[str]) -> None:
     """Metadata as a static markdown document and ``record.meta`` as recording properties."""
     rec.log(
         META_PATH,
-        rr.TextDocument(_meta_markdown(record, summary), media_type=rr.MediaType.MARKDOWN),
+        rr.TextDocument(_meta_markdown(record, sections), media_type=rr.MediaType.MARKDOWN),
         static=True,
         strict=True,
     )
@@ -293,7 +291,7 @@ def write_recording(
     path: str | Path,
     *,
     mjcf_path: str | Path | None = None,
-    summary: Mapping[str, Any] | None = None,
+    sections: Sequence[str] = (),
     application_id: str = "ts_observer_testbed",
 ) -> Path:
     """Write a run to a Rerun ``.rrd`` file with its default blueprint.
@@ -313,11 +311,10 @@ def write_recording(
         MJCF model of the plant. When given, its geoms are logged under
         ``robot/<body>/<geom>`` and the body poses at every sample, computed from
         ``record.qpos`` with ``mujoco.mj_kinematics``; the blueprint then shows a 3D view.
-    summary : mapping, optional
-        The run's ``summary.json`` (``RunSummary.to_dict()``). Its ``plant`` and ``model``
-        sections become a plant-vs-model table with the relative mismatch per parameter,
-        its ``estimators`` a table of every estimator's metrics, in the metadata
-        document; the same keys in ``record.meta`` are used when no summary is given.
+    sections : sequence of str, optional
+        Markdown lines added to the metadata document: ``testbed run`` gives the report's
+        sections on the run's summary (:func:`testbed.report.sections.summary_lines`:
+        the estimators compared, the certificate, the plant against the model).
     application_id : str, optional
         Rerun application id, which also keys the viewer's stored blueprint.
 
@@ -353,7 +350,7 @@ def write_recording(
                 make_active=True,
                 make_default=True,
             )
-            _log_meta(rec, record, summary)
+            _log_meta(rec, record, sections)
             _log_signals(rec, record, indexes)
             _log_events(rec, record)
             if mjcf_path is not None:

@@ -18,8 +18,8 @@ from testbed.report.claims import (
     max_weight_mismatch,
 )
 from testbed.report.runs import ReportRun, overview_runs
-from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
-from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
+from testbed.report.sections import fault_units, summary_lines
+from testbed.report.text import cell, fmt, method_text, table, verdict
 from testbed.run.summary import RunSummary, SynthesisSummary
 
 __all__ = ["report_markdown", "run_section"]
@@ -105,12 +105,10 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
         lines += [f"Rerun recording: [`{rel}`]({rel}) (open with `rerun {rel}`).", ""]
     lines += _synthesis_lines(run.summary)
     rec = run.record
-    units = {name: unit_text(rec.fault_units, j) for j, name in enumerate(rec.fault_names)}
+    units = fault_units(rec)
     lines += _fault_lines(run.summary, units)
     lines += _signal_lines(run.summary)
-    lines += estimator_lines(run.summary, units)
-    lines += certificate_lines(run.summary)
-    lines += plant_model_lines(run.summary)
+    lines += summary_lines(run.summary, units)
     lines += ["### Figures", ""]
     for caption, file in run.figures:
         lines += [f"**{cell(caption)}**", "", f"![{cell(caption)}]({file})", ""]

@@ -20,10 +20,12 @@ from testbed.report.estimators import (
     fault_names,
 )
 from testbed.report.mismatch import plant_model_finding
-from testbed.report.text import fmt, table
+from testbed.report.text import fmt, table, unit_text
+from testbed.run.record import RunRecord
 from testbed.run.summary import RunSummary
 
-__all__ = ["certificate_lines", "estimator_lines", "plant_model_lines"]
+__all__ = ["certificate_lines", "estimator_lines", "fault_units", "plant_model_lines",
+           "summary_lines"]
 
 #: (label, value of a row, unit key or fixed unit, compare absolute values)
 _Metric = tuple[str, Callable[[EstimatorRow], float | None], str, bool]
@@ -118,3 +120,18 @@ def plant_model_lines(summary: RunSummary) -> list[str]:
         lines += table(["unmodelled effect in the plant", "value"],
                        [[k, fmt(v)] for k, v in finding.effects.items()])
     return lines
+
+
+def fault_units(record: RunRecord) -> dict[str, str]:
+    """Each fault's unit as the report writes it (``"V"``, ``"rad"``; ``""`` when none)."""
+    return {name: unit_text(record.fault_units, j) for j, name in enumerate(record.fault_names)}
+
+
+def summary_lines(summary: RunSummary, units: dict[str, str]) -> list[str]:
+    """The estimators compared, the certificate and the plant against the observer's model.
+
+    The report's sections of one run, written once: the report's run section and the
+    metadata document of the run's Rerun recording (``testbed run``) both show them.
+    """
+    return estimator_lines(summary, units) + certificate_lines(summary) + \
+        plant_model_lines(summary)
