@@ -3,7 +3,8 @@
 :func:`make_record` builds a :class:`~testbed.run.record.RunRecord` shaped like the robot's
 (6 descriptor states, actuator and sensor faults, 3 outputs with dropped samples, 2
 rules) (its summary: tests/summary_factory.py); :data:`TWO_HINGE_MJCF` a tiny model
-whose ``nq`` matches the record's ``qpos``; :data:`OWN_MODEL` a model file.
+whose ``nq`` matches the record's ``qpos``; :data:`OWN_MODEL` a model file;
+:data:`REFERENCE` the robot's parameters of docs/method.md section 8; :data:`REPO`.
 """
 
 from __future__ import annotations
@@ -20,11 +21,15 @@ from testbed.run.record import RunRecord
 __all__ = [
     "OWN_MODEL",
     "REFERENCE",
+    "REPO",
     "TWO_HINGE_MJCF",
     "make_record",
     "slim",
     "write_mjcf",
 ]
+
+#: The repository (tests/ is one level down).
+REPO = Path(__file__).resolve().parents[1]
 
 TWO_HINGE_MJCF = """
 <mujoco model="two_hinge">

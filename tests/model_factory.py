@@ -1,10 +1,11 @@
-"""Random well-posed descriptor T-S models for the observer tests (no MuJoCo)."""
+"""Random well-posed descriptor T-S models for the observer tests (no MuJoCo), and the
+shared objects built from them (:func:`estimator_aug`, :func:`estimator_gains`, :func:`blend`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from observer import DescriptorTSModel
+from observer import AugmentedModel, DescriptorTSModel, augmented_model
 
 
 def random_model(
@@ -51,3 +52,20 @@ def tanh_premise(x1: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Two-rule convex weights from the first augmented state (a smooth premise)."""
     w = 0.5 * (1.0 + np.tanh(x1[0]))
     return np.array([1.0 - w, w])
+
+
+def blend(mu, K):
+    """``sum_i mu_i K_i`` for a stack ``K`` of shape (q, a, b)."""
+    return np.einsum("i,ijk->jk", mu, K)
+
+
+def estimator_aug() -> AugmentedModel:
+    """2 rules, r = 3, n = 5, m = 2, p = 3, one fault of each kind, with feed-through (so
+    that U, and dU in eq. 28, is rule dependent); two rules for :func:`tanh_premise`."""
+    return augmented_model(random_model(11, q=2, r=3, n_alg=2, m=2, p=3, n_a=1, n_s=1,
+                                        feedthrough=True))
+
+
+def estimator_gains(aug: AugmentedModel) -> np.ndarray:
+    """Small random gains ``(q, n1, p)`` for :func:`estimator_aug` (not designed)."""
+    return 0.2 * np.random.default_rng(12).normal(size=(aug.q, aug.n1, aug.p))

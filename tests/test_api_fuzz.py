@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, currently_in_test_context, event, given, settings
 from hypothesis import strategies as st
-from model_factory import random_model, tanh_premise
+from model_factory import estimator_aug, estimator_gains, tanh_premise
 
 from observer import (
     AssumptionReport,
@@ -163,11 +163,9 @@ FS3 = np.array([[0.0], [1.0]])
 MODEL_ARGS = {"E": E3, "A": A3, "B": B3, "C": C3, "Fa": FA3, "Fs": FS3}
 MODEL = DescriptorTSModel.from_matrices(**MODEL_ARGS)
 
-#: 2 rules, r = 3, n = 5, m = 2, p = 3, one fault of each kind (module fixture of
-#: test_estimator.py, the same seed).
-AUG = augmented_model(random_model(11, q=2, r=3, n_alg=2, m=2, p=3, n_a=1, n_s=1,
-                                   feedthrough=True))
-GAINS = 0.2 * np.random.default_rng(12).normal(size=(AUG.q, AUG.n1, AUG.p))
+#: The augmented model and gains of test_estimator.py.
+AUG = estimator_aug()
+GAINS = estimator_gains(AUG)
 N_SAMPLES = 12
 U = np.random.default_rng(13).normal(size=(N_SAMPLES, AUG.m))
 Y = np.random.default_rng(14).normal(size=(N_SAMPLES, AUG.p))

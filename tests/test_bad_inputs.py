@@ -14,11 +14,11 @@ import hashlib
 from pathlib import Path
 
 import pytest
+from conftest_helpers import OWN_MODEL, REPO
 
 from testbed.cli import main
+from testbed.plant import DEFAULT_MJCF as ROBOT
 
-REPO = Path(__file__).resolve().parents[1]
-ROBOT = REPO / "mjcf" / "flexible_joint_robot.xml"
 WORN = REPO / "mjcf" / "flexible_joint_robot_worn.xml"
 
 #: A valid short scenario; cases append to it or replace lines.
@@ -38,16 +38,6 @@ def scenario(extra: str = "", *, top: str = "", base: str = BASE) -> str:
     """The base scenario with top-level keys ``top`` first and tables ``extra`` last."""
     return top + base + extra
 
-
-#: A valid two-rule model file (observer/io.py), edited by the model-file cases.
-MODEL = '''sample_time = 0.01
-E = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]
-A = [[[1.0, 0.01, 0.0], [0.0, 1.0, 0.01], [-12.0, -1.0, -1.0]],
-     [[1.0, 0.01, 0.0], [0.0, 1.0, 0.01], [-8.37, -1.0, -1.0]]]
-B = [[0.0], [0.0], [1.0]]
-C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-Fa = [[0.0], [0.0], [1.0]]
-'''
 
 SWEEP = 'scenario = "short.toml"\n'
 
@@ -155,23 +145,22 @@ CASES = [
     ("model-with-friction", {"s.toml": scenario(f"[model]\nmjcf = '{WORN}'\n")},
      ["run", "s.toml"], ["s.toml", "model.mjcf", "friction"]),
     # ------------------------------------------------------------------ model files
-    ("model-sample-time-nan", {"m.toml": MODEL.replace("0.01\n", "nan\n", 1)},
+    ("model-sample-time-nan", {"m.toml": OWN_MODEL.replace("0.01\n", "nan\n", 1)},
      ["synth", "--model", "m.toml"], ["m.toml", "sample_time"]),
-    ("model-sample-time-negative", {"m.toml": MODEL.replace("0.01\n", "-0.01\n", 1)},
+    ("model-sample-time-negative", {"m.toml": OWN_MODEL.replace("0.01\n", "-0.01\n", 1)},
      ["synth", "--model", "m.toml"], ["m.toml", "sample_time"]),
-    ("model-sample-time-string", {"m.toml": MODEL.replace("0.01\n", "'fast'\n", 1)},
+    ("model-sample-time-string", {"m.toml": OWN_MODEL.replace("0.01\n", "'fast'\n", 1)},
      ["synth", "--model", "m.toml"], ["m.toml", "sample_time"]),
-    ("model-missing-key", {"m.toml": MODEL.replace("C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]\n",
-                                                   "")},
+    ("model-missing-key", {"m.toml": OWN_MODEL.replace("C = [[1,0,0],[0,1,0]]\n", "")},
      ["synth", "--model", "m.toml"], ["m.toml", "C"]),
-    ("model-ragged", {"m.toml": MODEL.replace("C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]",
-                                              "C = [[1.0, 0.0], [0.0, 1.0, 0.0]]")},
+    ("model-ragged", {"m.toml": OWN_MODEL.replace("C = [[1,0,0],[0,1,0]]",
+                                                  "C = [[1,0],[0,1,0]]")},
      ["synth", "--model", "m.toml"], ["m.toml", "C"]),
-    ("model-complex", {"m.toml": MODEL.replace("B = [[0.0], [0.0], [1.0]]",
-                                               "B = [[0.0], [0.0], ['1+2j']]")},
+    ("model-complex", {"m.toml": OWN_MODEL.replace("B = [[0],[1],[0.5]]",
+                                                   "B = [[0],[1],['1+2j']]")},
      ["synth", "--model", "m.toml"], ["m.toml", "B"]),
     ("model-not-toml", {"m.toml": "A = [[\n"}, ["synth", "--model", "m.toml"], ["m.toml"]),
-    ("model-and-scenario", {"m.toml": MODEL}, ["synth", "paper", "--model", "m.toml"],
+    ("model-and-scenario", {"m.toml": OWN_MODEL}, ["synth", "paper", "--model", "m.toml"],
      ["--model"]),
     # ------------------------------------------------------------ command-line values
     ("flag-beta-above-one", {"s.toml": scenario()}, ["run", "s.toml", "--beta", "1.5"],

@@ -6,19 +6,17 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest_helpers import OWN_MODEL
+from conftest_helpers import OWN_MODEL, REPO
 
 from testbed.cli import main
-
-REPO = Path(__file__).resolve().parents[1]
-MJCF = REPO / "mjcf" / "flexible_joint_robot.xml"
+from testbed.plant import DEFAULT_MJCF
 
 
 def short_scenario(tmp_path: Path, extra: str = "", name: str = "short") -> Path:
     """A 6 s scenario with one actuator step (fast enough for the test suite)."""
     path = tmp_path / f"{name}.toml"
     path.write_text(
-        f'name = "{name}"\nhorizon_s = 6.0\n[plant]\nmjcf = "{MJCF}"\n'
+        f'name = "{name}"\nhorizon_s = 6.0\n[plant]\nmjcf = "{DEFAULT_MJCF}"\n'
         '[[faults]]\nchannel = "actuator"\nstart_s = 2.0\nend_s = 4.0\nmagnitude = 0.3\n'
         + extra
     )

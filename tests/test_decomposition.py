@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from model_factory import random_model
+from model_factory import blend, random_model
 
 from observer import DescriptorTSModel, augmented_model, decompose
 from observer.assumptions import check_blending_exact
@@ -44,11 +44,6 @@ def model_specs(draw):
         "n_s": draw(st.integers(0, min(p, 2))),
         "feedthrough": draw(st.booleans()),
     }
-
-
-def blend(mu, K):
-    """``sum_i mu_i K_i`` for a stack ``K`` of shape (q, a, b)."""
-    return np.einsum("i,ijk->jk", mu, K)
 
 
 def shared_algebraic_blocks(model: DescriptorTSModel) -> DescriptorTSModel:

@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from model_factory import random_model, tanh_premise
+from model_factory import blend, estimator_aug, estimator_gains, random_model, tanh_premise
 
 from observer import (
     DimensionError,
@@ -20,21 +20,14 @@ from observer import (
 from observer.decomposition import pairwise_difference
 
 
-def blend(mu, K):
-    return np.einsum("i,ijk->jk", mu, K)
-
-
 @pytest.fixture(scope="module")
 def aug():
-    # Feed-through on, so that U (and dU in eq. 28) is rule dependent; two rules for
-    # tanh_premise; both fault kinds.
-    return augmented_model(random_model(11, q=2, r=3, n_alg=2, m=2, p=3, n_a=1, n_s=1,
-                                        feedthrough=True))
+    return estimator_aug()
 
 
 @pytest.fixture(scope="module")
 def gains(aug):
-    return 0.2 * np.random.default_rng(12).normal(size=(aug.q, aug.n1, aug.p))
+    return estimator_gains(aug)
 
 
 def record(aug, N=80, seed=13, nan_fraction=0.0):

@@ -20,11 +20,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest_helpers import REPO
 from packaging.requirements import Requirement
 from packaging.specifiers import SpecifierSet
 from packaging.version import Version
 
-REPO = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())
 # Guards against a hung build or run, not timing assertions.
 BUILD_TIMEOUT_S = 600

@@ -14,8 +14,9 @@ import ast
 from pathlib import Path
 
 import pytest
+from conftest_helpers import REPO
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO
 TESTBED = ROOT / "testbed"
 
 #: The packages of testbed/, lowest first (docs/architecture.md). ``base`` is the

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest_helpers import REPO
 
 from testbed.cli import main
 from testbed.run.build import build
 from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
-MJCF = Path(__file__).resolve().parents[1] / "mjcf"
+MJCF = REPO / "mjcf"
 SHORT = {"horizon_s": 4.0, "baselines": [],
          "faults": [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3}]}
 

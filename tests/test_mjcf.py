@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
+from conftest_helpers import REPO
 
-MJCF_DIR = Path(__file__).resolve().parents[1] / "mjcf"
+MJCF_DIR = REPO / "mjcf"
 MJCF_FILES = sorted(MJCF_DIR.glob("*.xml"))
 ROBOT = MJCF_DIR / "flexible_joint_robot.xml"
 

@@ -7,17 +7,20 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest_helpers import REFERENCE, REPO
 from scipy.integrate import solve_ivp
 
 from testbed.errors import BadInputError
 from testbed.plant import DEFAULT_MJCF, FlexibleJointPlant
 from testbed.robot.parameters import RobotParameters
 
-# Reference parameters: docs/method.md section 8 (reconstructed from the seed's printed entries).
-J_M, J_L, K, B_V, K_TAU, M, H, G = 3.7e-3, 9.3e-3, 0.18, 4.6e-2, 0.08, 0.21, 0.155, 9.81
+# Reference parameters: docs/method.md section 8 (conftest_helpers.REFERENCE).
+J_M, J_L, K, B_V, K_TAU, M, H, G = (REFERENCE[k] for k in (
+    "motor_inertia", "link_inertia", "stiffness", "damping", "gear", "mass", "com_distance",
+    "gravity"))
 T_SAMPLE = 0.012
 STEPS_PER_SAMPLE = 12
-SCENE = Path(__file__).resolve().parents[1] / "mjcf" / "scene.xml"
+SCENE = REPO / "mjcf" / "scene.xml"
 
 
 def ode(_t, x, u):

@@ -15,12 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest_helpers import make_record, slim
+from conftest_helpers import REPO, make_record, slim
 from summary_factory import make_run_summary, with_channels, write_typed_run_dir
 
 from testbed.cli import main
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _summary_edit(edit: Callable[[dict], object]) -> Callable[[Path], str]:

@@ -11,14 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest_helpers import REFERENCE
 
 from observer import FuzzyObserver, check_assumptions, decompose, synthesize
 from testbed.robot.premise import premise_from_estimate, sector_ok, sector_weights
 
 # docs/method.md section 8.
 T = 0.012
-J_M, J_L, K, B_V, K_TAU = 3.7e-3, 9.3e-3, 0.18, 4.6e-2, 0.08
-MGH = 0.21 * 9.81 * 0.155
+J_M, J_L, K, B_V, K_TAU = (REFERENCE[k] for k in (
+    "motor_inertia", "link_inertia", "stiffness", "damping", "gear"))
+MGH = REFERENCE["mass"] * REFERENCE["gravity"] * REFERENCE["com_distance"]
 
 # Entries as the seed prints them (4 decimals): compared to half a unit of the last digit.
 PRINTED_ATOL = 5e-5

@@ -17,14 +17,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest_helpers import REPO
 
 from testbed.cli import main
 from testbed.run.pipeline import run_scenario
 from testbed.sweep.run import run_sweep
 from testbed.sweep.spec import check_path, load_sweep, set_dotted
 from testbed.sweep.table import JOURNAL, WALL_CLOCK_COLUMNS, read_table, summary_row
-
-REPO = Path(__file__).resolve().parents[1]
 
 # Every member: a 3 s run with one actuator step on [1, 2) s, a little encoder noise (so
 # that the seed matters), and bounds that a 3 s run can be judged by.
