@@ -4,7 +4,7 @@ Each case writes its files into a fresh directory, runs ``testbed ...`` in-proce
 that directory as the working directory, and asserts: exit code 2, exactly one line on
 stderr, no traceback, the line names the culprit (file and field, or the flag), and nothing
 in the directory was written, removed or changed (``runs/`` included: the default output
-directory must not even be created). ``testbed report`` has its own corpus of 33 cases in
+directory must not even be created). ``testbed report`` has its own corpus in
 tests/test_report_cli.py, sweep files more in tests/test_sweep.py.
 """
 
@@ -160,6 +160,11 @@ CASES = [
                                                    "B = [[0],[1],['1+2j']]")},
      ["synth", "--model", "m.toml"], ["m.toml", "B"]),
     ("model-not-toml", {"m.toml": "A = [[\n"}, ["synth", "--model", "m.toml"], ["m.toml"]),
+    # finite entries whose elimination of Z2 (A12 A22^-1 A21 ~ 1e400) overflows
+    ("model-entries-1e200", {"m.toml": OWN_MODEL.replace(
+        "[[0.9,0.1,0.05],[0,0.8,0.1],[0.3,0.1,-1]]",
+        "[[0.9,0.1,1e200],[0,0.8,0.1],[1e200,0.1,-1]]")},
+     ["synth", "--model", "m.toml"], ["m.toml: ", "overflows in Q"]),
     ("model-and-scenario", {"m.toml": OWN_MODEL}, ["synth", "paper", "--model", "m.toml"],
      ["--model"]),
     # ------------------------------------------------------------ command-line values

@@ -94,6 +94,10 @@ def _corruptions():
          r"mu_est: expected shape"),
         ("y text", lambda a, lab: a.update(y=np.full(a["y"].shape, "x")),
          r"y: expected a numeric array"),
+        ("extra string array", lambda a, lab: a.update(notes=np.array("x")),
+         r"notes: unknown array"),
+        ("extra object array", lambda a, lab: a.update(blob=np.array([None], dtype=object)),
+         r"blob: unknown array"),
         ("units short", lambda a, lab: lab["state_units"].pop() and None,
          r"state_units: expected one"),
     ]

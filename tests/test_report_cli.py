@@ -134,6 +134,13 @@ CASES = {
                           "u: expected a numeric array"),
     "record labels window": (_record_edit(lambda a, lab: lab["windows"][0].update(end_s="x")),
                              "labels: windows[0].end_s: expected a number"),
+    # record.npz: an array it does not hold (refused like an unknown summary field)
+    "record extra string": (_record_edit(lambda a, lab: a.update(notes=np.array("hi"))),
+                            "notes: unknown array"),
+    "record extra object": (_record_edit(lambda a, lab: a.update(
+        blob=np.array([{"k": 1}], dtype=object))), "blob: unknown array"),
+    "record extra numbers": (_record_edit(lambda a, lab: a.update(extra=np.zeros(3))),
+                             "extra: unknown array"),
     "record not npz": (_record_bytes(b"hello"), "not a readable record.npz"),
     "record empty": (_record_bytes(b""), "not a readable record.npz"),
     # the directory itself

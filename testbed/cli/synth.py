@@ -46,13 +46,17 @@ def _synth_own_model(args) -> int:
         load_model,
         synthesize,
     )
+    from observer.exceptions import ObserverError
     from testbed.run.pipeline import x1_names
 
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
     model = load_model(args.model)
     beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
-    aug = augmented_model(model)
+    try:
+        aug = augmented_model(model)
+    except ObserverError as exc:  # e.g. entries so large that eliminating Z2 overflows
+        raise BadInput(f"{args.model}: {str(exc).removeprefix('model: ')}") from None
     vertices = None
     if args.method == "meanvalue":
         vertices = load_mean_value_vertices(args.model, aug.n1)

@@ -123,12 +123,13 @@ class RunRecord:
             the wrong shape, labels that are not the expected JSON.
         """
         path = Path(path)
-        arrays, labels_text = _read_npz(path)
+        arrays, labels_text, files = _read_npz(path)
         try:
             raw = json.loads(labels_text)
         except json.JSONDecodeError as exc:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
+        _check_no_other_arrays(path, files, labels.baselines or [])
         baselines = _read_baselines(path, labels.baselines or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
@@ -191,8 +192,21 @@ def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray,
     return out
 
 
-def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
-    """The numeric arrays and the labels text of a ``record.npz``."""
+def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str]) -> None:
+    """A record holds :data:`ARRAY_NAMES`, ``labels`` and its baselines' arrays, nothing
+    else: an unknown array (of any dtype; an object array is never unpickled) is refused,
+    as ``summary.json`` refuses an unknown field."""
+    known = {*ARRAY_NAMES, "labels",
+             *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est"))}
+    unknown = [name for name in files if name not in known]
+    if unknown:
+        raise BadInputError(f"{path}: {unknown[0]}: unknown array (a record holds "
+                            f"{', '.join(ARRAY_NAMES)}, labels and the arrays of the "
+                            f"baselines its labels name)")
+
+
+def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str, list[str]]:
+    """The numeric arrays, the labels text and the names of every entry of a ``record.npz``."""
     try:
         data = np.load(path, allow_pickle=False)
         if not isinstance(data, np.lib.npyio.NpzFile):
@@ -203,6 +217,7 @@ def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
                     raise BadInputError(f"{path}: lacks the array {name!r}")
             arrays = {name: data[name] for name in ARRAY_NAMES}
             labels = data["labels"]
+            files = list(data.files)
     except BadInputError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
@@ -214,7 +229,7 @@ def _read_npz(path: Path) -> tuple[dict[str, np.ndarray], str]:
     if labels.dtype.kind != "U" or labels.ndim != 0:
         raise BadInputError(f"{path}: labels: expected one string, got dtype {labels.dtype} "
                             f"shape {labels.shape}")
-    return arrays, str(labels)
+    return arrays, str(labels), files
 
 
 def _check_shapes(record: RunRecord, path: Path) -> None:

@@ -84,7 +84,7 @@ class SynthesisSummary(JsonSection):
     n_blocks: int
     block_size: int
     n_variables: int
-    build_time_s: float
+    build_time_s: float  # wall clock (not deterministic), as the two below and Timing
     compile_time_s: float
     solve_time_s: float
     findings: list[str]
@@ -237,7 +237,8 @@ class EstimatorSummary(JsonSection):
 
     ``convergence``: time to converge from the initial estimate, per fault channel
     (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
-    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run.
+    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run (wall
+    clock, not deterministic: see :class:`Timing`).
     """
 
     events: list[EstimatorEvent]
@@ -275,7 +276,14 @@ class CertificateSummary(JsonSection):
 
 @dataclass
 class Timing(JsonSection):
-    """Wall-clock seconds (not deterministic, unlike everything else in the summary)."""
+    """Wall-clock seconds of the run's stages: the whole run, the physics, the syntheses.
+
+    Measured, so not deterministic. They are not the only measured fields of the summary:
+    every synthesis section's ``build_time_s``, ``compile_time_s`` and ``solve_time_s``
+    (``synthesis`` and ``paper_theorem``) and each estimator's ``cost_per_sample_us`` are
+    wall-clock too. Everything else is a function of the scenario and the code: the same
+    scenario and seed give it bit for bit.
+    """
 
     wall_s: float
     simulate_s: float
