@@ -30,10 +30,8 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
-
 from observer import augmented_model, synthesize
-from observer.certify import ANY_DECAY, certified_decay, largest_certified_region
+from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
 from testbed.plant import DEFAULT_MJCF
 from testbed.report.figures import region_decay_figure
 from testbed.robot.certificates import mean_value_vertices, vertices_of_region
@@ -43,23 +41,28 @@ from testbed.robot.ts_model import robot_ts_model
 REGIONS_DEG = (10, 30, 60, 90, 105, 120, 135, 150, 180)
 CURVE_DEG = tuple(range(5, 181, 5))
 BETA = 0.9
+assert set(REGIONS_DEG) <= set(CURVE_DEG)  # the table reads the curve's certificates
 
 
 def robot_aug():
-    params = RobotParameters.from_mujoco(mujoco.MjModel.from_xml_path(str(DEFAULT_MJCF)))
-    return augmented_model(robot_ts_model(params))
+    return augmented_model(robot_ts_model(RobotParameters.from_mjcf(DEFAULT_MJCF)))
 
 
 def _deg(c) -> str:
     return f"{math.degrees(c.region):.1f}" if c.certified else "none"
 
 
-def table_for(aug, name: str, gains) -> str:
-    """One markdown row: the best decay on each of REGIONS_DEG, the two largest regions."""
-    cells = []
-    for deg in REGIONS_DEG:
-        c = certified_decay(aug, gains, mean_value_vertices(aug, math.radians(deg)))
-        cells.append(f"{c.decay:.4f}" if c.certified else "none")
+def certificates(aug, gains) -> dict[int, Certificate]:
+    """The best certified decay of ``gains`` on each region of CURVE_DEG, computed once."""
+    return {deg: certified_decay(aug, gains, mean_value_vertices(aug, math.radians(deg)))
+            for deg in CURVE_DEG}
+
+
+def table_for(aug, name: str, gains, certs: dict[int, Certificate]) -> str:
+    """One markdown row: the best decay on each of REGIONS_DEG (from ``certs``), the two
+    largest regions."""
+    cells = [f"{certs[deg].decay:.4f}" if certs[deg].certified else "none"
+             for deg in REGIONS_DEG]
     at = largest_certified_region(aug, gains, vertices_of_region(aug), BETA,
                                   region_max=math.pi)
     anyd = largest_certified_region(aug, gains, vertices_of_region(aug), ANY_DECAY,
@@ -69,13 +72,9 @@ def table_for(aug, name: str, gains) -> str:
     return row
 
 
-def decay_curve(aug, gains) -> list[float | None]:
+def decay_curve(certs: dict[int, Certificate]) -> list[float | None]:
     """The best certified decay on every region of CURVE_DEG (None: not certified)."""
-    out = []
-    for deg in CURVE_DEG:
-        c = certified_decay(aug, gains, mean_value_vertices(aug, math.radians(deg)))
-        out.append(c.decay if c.certified else None)
-    return out
+    return [certs[deg].decay if certs[deg].certified else None for deg in CURVE_DEG]
 
 
 def largest_designable_region(aug, tol: float = 1e-3) -> float:
@@ -111,11 +110,12 @@ def main(out_dir: Path) -> None:
     rule = "|" + "---|" * (len(REGIONS_DEG) + 3)
     print(head, header, rule, sep="\n")
     designs = designs_of(aug)
-    rows = [table_for(aug, name, res.gains) for name, res in designs]
+    certs = {name: certificates(aug, res.gains) for name, res in designs}
+    rows = [table_for(aug, name, res.gains, certs[name]) for name, res in designs]
     designable = math.degrees(largest_designable_region(aug))
     tail = f"largest region with a meanvalue design at any b < 1: {designable:.1f} deg"
     print(tail, flush=True)
-    curves = {name: (list(CURVE_DEG), decay_curve(aug, res.gains)) for name, res in designs}
+    curves = {name: (list(CURVE_DEG), decay_curve(certs[name])) for name, _ in designs}
     out_dir.mkdir(parents=True, exist_ok=True)
     region_decay_figure(curves, out_dir / "region_decay.png", beta=BETA,
                         title="Robot: best certified decay (mean-value LMI, premise from "
