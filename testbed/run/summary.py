@@ -38,6 +38,7 @@ __all__ = [
     "CertificateSummary",
     "EstimatorEvent",
     "EstimatorSummary",
+    "FaultChange",
     "FaultEvent",
     "ModelSummary",
     "ObserverSettings",
@@ -101,8 +102,9 @@ class SynthesisSummary(JsonSection):
 
 
 @dataclass
-class FaultEvent(JsonSection):
-    """The settling of one fault event (an onset or an end), see :mod:`testbed.run.metrics`.
+class FaultChange(JsonSection):
+    """One fault change (an onset or an end) and its settling: the fields every event of
+    the summary shares, in this order (:class:`FaultEvent`, :class:`EstimatorEvent`).
 
     ``onset_s`` is the time of the *event*: the window's end for ``event == "end"`` (the
     JSON key keeps its historical name; :attr:`time_s` says what it is).
@@ -115,8 +117,6 @@ class FaultEvent(JsonSection):
     magnitude: float
     band: float
     settle_time_s: float | None
-    settle_bound_s: float | None
-    passed: bool = field(metadata={"key": "pass"})
 
     @property
     def time_s(self) -> float:
@@ -127,6 +127,15 @@ class FaultEvent(JsonSection):
     def settled(self) -> bool:
         """True when the estimate entered the band and stayed there."""
         return self.settle_time_s is not None and math.isfinite(self.settle_time_s)
+
+
+@dataclass
+class FaultEvent(FaultChange):
+    """The settling of one fault event of the T-S observer against its bound (see
+    :mod:`testbed.run.metrics`)."""
+
+    settle_bound_s: float | None
+    passed: bool = field(metadata={"key": "pass"})
 
 
 @dataclass
@@ -214,20 +223,13 @@ class ObserverSettings(JsonSection):
 
 
 @dataclass
-class EstimatorEvent(JsonSection):
+class EstimatorEvent(FaultChange):
     """One fault change as one estimator saw it (see ``testbed.run.metrics.estimator_metrics``).
 
     ``peak_error[c]`` is ``max |fh_c - f_c|`` over the transient window after the event,
     for *every* fault channel ``c``: the changed one, and the others (cross-coupling).
     """
 
-    name: str
-    kind: Literal["step", "ramp", "stuck"]
-    event: Literal["onset", "end"]
-    onset_s: float
-    magnitude: float
-    band: float
-    settle_time_s: float | None
     peak_error: dict[str, float | None]
 
 
