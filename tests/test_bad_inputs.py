@@ -44,6 +44,7 @@ SWEEP = 'scenario = "short.toml"\n'
 # (id, files {name: text}, argv, substrings the one stderr line must contain)
 CASES = [
     # ------------------------------------------------------------ scenario files
+    ("scenario-name-typo", {}, ["run", "papr"], ["papr", "no such scenario", "testbed list"]),
     ("unknown-key", {"s.toml": scenario(top="colour = 'red'\n")}, ["run", "s.toml"],
      ["s.toml", "colour"]),
     ("unknown-table-key", {"s.toml": scenario("[observer]\nbeeta = 0.9\n")}, ["run", "s.toml"],

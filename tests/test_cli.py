@@ -39,6 +39,25 @@ def test_run_writes_summary_record_and_recording(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")], "temp dir left"
 
 
+def test_a_variant_gets_its_own_default_folder(tmp_path, monkeypatch):
+    """``--method``/``--beta`` without ``--out``: runs/<name>-<method>-beta<beta>, so a
+    variant never replaces the scenario's own runs/<name> (exit 1 when a variant fails its
+    bounds: it is written all the same)."""
+    path = short_scenario(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(path), "--quiet", "--no-rrd"]) == 0
+    plain = (tmp_path / "runs" / "short" / "summary.json").read_text()
+    assert main(["run", str(path), "--quiet", "--no-rrd", "--method", "l2"]) in (0, 1)
+    assert main(["run", str(path), "--quiet", "--no-rrd", "--beta", "0.95"]) in (0, 1)
+    runs = tmp_path / "runs"
+    assert sorted(p.name for p in runs.iterdir()) == ["short", "short-beta0.95", "short-l2"]
+    assert json.loads((runs / "short-l2" / "summary.json").read_text())["synthesis"][
+        "method"] == "l2"
+    assert json.loads((runs / "short-beta0.95" / "summary.json").read_text())["synthesis"][
+        "beta"] == 0.95
+    assert (runs / "short" / "summary.json").read_text() == plain
+
+
 def test_run_exit_1_when_a_bound_fails(tmp_path):
     path = short_scenario(tmp_path, "[bounds]\nsettle_time_s = 0.01\n")
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-rrd"]) == 1

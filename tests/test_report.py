@@ -284,3 +284,21 @@ def test_region_decay_figure_marks_where_nothing_is_certified(tmp_path, monkeypa
     assert len(marks) == 1
     assert (list(marks[0].get_xdata()), list(marks[0].get_ydata())) == ([30.0], [1.0])
     assert {"decay 1 (no convergence proven)", "target decay 0.9"} <= set(lines)
+
+
+def test_recording_links_stay_beside_the_report(tmp_path, monkeypatch):
+    """A report next to its runs links the .rrd; one elsewhere (docs/report seen from runs/,
+    or another folder) names it instead of linking a path that climbs out to it."""
+    from testbed.report import canvas
+
+    monkeypatch.setattr(canvas, "save", lambda fig, path: None)
+    record = with_channels(slim(make_record(40)))
+    run = write_typed_run_dir(tmp_path / "runs" / "paper", record, make_run_summary(record))
+    (run / "paper.rrd").write_bytes(b"not read by the report")
+    beside = write_report([run], tmp_path / "runs" / "report").read_text()
+    assert "Rerun recording: [`../paper/paper.rrd`](../paper/paper.rrd)" in beside
+    assert "| directory | `../paper` |" in beside
+    far = write_report([run], tmp_path / "docs" / "report").read_text()
+    assert "Rerun recording: `paper.rrd` in the run directory `paper`, not shipped" in far
+    assert "| directory | `paper` (not beside this report) |" in far
+    assert "../.." not in far

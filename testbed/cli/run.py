@@ -23,12 +23,24 @@ def add_parser(sub) -> None:
     run.add_argument("scenario", nargs="?", default=None,
                      help="scenario file or name in scenarios/ (default: paper)")
     run.add_argument("--out", type=Path, default=None,
-                     help="output directory (default: runs/<scenario name>/)")
+                     help="output directory (default: runs/<scenario name>/, and "
+                     "runs/<name>-<method>-beta<beta>/ for what --method and --beta change)")
     run.add_argument("--method", choices=METHODS, default=None,
                      help="override the scenario's synthesis method")
     run.add_argument("--beta", type=float, default=None, help="override the decay rate")
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
     run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
+
+
+def default_out(name: str, args) -> Path:
+    """``runs/<name>``, with a suffix per flag that changes the scenario: ``testbed run
+    paper --method l2`` writes ``runs/paper-l2``, never over ``runs/paper``."""
+    parts = [name]
+    if args.method is not None:
+        parts.append(args.method)
+    if args.beta is not None:
+        parts.append(f"beta{args.beta:g}")
+    return Path("runs") / "-".join(parts)
 
 
 def _fmt(x, spec=".3f"):
@@ -140,7 +152,7 @@ def command(args) -> int:
     from testbed.run.pipeline import run_scenario
 
     scenario = load_scenario_arg(args.scenario, args.method, args.beta)
-    out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+    out_dir = args.out if args.out is not None else default_out(scenario.name, args)
     output = OutputDirectory(out_dir, "--out", is_previous_run_entry)
     # Build everything that can fail on bad input before anything is written.
     built = build(scenario)

@@ -43,10 +43,33 @@ def _synthesis_rows(s: SynthesisSummary | None) -> list[list[str]]:
             for key, label, unit in _SYNTHESIS_ROWS]
 
 
+def _beside(path: Path, out_dir: Path) -> str | None:
+    """``path`` relative to the report's folder, when it lies there or in the folder around
+    it (``../paper`` from ``runs/report``); None further away (``runs/`` seen from
+    ``docs/report``, or the folder a report was made in): a committed report must not
+    link files a fresh clone lacks, nor climb out of the repository."""
+    rel = os.path.relpath(path, out_dir)
+    return None if Path(rel).parts[:2] == ("..", "..") else rel
+
+
+def _recording_lines(run: ReportRun, out_dir: Path) -> list[str]:
+    """The link to the run's ``.rrd``, or where it is when the report is elsewhere."""
+    if run.recording is None:
+        return []
+    rel = _beside(run.recording, out_dir)
+    if rel is None:
+        return [f"Rerun recording: `{run.recording.name}` in the run directory "
+                f"`{run.directory.name}`, not shipped with this report (`testbed run` writes "
+                "it there; open it with `rerun`).", ""]
+    return [f"Rerun recording: [`{rel}`]({rel}) (open with `rerun {rel}`).", ""]
+
+
 def _overview_rows(run: ReportRun, out_dir: Path) -> list[list[str]]:
     s, rec = run.summary, run.record
+    directory = _beside(run.directory, out_dir)
     return [
-        ["directory", f"`{os.path.relpath(run.directory, out_dir)}`"],
+        ["directory", f"`{directory}`" if directory is not None
+         else f"`{run.directory.name}` (not beside this report)"],
         ["scenario", fmt(s.scenario)],
         ["scenario file", f"`{s.scenario_file}`" if s.scenario_file else "n/a"],
         ["overall result", verdict(s.passed)],
@@ -100,9 +123,7 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
     estimators compared, the certificate, plant against model, figures."""
     lines = [f"## Run `{run.label}`", ""]
     lines += table(["item", "value"], _overview_rows(run, out_dir))
-    if run.recording is not None:
-        rel = os.path.relpath(run.recording, out_dir)
-        lines += [f"Rerun recording: [`{rel}`]({rel}) (open with `rerun {rel}`).", ""]
+    lines += _recording_lines(run, out_dir)
     lines += _synthesis_lines(run.summary)
     rec = run.record
     units = fault_units(rec)

@@ -44,7 +44,8 @@ def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
     candidate = SCENARIO_DIR / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
     if candidate.is_file() and p.parent in (Path("."), Path("scenarios")):
         return candidate
-    raise ScenarioError(f"{p}: no such scenario file")
+    raise ScenarioError(f"{p}: no such scenario file (`testbed list` names the shipped "
+                        "scenarios)")
 
 
 def load_scenario(name_or_path: str | Path | None = None, **overrides) -> Scenario:
