@@ -381,21 +381,42 @@ class SteadyStateKalmanFilter:
         Pd = np.broadcast_to(np.diag(self.P), (N, self.n)).copy()
         return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
 
+    def step(self, x, u_k, y_k) -> tuple[np.ndarray, np.ndarray]:
+        """One predictor step: ``(x_{k+1|k}, y_pred_k)`` from ``x_{k|k-1}``, ``u_k``, ``y_k``.
+
+        ``y_k`` may hold NaN (channels not sampled); the same arithmetic as :meth:`run`.
+
+        Raises
+        ------
+        DimensionError, SignalError
+            Bad shapes, NaN or inf in ``x`` or ``u_k``, inf in ``y_k``.
+        """
+        x = _vector("x", x, self.n)
+        u_k = _vector("u", u_k, self.m)
+        y_k = _vector("y", y_k, self.p, allow_nan=True)
+        with np.errstate(all="ignore"):
+            x_next, y_pred = self._step(x, u_k, y_k)
+        _raise_if_diverged("step", x_next[None], y_pred[None])
+        return x_next, y_pred
+
+    def _step(self, x, u_k, y_k) -> tuple[np.ndarray, np.ndarray]:
+        """The predictor recursion of the class docstring, one sample."""
+        y_pred = self.C @ x + self.D @ u_k
+        sampled = np.isfinite(y_k)
+        if sampled.all():
+            x = x + self.gain @ (y_k - y_pred)
+        elif sampled.any():
+            key = tuple(sampled)
+            if key not in self._gains:
+                self._gains[key] = self._subset_gain(sampled)
+            x = x + self._gains[key] @ (y_k[sampled] - y_pred[sampled])
+        return self.A @ x + self.B @ u_k, y_pred
+
     def _loop(self, u, y, x, X, Y) -> np.ndarray:
-        """The predictor recursion of the class docstring, into ``X`` and ``Y``."""
-        A, B, C, D = self.A, self.B, self.C, self.D
+        """:meth:`_step` over the record, into ``X`` and ``Y``."""
         for k in range(y.shape[0]):
             X[k] = x
-            Y[k] = C @ x + D @ u[k]
-            sampled = np.isfinite(y[k])
-            if sampled.all():
-                x = x + self.gain @ (y[k] - Y[k])
-            elif sampled.any():
-                key = tuple(sampled)
-                if key not in self._gains:
-                    self._gains[key] = self._subset_gain(sampled)
-                x = x + self._gains[key] @ (y[k, sampled] - Y[k, sampled])
-            x = A @ x + B @ u[k]
+            x, Y[k] = self._step(x, u[k], y[k])
         return x
 
 

@@ -1,4 +1,5 @@
-"""testbed.estimators.ekf, .kalman, .baselines: the robot's EKF and Kalman filter (issue 8).
+"""testbed.estimators.ekf, .kalman: the robot's EKF and Kalman filter (issue 8), through the
+registry (testbed.estimators.registry).
 
 * the EKF's transition (RK4, 4 substeps) against an adaptive reference, and its Jacobian
   against central differences;
@@ -12,10 +13,11 @@ import pytest
 import scipy.integrate
 from conftest_helpers import REFERENCE
 
-from testbed.estimators.baselines import run_baselines
+from testbed.estimators.base import EstimatorContext
 from testbed.estimators.ekf import rk4_step
 from testbed.estimators.kalman import kalman_matrices, robot_kalman
 from testbed.estimators.noise_rule import RobotFilterSetup
+from testbed.estimators.registry import make, run_estimator
 from testbed.robot.parameters import RobotParameters
 from testbed.robot.ts_model import continuous_dynamics, robot_ts_model
 
@@ -70,10 +72,17 @@ def _simulate_own_model(n=3300, noise=(0.0, 0.0, 0.0), seed=0):
     return t, u, y, np.stack([fa, fs], axis=1)
 
 
+def _context(noise=(0.0, 0.0, 0.0), params=PARAMS, outputs=OUTPUTS):
+    model = robot_ts_model(params, T, outputs=outputs, sensor_fault_output="link_angle")
+    return EstimatorContext(sample_time=T, params=params, model=model, outputs=tuple(outputs),
+                            sensor_fault_output="link_angle", fault_names=("fa", "fs"),
+                            noise_std=np.asarray(noise, float), quantisation=np.zeros(3),
+                            initial_estimate=np.zeros(6))
+
+
 def _run(name, t, u, y, noise=(0.0, 0.0, 0.0)):
-    return run_baselines([name], t, u, y, PARAMS, outputs=OUTPUTS,
-                         sensor_fault_output="link_angle", noise_std=noise,
-                         quantisation=(0.0, 0.0, 0.0), sample_time=T)[name]
+    context = _context(noise)
+    return run_estimator(make(name, context), u, y, context)
 
 
 def test_ekf_on_its_own_model_converges_to_the_true_faults():
@@ -157,10 +166,9 @@ def test_ekf_estimates_the_paper_faults_on_the_mujoco_plant(paper_record):
     scenario, built, result = paper_record
     params = built.params
     rec = result.record
-    traces = run_baselines(["ekf", "kalman"], rec.t, rec.u, rec.y, params,
-                           outputs=scenario.sampling.outputs,
-                           sensor_fault_output="link_angle", noise_std=np.zeros(3),
-                           quantisation=np.zeros(3), sample_time=T)
+    context = _context(params=params, outputs=scenario.sampling.outputs)
+    traces = {name: run_estimator(make(name, context), rec.u, rec.y, context)
+              for name in ("ekf", "kalman")}
     t = rec.t
     err = np.abs(traces["ekf"].f_est - rec.f_true)
     # fa 0.3 V on [15, 30), fs 0.05 rad on [20, 35): from 2 s after each change to the

@@ -1,8 +1,35 @@
-"""The estimators of a run: the T-S observer's adapter and the baselines beside it.
+"""The estimators of a run: the contract, the shipped ones and the registry.
 
-:mod:`~testbed.estimators.base` (what every estimator produces), :mod:`~testbed.estimators.ts`
-(observer (17) over a record), :mod:`~testbed.estimators.ekf` and
-:mod:`~testbed.estimators.kalman` (the baselines), :mod:`~testbed.estimators.noise_rule`
-(their shared ``Q``/``R`` rule) and :mod:`~testbed.estimators.baselines` (running the
-baselines a scenario names).
+:mod:`~testbed.estimators.base` (the contract: :class:`EstimatorContext`, :class:`Tunable`,
+the :class:`Estimator` protocol, :class:`EstimatorBase`, :class:`EstimatorTrace`),
+:mod:`~testbed.estimators.ts` (observer (17), ``ts``), :mod:`~testbed.estimators.ekf` and
+:mod:`~testbed.estimators.kalman` (the baselines ``ekf``, ``kalman``),
+:mod:`~testbed.estimators.noise_rule` (their shared ``Q``/``R`` and noise settings),
+:mod:`~testbed.estimators.registry` (specs to classes: :func:`resolve`, :func:`make`,
+:func:`run_estimator`) and :mod:`~testbed.estimators.setup` (a scenario's estimators).
 """
+
+from testbed.estimators.base import (
+    Estimator,
+    EstimatorBase,
+    EstimatorContext,
+    EstimatorError,
+    EstimatorFailure,
+    EstimatorTrace,
+    Tunable,
+)
+from testbed.estimators.registry import SHIPPED, make, resolve, run_estimator
+
+__all__ = [
+    "SHIPPED",
+    "Estimator",
+    "EstimatorBase",
+    "EstimatorContext",
+    "EstimatorError",
+    "EstimatorFailure",
+    "EstimatorTrace",
+    "Tunable",
+    "make",
+    "resolve",
+    "run_estimator",
+]

@@ -7,7 +7,9 @@ to an adaptive reference at ``rtol = 1e-12`` on the robot, see the tests); its
 Jacobian is the exact derivative of that RK4 map (the stages differentiated by the
 chain rule, checked against central differences).
 
-Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule`.
+Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule` (the rule by
+default; :class:`EKF`'s keyword settings change them).  :class:`EKF` is the estimator
+``ekf`` of the registry (:mod:`testbed.estimators.registry`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ import numpy as np
 from observer.filters import ExtendedKalmanFilter
 from testbed.estimators.noise_rule import (
     _N_MECH,
+    RULE,
+    FilterEstimator,
+    NoiseSettings,
     RobotFilterSetup,
     _measurement_cov,
     _mech_jacobian,
@@ -28,6 +33,7 @@ from testbed.robot.parameters import STATE_NAMES, RobotParameters
 from testbed.robot.ts_model import continuous_dynamics
 
 __all__ = [
+    "EKF",
     "RK4_SUBSTEPS",
     "rk4_step",
     "robot_ekf",
@@ -116,8 +122,10 @@ def _output_rows(params: RobotParameters, setup: RobotFilterSetup, x: np.ndarray
     return y, H
 
 
-def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalmanFilter:
-    """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring)."""
+def robot_ekf(params: RobotParameters, setup: RobotFilterSetup,
+              noise: NoiseSettings = RULE) -> ExtendedKalmanFilter:
+    """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring), with the
+    ``Q`` and ``R`` of ``noise`` (default: the rule)."""
     nf = setup.n_faults
 
     def transition(x, u):
@@ -135,5 +143,39 @@ def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalma
         def output(x, u):
             return H @ x, H
 
-    return ExtendedKalmanFilter(transition, output, _process_cov(params, setup),
-                                _measurement_cov(setup), n_inputs=1)
+    return ExtendedKalmanFilter(transition, output, _process_cov(params, setup, noise),
+                                _measurement_cov(setup, noise), n_inputs=1)
+
+
+class EKF(FilterEstimator):
+    """The robot's EKF (:func:`robot_ekf`) behind the estimator protocol: ``ekf``.
+
+    Settings: those of :class:`~testbed.estimators.noise_rule.FilterEstimator`;
+    ``P_{0|-1} = diag(initial_std)^2``.  :meth:`run` is the filter's own loop
+    (:meth:`observer.filters.ExtendedKalmanFilter.run`), equal to :meth:`reset` +
+    :meth:`step` bit for bit (both do the same update, then the same prediction).
+    """
+
+    name = "ekf"
+
+    def _build(self) -> None:
+        """The filter and ``P_{0|-1}`` from the settings."""
+        self.filter = robot_ekf(self.context.params, self.setup, self.noise)
+        n = self.setup.n_state
+        self.P_initial = np.diag(np.asarray(self.noise.initial_std[:n]) ** 2)
+        self._P = self.P_initial.copy()
+
+    def reset(self) -> np.ndarray:
+        """``x_{0|-1}`` (the context's initial estimate) and ``P_{0|-1}``."""
+        self._x, self._P = self.x_initial.copy(), self.P_initial.copy()
+        return self._x.copy()
+
+    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
+        """Update with ``y_k`` (NaN channels skipped), predict with ``u_k``."""
+        x_post, P_post, _ = self.filter.update(self._x, self._P, u_k, y_k)
+        self._x, self._P = self.filter.predict(x_post, P_post, u_k)
+        return self._x.copy()
+
+    def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows ``x_{k|k-1}`` over the record (the filter's loop)."""
+        return self.filter.run(u, y, self.x_initial, self.P_initial).x_pred

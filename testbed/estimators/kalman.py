@@ -8,7 +8,9 @@ on the robot), so switching it with the open-loop ``A`` on dropped samples can
 diverge: on the robot's own model it stays stable with 10 % of the samples dropped
 and diverges with 20 % (the EKF's time-varying covariance does not).
 
-Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule`.
+Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule` (the rule by
+default; :class:`Kalman`'s keyword settings change them).  :class:`Kalman` is the
+estimator ``kalman`` of the registry.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import numpy as np
 from observer.filters import SteadyStateKalmanFilter
 from testbed.estimators.noise_rule import (
     _N_MECH,
+    RULE,
+    FilterEstimator,
+    NoiseSettings,
     RobotFilterSetup,
     _linear_continuous,
     _measurement_cov,
@@ -27,6 +32,7 @@ from testbed.estimators.noise_rule import (
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
 
 __all__ = [
+    "Kalman",
     "kalman_matrices",
     "robot_kalman",
 ]
@@ -56,8 +62,48 @@ def kalman_matrices(params: RobotParameters, setup: RobotFilterSetup
     return A, B, C, D
 
 
-def robot_kalman(params: RobotParameters, setup: RobotFilterSetup) -> SteadyStateKalmanFilter:
-    """The robot's steady-state Kalman filter (linearised at ``thl = 0``, exact ZOH)."""
+def robot_kalman(params: RobotParameters, setup: RobotFilterSetup,
+                 noise: NoiseSettings = RULE) -> SteadyStateKalmanFilter:
+    """The robot's steady-state Kalman filter (linearised at ``thl = 0``, exact ZOH), with
+    the ``Q`` and ``R`` of ``noise`` (default: the rule)."""
     A, B, C, D = kalman_matrices(params, setup)
-    return SteadyStateKalmanFilter(A, B, C, D, _process_cov(params, setup),
-                                   _measurement_cov(setup))
+    return SteadyStateKalmanFilter(A, B, C, D, _process_cov(params, setup, noise),
+                                   _measurement_cov(setup, noise))
+
+
+class Kalman(FilterEstimator):
+    """The steady-state Kalman filter (:func:`robot_kalman`) behind the protocol: ``kalman``.
+
+    Settings: those of :class:`~testbed.estimators.noise_rule.FilterEstimator`
+    (``initial_std`` is unused: the gain is the steady one).  :meth:`run` is the filter's
+    own loop, :meth:`step` one sample of it (the same arithmetic).  Its descriptor state
+    takes the accelerations of the *linearised* model, the one it filters on.
+    """
+
+    name = "kalman"
+
+    def _build(self) -> None:
+        """The filter from the settings."""
+        self.filter = robot_kalman(self.context.params, self.setup, self.noise)
+
+    def reset(self) -> np.ndarray:
+        """``x_{0|-1}``: the context's initial estimate."""
+        self._x = self.x_initial.copy()
+        return self._x.copy()
+
+    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
+        """``x_{k+1|k} = A (x + K (y_k - C x - D u_k)) + B u_k`` (NaN channels skipped)."""
+        self._x = self.filter.step(self._x, u_k, y_k)[0]
+        return self._x.copy()
+
+    def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows ``x_{k|k-1}`` over the record (the filter's loop)."""
+        return self.filter.run(u, y, self.x_initial).x_pred
+
+    def descriptor(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``z`` with the linearised model's accelerations, and ``y = C x + D u``."""
+        a_c, b_c = _linear_continuous(self.context.params)
+        mech = x[:, :_N_MECH]
+        acc = mech @ a_c[2:].T + (u[:, 0] + x[:, _N_MECH])[:, None] * b_c[2:]
+        return (np.concatenate([mech, acc], axis=1),
+                x @ self.filter.C.T + u @ self.filter.D.T)

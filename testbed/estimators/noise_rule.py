@@ -23,19 +23,27 @@ Noise rule (one rule for every scenario, never tuned per scenario)
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
 
+from testbed.estimators.base import EstimatorBase, EstimatorContext, Tunable
 from testbed.robot.parameters import RobotParameters
 
 __all__ = [
     "FAULT_WALK_STD",
     "INITIAL_STD",
     "MEASUREMENT_FLOOR_STD",
+    "NOISE_TUNABLES",
+    "RULE",
     "TORQUE_NOISE_STD_NM",
+    "FilterEstimator",
+    "NoiseSettings",
     "RobotFilterSetup",
+    "filter_setup",
 ]
 
 
@@ -49,6 +57,60 @@ FAULT_WALK_STD = {"fa": 1e-2, "fs": 1e-3}
 INITIAL_STD = (0.1, 0.1, 1.0, 1.0, 1.0, 0.1)
 
 _N_MECH = 4  # [thm, thl, wm, wl]
+
+
+@dataclass(frozen=True)
+class NoiseSettings:
+    """The filters' noise settings (keyword settings of ``ekf`` and ``kalman``).
+
+    The defaults are the rule of the module docstring.
+
+    Attributes
+    ----------
+    motor_torque_std, link_torque_std : float
+        Std of the unmodelled torque on the motor and on the link (N m), held over a sample.
+    fa_walk_std, fs_walk_std : float
+        Per-sample std of the faults' random-walk increments (V, rad).
+    measurement_floor_std : float
+        Floor of every channel's measurement std (the channel's SI unit), ``> 0``.
+    initial_std : tuple of float
+        Initial std of ``[thm, thl, wm, wl, fa, fs]`` (the EKF's ``P_{0|-1}``).
+    """
+
+    motor_torque_std: float = TORQUE_NOISE_STD_NM
+    link_torque_std: float = TORQUE_NOISE_STD_NM
+    fa_walk_std: float = FAULT_WALK_STD["fa"]
+    fs_walk_std: float = FAULT_WALK_STD["fs"]
+    measurement_floor_std: float = MEASUREMENT_FLOOR_STD
+    initial_std: tuple[float, ...] = INITIAL_STD
+
+    def __post_init__(self) -> None:
+        for name in ("motor_torque_std", "link_torque_std", "fa_walk_std", "fs_walk_std",
+                     "measurement_floor_std"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name}: a finite number >= 0, got {value!r}")
+        if self.measurement_floor_std <= 0:
+            raise ValueError("measurement_floor_std: must be > 0 (R > 0 without noise)")
+        std = tuple(float(v) for v in self.initial_std)
+        if len(std) != 6 or not all(np.isfinite(v) and v >= 0 for v in std):
+            raise ValueError(f"initial_std: six finite numbers >= 0 ([thm, thl, wm, wl, fa, "
+                             f"fs]), got {self.initial_std!r}")
+        object.__setattr__(self, "initial_std", std)
+
+
+#: The rule's settings (the defaults).
+RULE = NoiseSettings()
+
+#: The ranges ``testbed tune`` searches for the filters' noise settings (log-scaled).
+NOISE_TUNABLES = {
+    "motor_torque_std": (1e-6, 1e-1),
+    "link_torque_std": (1e-6, 1e-1),
+    "fa_walk_std": (1e-5, 1.0),
+    "fs_walk_std": (1e-6, 1e-1),
+    "measurement_floor_std": (1e-7, 1e-2),
+}
 
 
 @dataclass(frozen=True)
@@ -100,23 +162,78 @@ def _zoh(a_c: np.ndarray, b_c: np.ndarray, T: float) -> tuple[np.ndarray, np.nda
     return phi[:n, :n], phi[:n, n:]
 
 
-def _process_cov(params: RobotParameters, setup: RobotFilterSetup) -> np.ndarray:
-    """``Q`` of the module's noise rule (augmented state)."""
+def _process_cov(params: RobotParameters, setup: RobotFilterSetup,
+                 noise: NoiseSettings = RULE) -> np.ndarray:
+    """``Q`` of the noise settings (augmented state); the rule by default."""
     a_c, _ = _linear_continuous(params)
     torque_in = np.zeros((_N_MECH, 2))
     torque_in[2, 0] = 1.0 / params.motor_inertia
     torque_in[3, 1] = 1.0 / params.link_inertia
     _, gamma = _zoh(a_c, torque_in, setup.sample_time)
     Q = np.zeros((setup.n_state, setup.n_state))
-    Q[:_N_MECH, :_N_MECH] = TORQUE_NOISE_STD_NM**2 * gamma @ gamma.T
-    Q[_N_MECH, _N_MECH] = FAULT_WALK_STD["fa"] ** 2
+    std_m, std_l = noise.motor_torque_std, noise.link_torque_std
+    if std_m == std_l:  # the rule's arithmetic, bit for bit
+        Q[:_N_MECH, :_N_MECH] = std_m**2 * gamma @ gamma.T
+    else:
+        scaled = gamma * np.array([std_m, std_l])
+        Q[:_N_MECH, :_N_MECH] = scaled @ scaled.T
+    Q[_N_MECH, _N_MECH] = noise.fa_walk_std ** 2
     if setup.n_faults == 2:
-        Q[_N_MECH + 1, _N_MECH + 1] = FAULT_WALK_STD["fs"] ** 2
+        Q[_N_MECH + 1, _N_MECH + 1] = noise.fs_walk_std ** 2
     return Q
 
 
-def _measurement_cov(setup: RobotFilterSetup) -> np.ndarray:
-    """``R`` of the module's noise rule: ``sigma^2 + q^2/12 + r_0^2`` per channel."""
+def _measurement_cov(setup: RobotFilterSetup,
+                     noise: NoiseSettings = RULE) -> np.ndarray:
+    """``R``: ``sigma^2 + q^2/12 + r_0^2`` per channel (``r_0``: the measurement floor)."""
     var = (np.asarray(setup.noise_std, float) ** 2 + np.asarray(setup.quantisation, float) ** 2
-           / 12.0 + MEASUREMENT_FLOOR_STD**2)
+           / 12.0 + noise.measurement_floor_std**2)
     return np.diag(var)
+
+
+def filter_setup(context: EstimatorContext) -> RobotFilterSetup:
+    """The filters' sampling and sensors from an estimator's context."""
+    return RobotFilterSetup(float(context.sample_time), tuple(context.outputs),
+                            context.sensor_fault_output,
+                            np.asarray(context.noise_std, float),
+                            np.asarray(context.quantisation, float))
+
+
+class FilterEstimator(EstimatorBase):
+    """What the EKF and the Kalman filter share: their noise settings (:class:`NoiseSettings`,
+    defaults: the rule of the module docstring) and their initial estimate.
+
+    Parameters
+    ----------
+    context : EstimatorContext
+    motor_torque_std, link_torque_std, fa_walk_std, fs_walk_std, measurement_floor_std,
+    initial_std :
+        As in :class:`NoiseSettings`.
+
+    Raises
+    ------
+    ValueError
+        A setting out of its domain (the registry names the field).
+    """
+
+    tunables: ClassVar[Mapping[str, Tunable]] = {
+        key: Tunable(low, high, log=True) for key, (low, high) in NOISE_TUNABLES.items()}
+
+    def __init__(self, context: EstimatorContext, *,
+                 motor_torque_std: float = TORQUE_NOISE_STD_NM,
+                 link_torque_std: float = TORQUE_NOISE_STD_NM,
+                 fa_walk_std: float = FAULT_WALK_STD["fa"],
+                 fs_walk_std: float = FAULT_WALK_STD["fs"],
+                 measurement_floor_std: float = MEASUREMENT_FLOOR_STD,
+                 initial_std: Sequence[float] = INITIAL_STD) -> None:
+        super().__init__(context)
+        self.noise = NoiseSettings(motor_torque_std, link_torque_std, fa_walk_std,
+                                   fs_walk_std, measurement_floor_std, tuple(initial_std))
+        self.setup = filter_setup(context)
+        self.x_initial = np.asarray(context.initial_estimate, dtype=float).copy()
+        self._x = self.x_initial.copy()
+        self._build()
+
+    def _build(self) -> None:
+        """Build the filter from ``self.noise`` and ``self.setup`` (subclasses)."""
+        raise NotImplementedError

@@ -1,43 +1,147 @@
-"""The T-S observer as one of a run's estimators: observer (17) over a record.
+"""The T-S observer as one of a run's estimators: observer (17) behind the estimator protocol.
 
-Weights from the estimate (:func:`testbed.robot.premise.premise_from_estimate`) or, with
-``observer.premise = "measured"``, from the true link angle.
+:class:`TSObserver` (the registry's ``ts``) runs :class:`observer.FuzzyObserver` with the
+premise from the estimate (:func:`testbed.robot.premise.premise_from_estimate`) or, with
+given ``weights`` (the scenario's ``observer.premise = "measured"``), those weights.  Its
+gains are given (the run's design, or a user's) or designed from its settings by
+:func:`design_gains`, the one place the robot's LMI design is called.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+from collections.abc import Mapping
+from typing import ClassVar
 
 import numpy as np
 
-from observer import FuzzyObserver, SynthesisResult
+from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
 from observer.decomposition import AugmentedModel
-from testbed.robot.premise import (
-    premise_from_estimate,
-)
-from testbed.scenario import Scenario
-
-if TYPE_CHECKING:
-    from testbed.run.simulate import PlantTrace
+from observer.estimator import ObserverTrajectory
+from testbed.errors import BadInputError
+from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFailure, Tunable
+from testbed.robot.certificates import method_data
+from testbed.robot.premise import premise_from_estimate, premise_mismatch_lipschitz
+from testbed.robot.ts_model import robot_ts_model
 
 __all__ = [
-    "observe",
+    "TSObserver",
+    "design_gains",
 ]
 
 
-def observe(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult,
-            trace: PlantTrace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Observer (17) over the record: ``X1h``, ``X2h``, ``yh`` and the weights."""
-    N = trace.t.size
-    if not synthesis.feasible:
-        nan = np.full
-        return (nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
-                nan((N, aug.p), np.nan), nan((N, aug.q), np.nan))
-    observer = FuzzyObserver(aug, synthesis.gains, premise_from_estimate)
-    x1_initial = scenario.observer.initial_estimate
-    # measured premise: weights from the true link angle, projected onto the convex set
-    # like the estimate's (outside the sector they are not convex)
-    weights = (premise_from_estimate(trace.z_true[:, :4])
-               if scenario.observer.premise == "measured" else None)
-    traj = observer.run(trace.u, trace.y, x1_initial, weights)
-    return traj.x1, traj.x2, traj.y, traj.weights
+def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.9,
+                 margin: float = 1e-4, relaxation: str = "none",
+                 region_rad: float = math.pi / 2, link_angle_bound_rad: float = 0.02,
+                 plant: Mapping | None = None) -> SynthesisResult:
+    """The LMI synthesis of the observer's gains on the robot (``observer.synthesize``).
+
+    ``lipschitz``: the premise mismatch's constant on ``|thl| <= link_angle_bound_rad``;
+    ``meanvalue``: the mean-value vertices on ``region_rad``; ``robust``: ``plant``, the
+    parameter box's plant vertices (required).
+
+    Raises
+    ------
+    BadInputError
+        A method the model does not support (its message names the problem).
+    """
+    ell = None
+    if method == "lipschitz":
+        ell = premise_mismatch_lipschitz(aug, link_angle_bound_rad)
+    extra = method_data(aug, method, region_rad)
+    if method == "robust":
+        if plant is None:
+            raise BadInputError("method 'robust' needs the parameter box's plant vertices")
+        extra["plant"] = plant
+    return synthesize(aug, method=method, beta=beta, margin=margin, relaxation=relaxation,
+                      lipschitz_constant=ell, **extra)
+
+
+class TSObserver(EstimatorBase):
+    """The fuzzy observer (17) as the estimator ``ts``.
+
+    Parameters
+    ----------
+    context : EstimatorContext
+    gains : (q, n1, p) array, optional
+        ``W_i``; default: designed by :func:`design_gains` from the settings below.
+    weights : (N, q) array, optional
+        Measured-premise mode: the rule weights per sample (not the estimate's).
+    method, beta, margin, relaxation, region_rad, link_angle_bound_rad :
+        The design's settings (``[observer]``), used when ``gains`` is not given.
+    discretisation : str, optional
+        ``"euler"`` or ``"zoh"``: the rules of a model rebuilt from the context's
+        parameters; default: the context's model as it is.
+
+    Raises
+    ------
+    EstimatorFailure
+        No gains given and the synthesis is infeasible.
+    """
+
+    name = "ts"
+    tunables: ClassVar[Mapping[str, Tunable]] = {
+        "method": Tunable(choices=("decay", "l2", "meanvalue", "noise")),
+        "beta": Tunable(0.5, 0.995),
+        "discretisation": Tunable(choices=("euler", "zoh")),
+    }
+
+    def __init__(self, context: EstimatorContext, *, gains=None, weights=None,
+                 method: str = "decay", beta: float = 0.9, margin: float = 1e-4,
+                 relaxation: str = "none", region_rad: float = math.pi / 2,
+                 link_angle_bound_rad: float = 0.02, discretisation: str | None = None
+                 ) -> None:
+        super().__init__(context)
+        model = context.model
+        if discretisation is not None and discretisation != context.discretisation:
+            model = robot_ts_model(context.params, sample_time=context.sample_time,
+                                   outputs=context.outputs,
+                                   sensor_fault_output=context.sensor_fault_output,
+                                   actuator_fault=True, discretisation=discretisation)
+        self.aug = augmented_model(model)
+        if gains is None:
+            result = design_gains(self.aug, method=method, beta=beta, margin=margin,
+                                  relaxation=relaxation, region_rad=region_rad,
+                                  link_angle_bound_rad=link_angle_bound_rad)
+            if not result.feasible:
+                raise EstimatorFailure(f"ts: synthesis infeasible: {result.reason}")
+            gains = result.gains
+        self.observer = FuzzyObserver(self.aug, gains, premise_from_estimate)
+        self.weights = None if weights is None else np.asarray(weights, dtype=float)
+        self.trajectory: ObserverTrajectory | None = None
+        self._x = np.asarray(context.initial_estimate, dtype=float).copy()
+        self._k = 0
+
+    def reset(self) -> np.ndarray:
+        """``X1h_0``: the context's initial estimate."""
+        self._x = np.asarray(self.context.initial_estimate, dtype=float).copy()
+        self._k = 0
+        return self._x.copy()
+
+    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
+        """One step of eq. (17): ``X1h_{k+1}`` from ``X1h_k``, ``u_k`` and ``y_k``."""
+        mu = None if self.weights is None else self.weights[self._k]
+        self._x = self.observer.step(self._x, u_k, y_k, mu)[0]
+        self._k += 1
+        return self._x.copy()
+
+    def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows ``X1h_k`` over the record (:meth:`observer.FuzzyObserver.run`); the whole
+        trajectory (``X2h``, ``yh``, the weights) is kept in :attr:`trajectory`."""
+        self.trajectory = self.observer.run(u, y, self.context.initial_estimate,
+                                            self.weights)
+        return self.trajectory.x1
+
+    def descriptor(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``z = [Z1h; X2h]`` and ``yh`` of eq. (17) for rows ``x`` (those of the last
+        :meth:`run` when ``x`` is its output, else recomputed step by step)."""
+        traj, r = self.trajectory, self.aug.r
+        if traj is not None and x is traj.x1:
+            return np.concatenate([x[:, :r], traj.x2], axis=1), traj.y
+        x2 = np.empty((x.shape[0], self.aug.Mt.shape[1]))
+        yh = np.empty((x.shape[0], self.aug.p))
+        nan_y = np.full(self.aug.p, np.nan)
+        for k in range(x.shape[0]):
+            mu = None if self.weights is None else self.weights[k]
+            _, x2[k], yh[k], _ = self.observer.step(x[k], u[k], nan_y, mu)
+        return np.concatenate([x[:, :r], x2], axis=1), yh

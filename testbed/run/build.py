@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,16 +16,15 @@ from observer.certify import Certificate, certified_decay
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.errors import BadInputError, PlantModelError
+from testbed.estimators.base import EstimatorContext
+from testbed.estimators.setup import EstimatorSpec, estimator_context, scenario_estimators
+from testbed.estimators.ts import design_gains
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.robot.certificates import (
     mean_value_vertices,
-    method_data,
     parameter_box_plant,
 )
 from testbed.robot.parameters import SCALED_FIELD, RobotParameters
-from testbed.robot.premise import (
-    premise_mismatch_lipschitz,
-)
 from testbed.robot.ts_model import robot_ts_model
 from testbed.scenario import Scenario
 
@@ -51,11 +50,17 @@ class Built:
         The physical parameters the observer's model was derived from.
     model : DescriptorTSModel
         The observer's T-S descriptor model (eq. 1), from the compiled MJCF.
+    context : EstimatorContext
+        What every estimator of the run is given (the nominal model, the sensors).
+    estimators : list of EstimatorSpec
+        The scenario's baselines, resolved, their settings checked.
     """
 
     plant: FlexibleJointPlant
     params: RobotParameters
     model: DescriptorTSModel
+    context: EstimatorContext | None = None
+    estimators: list[EstimatorSpec] = field(default_factory=list)
 
 
 def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
@@ -90,7 +95,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
         An MJCF cannot be compiled, or the model's is not of the assumed form (one line
         naming the scenario file, the field and the MJCF).
     BadInputError
-        A perturbation the plant refuses.
+        A perturbation the plant refuses; a baseline that cannot be resolved or one of
+        its settings (:func:`testbed.estimators.setup.scenario_estimators`).
     """
     plant = _open_plant(scenario) if plant is None else plant
     field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
@@ -99,7 +105,9 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     except PlantModelError as exc:
         raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
     model = robot_ts_model(params, **model_options(scenario))
-    return Built(plant=plant, params=params, model=model)
+    context = estimator_context(scenario, params, model)
+    return Built(plant=plant, params=params, model=model, context=context,
+                 estimators=scenario_estimators(scenario, context))
 
 
 def model_options(scenario: Scenario) -> dict:
@@ -123,26 +131,18 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     obs = scenario.observer
     aug = augmented_model(model) if aug is None else aug
     method = method or obs.method
-    ell = None
-    if method == "lipschitz":
-        ell = premise_mismatch_lipschitz(aug, obs.link_angle_bound_rad)
-    try:
-        extra = method_data(aug, method, obs.region_rad)  # meanvalue: the DMVT vertices
-    except BadInputError as exc:
-        raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+    plant = None
     if method == "robust":
         if params is None:
             params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
-        extra["plant"] = _robust_plant(scenario, params)
-    return synthesize(
-        aug,
-        method=method,
-        beta=obs.beta if beta is None else beta,
-        margin=obs.margin,
-        relaxation=obs.relaxation,
-        lipschitz_constant=ell,
-        **extra,
-    )
+        plant = _robust_plant(scenario, params)
+    try:
+        return design_gains(aug, method=method, beta=obs.beta if beta is None else beta,
+                            margin=obs.margin, relaxation=obs.relaxation,
+                            region_rad=obs.region_rad,
+                            link_angle_bound_rad=obs.link_angle_bound_rad, plant=plant)
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
 
 
 def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.ndarray]:

@@ -267,8 +267,8 @@ def estimators_metrics(record: RunRecord, bounds: BoundsConfig, traces=None, *,
         Its ``f_est``/``z_est`` are the T-S observer's.
     bounds : BoundsConfig
     traces : mapping of str to an estimator trace, optional
-        E.g. ``testbed.estimators.baselines.run_baselines(...)``: objects with ``f_est``, ``z_est``
-        and ``cost_per_sample_us``.
+        Per name, e.g. ``testbed.estimators.registry.run_estimator(...)``: objects with
+        ``f_est``, ``z_est`` and ``cost_per_sample_us``.
     ts_cost_per_sample_us : float, optional
         The T-S observer's cost (measured by ``testbed.run.pipeline.estimate``).
 

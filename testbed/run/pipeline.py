@@ -4,8 +4,8 @@ A run is a pipeline: :func:`build` the plant and the observer's model, :func:`de
 :func:`simulate` the plant with its sensors, :func:`estimate` with the observer on what the
 sensors delivered, :func:`evaluate` the metrics, :func:`verdict`, and summarise.
 
-The steps live in :mod:`testbed.run.build` and :mod:`testbed.run.simulate`; step 5 (the
-observer) in :mod:`testbed.estimators.ts`.
+The steps live in :mod:`testbed.run.build` and :mod:`testbed.run.simulate`; step 5 (every
+estimator, the T-S observer among them) goes through :mod:`testbed.estimators.registry`.
 """
 
 from __future__ import annotations
@@ -21,14 +21,15 @@ from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.estimators.base import EstimatorTrace
-from testbed.estimators.baselines import run_baselines
-from testbed.estimators.ts import observe
+from testbed.estimators.registry import make, run_estimator
+from testbed.estimators.setup import estimator_context
 from testbed.plant.perturb import plant_parameters, relative_mismatch
 from testbed.robot.certificates import (
     region_check,
 )
 from testbed.robot.parameters import STATE_NAMES, STATE_UNITS
 from testbed.robot.premise import (
+    premise_from_estimate,
     sector_ok,
     sector_weights,
 )
@@ -96,23 +97,31 @@ class Estimates:
 
 def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
              synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
-    """Step 5 over the record: observer (17) on ``(u_k, y_k)``, then the baselines.
+    """Step 5 over the record: every estimator through the registry on ``(u_k, y_k)``.
 
-    The baselines are built from the observer's nominal parameters (``[model]``), never
-    from the perturbed plant, and see exactly the observer's ``u`` and ``y``.
+    The T-S observer (``ts``, with the run's gains; measured premise: the weights of the
+    true link angle) and the baselines, each built from the observer's nominal model
+    (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
+    ``y``.
     """
-    baselines = run_baselines(
-        scenario.baselines, trace.t, trace.u, trace.y, built.params,
-        outputs=scenario.sampling.outputs,
-        sensor_fault_output=scenario.sampling.sensor_fault_output,
-        noise_std=trace.noise_std, quantisation=trace.quantisation,
-        sample_time=scenario.sampling.sample_time_s,
-        initial_estimate=scenario.observer.initial_estimate,
-    ) if scenario.baselines else {}
-    t0 = time.perf_counter()
-    x1, x2, y_hat, mu = observe(scenario, aug, synthesis, trace)
-    cost = (time.perf_counter() - t0) / trace.t.size * 1e6 if synthesis.feasible else None
-    return Estimates(x1, x2, y_hat, mu, cost, baselines)
+    context = built.context or estimator_context(scenario, built.params, built.model)
+    baselines = {}
+    for spec in built.estimators:
+        est = make(spec.cls, context, spec.settings, field=spec.field)
+        baselines[spec.name] = run_estimator(est, trace.u, trace.y, context)
+    N = trace.t.size
+    if not synthesis.feasible:
+        nan = np.full
+        return Estimates(nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
+                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines)
+    # measured premise: weights from the true link angle, projected onto the convex set
+    # like the estimate's (outside the sector they are not convex)
+    weights = (premise_from_estimate(trace.z_true[:, :4])
+               if scenario.observer.premise == "measured" else None)
+    ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
+    cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
+    traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
+    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines)
 
 
 def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, y_hat, mu

@@ -11,7 +11,7 @@ from __future__ import annotations
 import itertools
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -282,8 +282,9 @@ class BoundsConfig(_Strict):
     # and the plant and the estimate stayed inside that region after transient_s.
     require_certified_region: bool = False
     # Which estimator the bounds judge: the T-S observer (the testbed's subject) or one of
-    # the scenario's baselines; every estimator's metrics are in the summary either way.
-    judge: Literal["ts", "ekf", "kalman"] = "ts"
+    # the scenario's baselines (by its name in the run); every estimator's metrics are in
+    # the summary either way.
+    judge: Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")] = "ts"
 
     def band_abs_for(self, fault: str) -> float:
         """The band's floor for fault ``fault`` (0 when a per-fault table omits it)."""
@@ -316,9 +317,15 @@ class Scenario(_Strict):
     input: InputConfig = InputConfig()
     faults: list[FaultConfig] = []
     observer: ObserverConfig = ObserverConfig()
-    # Estimators run beside the T-S observer on the same samples (testbed.estimators);
-    # pass/fail stays the T-S observer's.
-    baselines: list[Literal["ekf", "kalman"]] = []
+    # Estimators run beside the T-S observer on the same samples (testbed.estimators):
+    # shipped names, "module:Class", "file.py:Class" (relative to this file) or an entry
+    # point of group testbed.estimators; resolved when the run is built (an unknown or
+    # unimportable one is bad input). Pass/fail stays the T-S observer's unless
+    # bounds.judge names another.
+    baselines: list[Annotated[str, Field(min_length=1)]] = []
+    # Keyword settings per estimator, by its name in the run: [estimator_settings.ekf]
+    # (checked against the estimator's settings when the run is built).
+    estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
     path: str = ""
 
@@ -363,7 +370,9 @@ class Scenario(_Strict):
             raise ValueError("input.kind = 'pd' needs motor_angle among sampling.outputs")
         if len(set(self.baselines)) != len(self.baselines):
             raise ValueError("baselines: a baseline is named twice")
-        if self.bounds.judge != "ts" and self.bounds.judge not in self.baselines:
+        # A "module:Class" spec's name is known once resolved (testbed.estimators.setup)
+        if (self.bounds.judge != "ts" and self.bounds.judge not in self.baselines
+                and not any(":" in b for b in self.baselines)):
             raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
