@@ -164,7 +164,9 @@ def decode(cls: type[_S], data: Any, source: str | Path | None = None) -> _S:
     try:
         return _decode_dataclass(cls, data, "")
     except _Mismatch as exc:
-        where = f"{exc.where}: " if exc.where else ""
+        # a key may hold any character: escape control characters so the message is one line
+        where = exc.where.encode("unicode_escape").decode("ascii")
+        where = f"{where}: " if where else ""
         raise BadInputError(f"{source or 'input'}: {where}{exc.message}") from None
 
 

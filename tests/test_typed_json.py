@@ -189,3 +189,13 @@ def test_any_json_document(value):
 
 def _has_nan(value) -> bool:
     return isinstance(value, float) and value != value
+
+
+def test_a_key_with_a_newline_gives_one_line(valid):
+    """An unknown key holding a control character is escaped: the message stays one line
+    (found by the property test above with the key '\\n')."""
+    broken = copy.deepcopy(valid)
+    broken["faults"][0] = {"\n": None}
+    with pytest.raises(BadInputError) as info:
+        RunSummary.from_dict(broken, source="s.json")
+    assert "\n" not in str(info.value) and "\\n" in str(info.value)
