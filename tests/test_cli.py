@@ -6,19 +6,17 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest_helpers import OWN_MODEL
+from conftest_helpers import OWN_MODEL, REPO
 
 from testbed.cli import main
-
-REPO = Path(__file__).resolve().parents[1]
-MJCF = REPO / "mjcf" / "flexible_joint_robot.xml"
+from testbed.plant import DEFAULT_MJCF
 
 
 def short_scenario(tmp_path: Path, extra: str = "", name: str = "short") -> Path:
     """A 6 s scenario with one actuator step (fast enough for the test suite)."""
     path = tmp_path / f"{name}.toml"
     path.write_text(
-        f'name = "{name}"\nhorizon_s = 6.0\n[plant]\nmjcf = "{MJCF}"\n'
+        f'name = "{name}"\nhorizon_s = 6.0\n[plant]\nmjcf = "{DEFAULT_MJCF}"\n'
         '[[faults]]\nchannel = "actuator"\nstart_s = 2.0\nend_s = 4.0\nmagnitude = 0.3\n'
         + extra
     )
@@ -39,6 +37,25 @@ def test_run_writes_summary_record_and_recording(tmp_path, capsys):
     assert summary["paper_theorem"]["feasible"] is False
     assert (out / "short.rrd").stat().st_size > 0 and (out / "record.npz").is_file()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")], "temp dir left"
+
+
+def test_a_variant_gets_its_own_default_folder(tmp_path, monkeypatch):
+    """``--method``/``--beta`` without ``--out``: runs/<name>-<method>-beta<beta>, so a
+    variant never replaces the scenario's own runs/<name> (exit 1 when a variant fails its
+    bounds: it is written all the same)."""
+    path = short_scenario(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(path), "--quiet", "--no-rrd"]) == 0
+    plain = (tmp_path / "runs" / "short" / "summary.json").read_text()
+    assert main(["run", str(path), "--quiet", "--no-rrd", "--method", "l2"]) in (0, 1)
+    assert main(["run", str(path), "--quiet", "--no-rrd", "--beta", "0.95"]) in (0, 1)
+    runs = tmp_path / "runs"
+    assert sorted(p.name for p in runs.iterdir()) == ["short", "short-beta0.95", "short-l2"]
+    assert json.loads((runs / "short-l2" / "summary.json").read_text())["synthesis"][
+        "method"] == "l2"
+    assert json.loads((runs / "short-beta0.95" / "summary.json").read_text())["synthesis"][
+        "beta"] == 0.95
+    assert (runs / "short" / "summary.json").read_text() == plain
 
 
 def test_run_exit_1_when_a_bound_fails(tmp_path):

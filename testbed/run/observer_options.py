@@ -15,6 +15,8 @@ import numpy as np
 from observer.decomposition import AugmentedModel
 from testbed.errors import BadInputError
 from testbed.estimators.noise_rule import (
+    RULE,
+    NoiseSettings,
     RobotFilterSetup,
     _measurement_cov,
     _process_cov,
@@ -29,7 +31,7 @@ __all__ = ["FAULT_SCALE", "method_options"]
 FAULT_SCALE = {"fa": 0.3, "fs": 0.05}
 
 
-def filter_setup(scenario: Scenario) -> RobotFilterSetup:
+def _setup(scenario: Scenario) -> RobotFilterSetup:
     """The noise rule's setup: sampling, outputs and each output's sensor imperfections."""
     s = scenario.sampling
     std = [s.sensors[o].noise_std if o in s.sensors else 0.0 for o in s.outputs]
@@ -46,7 +48,7 @@ def separation_options(scenario: Scenario, aug: AugmentedModel) -> dict:
     """``options`` and ``vertices`` of method ``separation``."""
     cfg = scenario.observer.separation
     scale = cfg.fault_scale or [FAULT_SCALE[f] for f in _faults(scenario)]
-    std = np.sqrt(np.diag(_measurement_cov(filter_setup(scenario))))
+    std = np.sqrt(np.diag(_measurement_cov(_setup(scenario))))
     options = {"cross": cfg.cross, "speed": cfg.speed, "rate": cfg.rate,
                "noise": cfg.noise, "fault_scale": tuple(scale),
                "noise_std": tuple(std), "refine": cfg.refine}
@@ -62,13 +64,12 @@ def separation_options(scenario: Scenario, aug: AugmentedModel) -> dict:
 def kalman_options(scenario: Scenario, params: RobotParameters) -> dict:
     """``options`` of method ``kalman_gains``: the noise rule's ``Q``, ``R`` and ``alpha``."""
     cfg = scenario.observer.kalman_gains
-    setup = filter_setup(scenario)
-    Q = _process_cov(params, setup)
-    for k, name in enumerate(_faults(scenario)):
-        if name in cfg.fault_walk_std:
-            Q[4 + k, 4 + k] = cfg.fault_walk_std[name] ** 2
-    return {"options": {"process": Q, "measurement": _measurement_cov(setup),
-                        "alpha": cfg.alpha}}
+    setup = _setup(scenario)
+    walks = cfg.fault_walk_std
+    noise = NoiseSettings(fa_walk_std=walks.get("fa", RULE.fa_walk_std),
+                          fs_walk_std=walks.get("fs", RULE.fs_walk_std))
+    return {"options": {"process": _process_cov(params, setup, noise),
+                        "measurement": _measurement_cov(setup), "alpha": cfg.alpha}}
 
 
 def method_options(scenario: Scenario, aug: AugmentedModel, method: str,
