@@ -194,10 +194,16 @@ def test_bounds_hold_on_stated_vertices(aug):
 @pytest.mark.parametrize("bad", [
     {"crosss": 1.0}, {"cross": -1.0}, {"cross": (1.0, 2.0, 3.0)}, {"rate": 1.5},
     {"fault_scale": (1.0, 0.0)}, {"noise_std": (1.0,)}, {"refine": -1}, {"refine": 1.5},
+    {"cross": "heavy"}, {"speed": None}, {"noise": [[1.0]]},
 ])
 def test_bad_weights_name_the_field(aug, bad):
     with pytest.raises(ParameterError, match="weights"):
         SeparationWeights.from_mapping(bad).checked(aug, BETA)
+
+
+def test_bad_vertices_are_refused(aug):
+    with pytest.raises(ParameterError, match="vertices"):
+        design_separation(aug, BETA, WEIGHTS, vertices=np.zeros((2, 3, 3)))
 
 
 def test_channels_follow_the_weights(aug):

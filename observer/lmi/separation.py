@@ -110,16 +110,18 @@ class SeparationWeights:
 
     def checked(self, aug: AugmentedModel, beta: float) -> SeparationWeights:
         """Every weight finite and non-negative, shapes of the model; ``ParameterError``."""
-        cross = np.broadcast_to(np.asarray(self.cross, dtype=float), (aug.n_f,)) \
-            if np.ndim(self.cross) == 0 else np.asarray(self.cross, dtype=float)
-        scale = np.ones(aug.n_f) if self.fault_scale is None else np.asarray(
-            self.fault_scale, dtype=float)
-        std = np.ones(aug.p) if self.noise_std is None else np.asarray(self.noise_std, float)
-        rate = beta if self.rate is None else float(self.rate)
+        cross = _numbers("cross", self.cross)
+        cross = np.broadcast_to(cross, (aug.n_f,)) if cross.ndim == 0 else cross
+        scale = np.ones(aug.n_f) if self.fault_scale is None else _numbers(
+            "fault_scale", self.fault_scale)
+        std = np.ones(aug.p) if self.noise_std is None else _numbers("noise_std",
+                                                                      self.noise_std)
+        rate = float(beta) if self.rate is None else float(_numbers("rate", self.rate))
+        speed, noise = (float(_numbers(n, getattr(self, n))) for n in ("speed", "noise"))
         _require(cross.shape == (aug.n_f,), "cross", f"one weight or {aug.n_f}")
         _require(scale.shape == (aug.n_f,), "fault_scale", f"{aug.n_f} positive units")
         _require(std.shape == (aug.p,), "noise_std", f"{aug.p} positive stds")
-        for name, val in (("cross", cross), ("speed", self.speed), ("noise", self.noise)):
+        for name, val in (("cross", cross), ("speed", speed), ("noise", noise)):
             _require(np.all(np.isfinite(val)) and np.all(np.asarray(val) >= 0), name,
                      "finite, >= 0")
         _require(np.all(scale > 0) and np.all(np.isfinite(scale)), "fault_scale", "> 0")
@@ -128,9 +130,22 @@ class SeparationWeights:
         _require(aug.n_f >= 1, "model", "at least one fault")
         _require(isinstance(self.refine, int | np.integer) and not isinstance(
             self.refine, bool) and 0 <= self.refine <= 100, "refine", "an integer in [0, 100]")
-        return SeparationWeights(tuple(float(c) for c in cross), float(self.speed), rate,
-                                 float(self.noise), tuple(float(x) for x in scale),
+        return SeparationWeights(tuple(float(c) for c in cross), speed, rate, noise,
+                                 tuple(float(x) for x in scale),
                                  tuple(float(x) for x in std), int(self.refine))
+
+
+def _numbers(name: str, value) -> np.ndarray:
+    """``value`` as a real float array (a scalar or a vector); ``ParameterError``."""
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"weights.{name}: expected a number or numbers, got "
+                             f"{value!r:.40}") from None
+    if out.ndim > 1:
+        raise ParameterError(f"weights.{name}: expected a number or a vector, got shape "
+                             f"{out.shape}")
+    return out
 
 
 def _require(ok: bool, name: str, what: str) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 
 from observer.certificate import PointCheck, check_point
 from observer.decomposition import AugmentedModel
+from observer.exceptions import ParameterError
 from observer.lmi import decay, meanvalue
 from observer.lmi.core import assemble, index_grid, outputs_common
 from observer.lmi.sdp import SdpOutcome, solve_lmi
@@ -220,7 +221,7 @@ def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
         The last verified point whose objective was lower than the one before.
     """
     w = SeparationWeights.from_mapping(weights).checked(aug, beta)
-    data = {"channels": channels(aug, w), "vertices": vertices}
+    data = {"channels": channels(aug, w), "vertices": _checked_vertices(aug, vertices)}
     outcome = _minimise(SYNTHESIS_FAMILY, aug, beta, data, relaxation, margin, solver,
                         DECAY_FLOOR)
     design = _design_of(outcome, w, data)
@@ -234,6 +235,18 @@ def design_separation(aug: AugmentedModel, beta: float, weights=None, *,
     if design.feasible:
         design = _refined(design, aug, beta, data, relaxation, margin, solver)
     return design
+
+
+def _checked_vertices(aug: AugmentedModel, vertices) -> np.ndarray | None:
+    """``vertices`` as a finite (nv, n1, n1) stack, or None; ``ParameterError``."""
+    if vertices is None:
+        return None
+    V = np.asarray(vertices, dtype=float)
+    if V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (aug.n1, aug.n1) or \
+            not np.all(np.isfinite(V)):
+        raise ParameterError(f"vertices: method 'separation' takes finite matrices Qt(s_v) "
+                             f"of shape (nv, {aug.n1}, {aug.n1}), got shape {V.shape}")
+    return V
 
 
 def _design_of(outcome: SdpOutcome, w: SeparationWeights, data: dict) -> SeparationDesign:
