@@ -6,8 +6,9 @@ matrices, and Clarabel with the settings that survive ill-conditioned problems.
 Clarabel stops with "NumericalError" on some well-posed problems of this project (a
 strictly feasible LMI whose gains make a row of the error matrix vanish: its feasible set
 is unbounded in that direction), and solves them with equilibration switched off or a
-larger static regularisation; :data:`CLARABEL_RETRIES` are tried in turn, then SCS.  As
-everywhere, the point is verified by the caller, never trusted.
+larger static regularisation; :data:`CLARABEL_RETRIES` are tried in turn, then SCS (a
+panic of Clarabel's Rust code counts as a raise).  As everywhere, the point is verified by
+the caller, never trusted.
 """
 
 from __future__ import annotations
@@ -92,6 +93,13 @@ def _problem(blocks: Callable[[dict], np.ndarray], variables: list[Var],
     return cp.Problem(cp.Minimize(goal), cons), x, shape
 
 
+def _is_panic(exc: BaseException) -> bool:
+    """A Rust panic surfaced by pyo3 (``pyo3_runtime.PanicException``, a ``BaseException``:
+    Clarabel's eigenvalue step can fail on an ill-conditioned cone); treated as the solver
+    raising."""
+    return type(exc).__name__ == "PanicException"
+
+
 def _solve(problem, solver: str) -> str:
     """Solve with ``solver`` (Clarabel: each of :data:`CLARABEL_RETRIES`), then SCS."""
     import cvxpy as cp
@@ -105,6 +113,10 @@ def _solve(problem, solver: str) -> str:
                 problem.solve(solver=name, canon_backend="SCIPY", **options)
             return name
         except cp.error.SolverError:
+            continue
+        except BaseException as exc:  # Clarabel's Rust code may panic on a bad cone
+            if not _is_panic(exc):
+                raise
             continue
     raise SynthesisError(f"every solver raised an error ({solver}, SCS)")
 
