@@ -7,6 +7,21 @@ robot's (``bench_synthesis.near_model(robot=True)``, q = 2 and 4), it prints the
 the number of solves kept (the first and each refinement) and whether the certificate was
 verified.  Target: q = 2 under 2 s (build + compile + solve, on a 2-core machine).
 
+Measured 2026-12-16, beta 0.95, on the 2-core machine shared with five other jobs (load
+average 8-12, so every figure is several times an idle machine's), total s:
+
+    case       refine 0   refine 8 (solves kept)
+    robot       1.43       12.3 (9)
+    robot+mv    2.60       33.2 (9)
+    near q=2    0.74       16.3 (2)
+    near q=4    1.73        6.3 (1)
+    kalman_gains: 0.15-0.39 s (the DARE and one LMI in P)
+
+The first solve meets the 2 s target at q = 2 (without vertices); each refinement solve
+costs about as much again (its affine map is rebuilt, the slacks change), so the default
+``refine = 8`` does not.  Clarabel's Rust code panicked once on a refinement of
+``near q=2`` (a backtrace on stderr); that step counts as failed and the loop stops.
+
 Run: ``python benchmarks/bench_separation.py [--refine 8] [--beta 0.95] [--repeats 1]``.
 """
 
