@@ -50,7 +50,7 @@ def _fmt(x, spec=".3f"):
 def _print_summary(summary, out_dir: Path, stream) -> None:
     """The run's verdict, synthesis, every fault event and bounded signal, then timing.
 
-    ``summary`` is a :class:`~testbed.summary.RunSummary` (or its ``summary.json`` dict).
+    ``summary`` is a :class:`~testbed.run.summary.RunSummary` (or its ``summary.json`` dict).
     """
     from testbed.run.summary import RunSummary
 

@@ -154,7 +154,7 @@ def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.n
 def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: SynthesisResult
                    ) -> Certificate | None:
     """The best decay the gains are proven to have on ``observer.region_rad`` with the
-    premise from the estimate (mean-value certificate, :mod:`testbed.robot_certificates`).
+    premise from the estimate (mean-value certificate, :mod:`testbed.robot.certificates`).
 
     None when the model is not of the structure the certificate needs (e.g. ZOH rules, which
     are not affine in ``sin thl``) or there are no gains. It depends on the gains only, so
