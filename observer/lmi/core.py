@@ -24,6 +24,7 @@ __all__ = [
     "affine_map",
     "assemble",
     "block_matrix",
+    "bounded_real",
     "every_rule",
     "index_grid",
     "outputs_common",
@@ -188,6 +189,62 @@ def varying_columns(*stacks: np.ndarray) -> np.ndarray:
 def block_matrix(rows: list[list[np.ndarray]]) -> np.ndarray:
     """Stack ``(K, a, b)`` arrays laid out as a block matrix into ``(K, s, s)``."""
     return np.concatenate([np.concatenate(row, axis=2) for row in rows], axis=1)
+
+
+def bounded_real(P: np.ndarray, A: np.ndarray, G: np.ndarray, kappa2: float, beta: float,
+                 Cz: np.ndarray | None = None) -> np.ndarray:
+    """The bounded-real-lemma blocks of ``e+ = psi e + Gamma w`` (one per stack entry).
+
+    With ``A = P psi`` (K, n1, n1), ``G = P Gamma`` (K, n1, nw) and the performance output
+    ``z = Cz e`` (nz, n1)::
+
+        [[-b^2 P, 0,           A',  Cz'],
+         [ 0,     -kappa^2 I,  G',  0  ],
+         [ A,     G,           -P,  0  ],
+         [ Cz,    0,           0,   -I ]]  < 0
+
+    is, by a Schur complement on the last two block rows, ``V+ - b^2 V + |z|^2 <
+    kappa^2 |w|^2`` for ``V = e' P e`` (docs/method.md section 7, ``l2``, ``noise``,
+    ``robust``).  Without ``Cz`` the last block row and column are absent (``l2``).
+
+    Parameters
+    ----------
+    P : ndarray (n1, n1)
+        The Lyapunov matrix.
+    A : ndarray (K, n1, n1)
+        ``P psi`` for each block.
+    G : ndarray (K, n1, nw)
+        ``P Gamma``: the disturbance's input matrix times ``P``.
+    kappa2 : float
+        ``kappa^2`` (a decision).
+    beta : float
+        Decay rate ``b``.
+    Cz : ndarray (nz, n1), optional
+        The performance output.
+
+    Returns
+    -------
+    ndarray (K, s, s)
+        ``s = 2 n1 + nw (+ nz)``; affine in ``P, A, G, kappa2``.
+    """
+    n1, K, nw = P.shape[0], A.shape[0], G.shape[2]
+    negP = np.broadcast_to(-P, (K, n1, n1))
+    z = np.zeros
+    rows = [
+        [beta**2 * negP, z((K, n1, nw)), np.swapaxes(A, 1, 2)],
+        [z((K, nw, n1)), np.broadcast_to(-kappa2 * np.eye(nw), (K, nw, nw)),
+         np.swapaxes(G, 1, 2)],
+        [A, G, negP],
+    ]
+    if Cz is not None:
+        nz = Cz.shape[0]
+        Czb = np.broadcast_to(Cz, (K, nz, n1))
+        rows[0].append(np.swapaxes(Czb, 1, 2))
+        rows[1].append(z((K, nw, nz)))
+        rows[2].append(z((K, n1, nz)))
+        rows.append([Czb, z((K, nz, nw)), z((K, nz, n1)),
+                     np.broadcast_to(-np.eye(nz), (K, nz, nz))])
+    return block_matrix(rows)
 
 
 def pairs_only(aug: AugmentedModel, data: Mapping) -> int:

@@ -18,7 +18,7 @@ from observer.lmi.core import (
     BlockIndex,
     LmiFamily,
     Var,
-    block_matrix,
+    bounded_real,
     every_rule,
     varying_columns,
 )
@@ -56,25 +56,16 @@ def mismatch_coupling(aug: AugmentedModel, v: Mapping, idx: BlockIndex) -> np.nd
 
 def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
            data: Mapping) -> np.ndarray:
-    """The bounded-real blocks of the premise mismatch for the triples ``(i, j, h)``.
+    """The bounded-real blocks (:func:`~observer.lmi.core.bounded_real`, no ``Cz``) of the
+    premise mismatch for the triples ``(i, j, h)``.
 
     ``data["w_columns"]`` (optional): keep only these entries of ``w``
     (:func:`active_disturbance`); all of them by default.
     """
-    n1, K, b2 = aug.n1, idx[0].size, beta**2
-    A1 = closed_loop(aug, v, idx)
-    negP = np.broadcast_to(-v["P"], (K, n1, n1))
     PG = mismatch_coupling(aug, v, idx)
     if data.get("w_columns") is not None:
         PG = PG[:, :, data["w_columns"]]
-    nw = PG.shape[2]
-    k2 = v["kappa2"][0, 0]
-    return block_matrix([
-        [b2 * negP, np.zeros((K, n1, nw)), np.swapaxes(A1, 1, 2)],
-        [np.zeros((K, nw, n1)), np.broadcast_to(-k2 * np.eye(nw), (K, nw, nw)),
-         np.swapaxes(PG, 1, 2)],
-        [A1, PG, negP],
-    ])
+    return bounded_real(v["P"], closed_loop(aug, v, idx), PG, v["kappa2"][0, 0], beta)
 
 
 FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2",

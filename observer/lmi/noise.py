@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix, pairs_only
+from observer.lmi.core import BlockIndex, LmiFamily, Var, bounded_real, pairs_only
 from observer.lmi.decay import closed_loop, lyapunov_and_gains
 
 
@@ -30,24 +30,10 @@ def performance_output(aug: AugmentedModel) -> np.ndarray:
 
 def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
            data: Mapping) -> np.ndarray:
-    """The bounded-real blocks for the index pairs ``(j, h)``."""
-    _, jj, _ = idx
-    n1, p, K, b2 = aug.n1, aug.p, jj.size, beta**2
-    A1 = closed_loop(aug, v, idx)
-    negP = np.broadcast_to(-v["P"], (K, n1, n1))
-    k2 = v["kappa2"][0, 0]
-    Cz = performance_output(aug)
-    nz = Cz.shape[0]
-    Czb = np.broadcast_to(Cz, (K, nz, n1))
-    Lj = v["L"][jj]
-    z = np.zeros
-    return block_matrix([
-        [b2 * negP, z((K, n1, p)), np.swapaxes(A1, 1, 2), np.swapaxes(Czb, 1, 2)],
-        [z((K, p, n1)), np.broadcast_to(-k2 * np.eye(p), (K, p, p)), np.swapaxes(Lj, 1, 2),
-         z((K, p, nz))],
-        [A1, Lj, negP, z((K, n1, nz))],
-        [Czb, z((K, nz, p)), z((K, nz, n1)), np.broadcast_to(-np.eye(nz), (K, nz, nz))],
-    ])
+    """The bounded-real blocks (:func:`~observer.lmi.core.bounded_real`, ``G = L_j``) for
+    the index pairs ``(j, h)``."""
+    return bounded_real(v["P"], closed_loop(aug, v, idx), v["L"][idx[1]], v["kappa2"][0, 0],
+                        beta, performance_output(aug))
 
 
 FAMILY = LmiFamily("noise", variables, blocks, pairs_only, attenuation="kappa2", collapse_h=False)

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi.core import BlockIndex, LmiFamily, Var, block_matrix, varying_columns
+from observer.lmi.core import BlockIndex, LmiFamily, Var, bounded_real, varying_columns
 from observer.lmi.decay import closed_loop
 from observer.lmi.noise import performance_output
 from observer.lmi.noise import variables as bounded_real_variables
@@ -58,26 +58,13 @@ def model_error_coupling(aug: AugmentedModel, v: Mapping, idx: BlockIndex,
 
 def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
            data: Mapping) -> np.ndarray:
-    """The bounded-real blocks of the model error; ``data["w_columns"]`` as for ``l2``."""
-    n1, K, b2 = aug.n1, idx[0].size, beta**2
-    A1 = closed_loop(aug, v, idx)
-    negP = np.broadcast_to(-v["P"], (K, n1, n1))
+    """The bounded-real blocks (:func:`~observer.lmi.core.bounded_real`) of the model
+    error; ``data["w_columns"]`` as for ``l2``."""
     PG = model_error_coupling(aug, v, idx, data)
     if data.get("w_columns") is not None:
         PG = PG[:, :, data["w_columns"]]
-    nw = PG.shape[2]
-    Cz = performance_output(aug)
-    nz = Cz.shape[0]
-    Czb = np.broadcast_to(Cz, (K, nz, n1))
-    k2 = v["kappa2"][0, 0]
-    z = np.zeros
-    return block_matrix([
-        [b2 * negP, z((K, n1, nw)), np.swapaxes(A1, 1, 2), np.swapaxes(Czb, 1, 2)],
-        [z((K, nw, n1)), np.broadcast_to(-k2 * np.eye(nw), (K, nw, nw)),
-         np.swapaxes(PG, 1, 2), z((K, nw, nz))],
-        [A1, PG, negP, z((K, n1, nz))],
-        [Czb, z((K, nz, nw)), z((K, nz, n1)), np.broadcast_to(-np.eye(nz), (K, nz, nz))],
-    ])
+    return bounded_real(v["P"], closed_loop(aug, v, idx), PG, v["kappa2"][0, 0], beta,
+                        performance_output(aug))
 
 
 def active_model_error(aug: AugmentedModel, plant: Mapping, residual: bool) -> np.ndarray:
