@@ -117,13 +117,13 @@ def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation:
         return None  # lipschitz needs Tt and U common to all rules
     best = None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate" notes
             res = synthesize(aug, method, beta, relaxation=relaxation,
                              lipschitz_constant=ell,
                              **method_data(method, family, seed, q, aug))
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         row = {
             "q": q,
             "family": family,
@@ -134,6 +134,7 @@ def bench(q: int, method: str, beta: float, seed: int, repeats: int, relaxation:
             "solve": res.solve_time_s,
             "total": res.total_time_s,
             "wall": wall,
+            "cpu": cpu,
             "blocks": res.n_blocks,
             "size": res.block_size,
             "vars": res.n_variables,
@@ -168,7 +169,7 @@ def main() -> None:
           f"relaxation = {args.relaxation}, "
           f"seed = {args.seed}, repeats = {args.repeats}, cpus = {os.cpu_count()}")
     header = (f"{'family':<11} {'q':>2} {'method':<9} {'build s':>8} {'compile s':>9} "
-              f"{'solve s':>8} {'total s':>8} {'blocks':>6} {'size':>4} {'vars':>5} "
+              f"{'solve s':>8} {'total s':>8} {'cpu s':>7} {'blocks':>6} {'size':>4} {'vars':>5} "
               f"{'kappa':>9} {'status':<18} {'feasible':<8} {'solver':<8} target")
     print(header)
     print("-" * len(header))
@@ -197,7 +198,7 @@ def _print_row(row: dict) -> dict:
         row["verdict"] = f"{'met' if row['total'] <= target else 'MISSED'} (< {target:g} s)"
     kappa = "-" if row["kappa"] is None else f"{row['kappa']:.4g}"
     print(f"{row['family']:<11} {row['q']:>2} {row['method']:<9} {row['build']:>8.3f} "
-          f"{row['compile']:>9.3f} {row['solve']:>8.3f} {row['total']:>8.3f} "
+          f"{row['compile']:>9.3f} {row['solve']:>8.3f} {row['total']:>8.3f} {row['cpu']:>7.2f} "
           f"{row['blocks']:>6} {row['size']:>4} {row['vars']:>5} {kappa:>9} "
           f"{row['status']:<18} {row['feasible']!s:<8} {row['solver']:<8} {row['verdict']}",
           flush=True)

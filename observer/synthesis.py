@@ -57,6 +57,7 @@ from observer.exceptions import ArgumentTypeError, ParameterError, SynthesisErro
 from observer.lmi import family, lmi_blocks
 from observer.lmi.arguments import FamilyArguments, family_arguments
 from observer.lmi.core import (
+    BlockIndex,
     LmiFamily,
     Var,
     affine_map,
@@ -65,6 +66,7 @@ from observer.lmi.core import (
     outputs_common,
     unpack,
 )
+from observer.lmi.lift import Lift, lift_common_principal, svec_cost
 from observer.validation import positive_number
 from observer.vocabulary import METHODS, Method, Relaxation
 
@@ -215,6 +217,8 @@ class LmiProblem:
     ``kappa^2 <= kappa_bound`` with no objective, whose interior-point answer is central.
     ``data`` is the family's data plus its exact reductions (what the solver sees);
     ``check_data`` is without the reductions (what the verification assembles).
+    ``lifted``: the blocks were given to the solver through the exact lift of
+    :mod:`observer.lmi.lift`; ``solver_options`` are Clarabel's settings for this problem.
     """
 
     family: LmiFamily
@@ -232,6 +236,8 @@ class LmiProblem:
     feasibility: Any
     kappa_bound: Any
     build_time_s: float
+    lifted: bool = False
+    solver_options: dict[str, Any] = field(default_factory=dict)
 
     def values(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """The decision matrices at the decision vector ``x``."""
@@ -253,6 +259,54 @@ def _matrix_of(x, variables: list[Var], name: str):
                       order="C")
 
 
+#: The lift of :mod:`observer.lmi.lift` is used from this many blocks on, where it at least
+#: halves :func:`observer.lmi.lift.svec_cost`; smaller problems are solved as written (they
+#: take well under a second either way, and keep their answers).
+LIFT_MIN_BLOCKS = 64
+#: Clarabel's settings for a lifted problem: the supernodal ``faer`` factorisation on one
+#: thread (1.2x faster than ``qdldl`` on these dense cones, measured on
+#: benchmarks/bench_synthesis.py ``near`` q = 8) and feasibility and gap tolerances of
+#: 1e-7 (Clarabel's 1e-8 ends these problems "almost solved" one iteration later; kappa
+#: agrees to 1e-6 relative).  A Clarabel without ``faer`` is retried with its defaults.
+LIFTED_CLARABEL_OPTIONS = {"direct_solve_method": "faer", "max_threads": 1,
+                           "tol_feas": 1e-7, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7}
+
+
+def _lift(fam: LmiFamily, aug: AugmentedModel, data: dict[str, Any], index: BlockIndex,
+          F, g: np.ndarray, shape: tuple[int, int, int]) -> Lift | None:
+    """The exact lift of the family's blocks where it applies and pays (else None)."""
+    K, s, _ = shape
+    if fam.disturbance is None or K < LIFT_MIN_BLOCKS:
+        return None
+    group = np.ravel_multi_index((index[1], index[2]), (aug.q, aug.q))
+    lifted = lift_common_principal(F, g, shape, group, fam.disturbance(aug, data))
+    if lifted is None:
+        return None
+    (G, sc, _), (_, sb, _) = lifted.common[2], lifted.coupling[2]
+    cost = svec_cost(np.r_[np.full(G, sc), np.full(K, sb)])
+    return lifted if cost <= 0.5 * svec_cost(np.full(K, s)) else None
+
+
+def _block_constraints(x, F, g: np.ndarray, shape: tuple[int, int, int], margin: float,
+                       lifted: Lift | None) -> list:
+    """Every block ``<= -margin I``, as written or through the exact lift."""
+    import cvxpy as cp
+
+    def eye(shape_: tuple[int, int, int]) -> np.ndarray:
+        return np.broadcast_to(np.eye(shape_[1]), shape_)
+
+    if lifted is None:
+        blocks_expr = cp.reshape(F @ x + g, shape, order="C")
+        return [cp.PSD(-blocks_expr - margin * eye(shape))]
+    z = cp.hstack([x, cp.Variable(lifted.n_aux)])
+    (Fa, ga, sha), (Fb, gb, shb) = lifted.common, lifted.coupling
+    common = cp.reshape(Fa @ z + ga, sha, order="C")
+    coupling = cp.reshape(Fb @ z + gb, shb, order="C")
+    floor = margin * eye(shb).copy()
+    floor[:, : lifted.n_coupled, : lifted.n_coupled] = 0.0
+    return [cp.PSD(-common - margin * eye(sha)), cp.PSD(coupling - floor)]
+
+
 def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: float,
                   relaxation: str, data: dict[str, Any]) -> LmiProblem:
     """The family's blocks as one batched PSD constraint plus normalisation (``>= I``).
@@ -270,10 +324,9 @@ def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: floa
                        h_common=fam.collapse_h and outputs_common(aug))
     F, g, shape = affine_map(
         lambda v: assemble(fam, aug, beta, v, relaxation, solver_data, index), variables)
-    K, s, _ = shape
     x = cp.Variable(sum(v.size for v in variables))
-    blocks_expr = cp.reshape(F @ x + g, (K, s, s), order="C")
-    constraints = [cp.PSD(-blocks_expr - margin * np.broadcast_to(np.eye(s), (K, s, s)))]
+    lifted = _lift(fam, aug, solver_data, index, F, g, shape)
+    constraints = _block_constraints(x, F, g, shape, margin, lifted)
     for name in fam.lyapunov:
         Pm = _matrix_of(x, variables, name)
         constraints.append(Pm >> np.eye(Pm.shape[0]))
@@ -289,17 +342,25 @@ def build_problem(fam: LmiFamily, aug: AugmentedModel, beta: float, margin: floa
         feasibility = cp.Problem(cp.Minimize(0), [*constraints, k2 <= kappa_bound])
     return LmiProblem(fam, aug, beta, margin, relaxation, solver_data, dict(data), variables,
                       index, shape, x, problem, feasibility, kappa_bound,
-                      time.perf_counter() - t0)
+                      time.perf_counter() - t0, lifted is not None,
+                      dict(LIFTED_CLARABEL_OPTIONS) if lifted is not None else {})
 
 
 # ------------------------------------------------------------------------------- solve
-def _solve(problem, solver: str) -> bool:
-    """Solve with ``solver``; False when it raised SolverError."""
+def _solve(problem, solver: str, options: dict[str, Any] | None = None) -> bool:
+    """Solve with ``solver`` (Clarabel with ``options``, retried with its defaults if those
+    raise); False when it raised SolverError."""
     kwargs = {"canon_backend": "SCIPY"}
     with warnings.catch_warnings():
         # cvxpy warns "Solution may be inaccurate"; the status is reported and every
         # returned point is verified here, so the warning adds nothing.
         warnings.simplefilter("ignore", UserWarning)
+        if options and solver == "CLARABEL":
+            try:
+                if _solve_inner(problem, solver, {**kwargs, **options}):
+                    return True
+            except (AttributeError, ValueError, TypeError):
+                pass  # a setting this Clarabel build does not know: its defaults below
         return _solve_inner(problem, solver, kwargs)
 
 
@@ -321,9 +382,10 @@ def _solve_inner(problem, solver: str, kwargs: dict) -> bool:
     return True
 
 
-def _solve_with_fallback(problem, name: str, solver: str) -> str:
+def _solve_with_fallback(problem, name: str, solver: str,
+                         options: dict[str, Any] | None = None) -> str:
     """Solve; on a raise retry with SCS.  The solver used."""
-    if _solve(problem, solver):
+    if _solve(problem, solver, options):
         return solver
     if solver != "SCS" and _solve(problem, "SCS"):
         return "SCS"
@@ -367,13 +429,14 @@ def _solve_attenuation(lp: LmiProblem, solver: str
     in the returned note, so a bound is never reported as a minimum.
 
     Returns ``(point, status of the solve that gave it, solver used, note)``."""
-    x = _returned_point(lp, lp.problem) if _solve(lp.problem, solver) else None
+    x = _returned_point(lp, lp.problem) if _solve(lp.problem, solver, lp.solver_options) \
+        else None
     if x is not None and _check(lp, x).blocks_hold:
         return x, str(lp.problem.status), solver, None
     if x is not None:
         gamma = float(lp.values(x)[lp.family.attenuation][0, 0])
         lp.kappa_bound.value = max(GAMMA_SLACK * gamma, 0.0) + lp.margin
-        used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
+        used = _solve_with_fallback(lp.feasibility, lp.family.name, solver, lp.solver_options)
         return _returned_point(lp, lp.feasibility), str(lp.feasibility.status), used, None
     return _bisect_attenuation(lp, solver)
 
@@ -383,7 +446,7 @@ def _feasible_at(lp: LmiProblem, solver: str, gamma: float
     """A verified point with ``kappa^2 <= gamma`` (None: none found), the solver used and
     the solve's status."""
     lp.kappa_bound.value = gamma
-    used = _solve_with_fallback(lp.feasibility, lp.family.name, solver)
+    used = _solve_with_fallback(lp.feasibility, lp.family.name, solver, lp.solver_options)
     x = _returned_point(lp, lp.feasibility)
     return (x if x is not None and _check(lp, x).blocks_hold else None), used, \
         str(lp.feasibility.status)
@@ -427,7 +490,7 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
     if lp.family.attenuation:
         x, status, used, note = _solve_attenuation(lp, solver)
     else:
-        used = _solve_with_fallback(lp.problem, lp.family.name, solver)
+        used = _solve_with_fallback(lp.problem, lp.family.name, solver, lp.solver_options)
         x, status = _returned_point(lp, lp.problem), str(lp.problem.status)
     compile_time = _compile_time(lp.problem, lp.feasibility)
     elapsed = time.perf_counter() - t1

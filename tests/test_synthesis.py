@@ -370,7 +370,7 @@ def test_l2_certificate_holds_along_a_run_with_premise_mismatch(robot_aug, robot
 
 
 # ------------------------------------------------------------ never trust the solver
-def fake_optimal_at_zero(problem, solver):
+def fake_optimal_at_zero(problem, solver, options=None):
     """A solver that 'succeeds' at the origin (what SCS did on the homogeneous LMI)."""
     for var in problem.variables():
         var.value = np.zeros(var.shape)
@@ -400,7 +400,7 @@ def test_optimal_status_at_an_invalid_point_is_infeasible(monkeypatch, method):
 
 
 def test_paper_refuted_by_its_diagnosis_runs_no_solver(monkeypatch):
-    def no_solver(problem, solver):
+    def no_solver(problem, solver, options=None):
         raise AssertionError("the diagnosis already answers: no solve expected")
 
     monkeypatch.setattr(synthesis, "_solve", no_solver)
@@ -588,9 +588,9 @@ def test_a_failed_one_shot_minimisation_is_bisected_and_said(robot_aug, monkeypa
     assert reference.feasible and not any("bisected" in f for f in reference.findings)
     solve, calls = module._solve, []
 
-    def first_solve_gives_no_point(problem, solver):
+    def first_solve_gives_no_point(problem, solver, options=None):
         calls.append(problem)
-        return False if len(calls) == 1 else solve(problem, solver)
+        return False if len(calls) == 1 else solve(problem, solver, options)
 
     monkeypatch.setattr(module, "_solve", first_solve_gives_no_point)
     bisected = synthesize(robot_aug[1], "noise", 0.98)

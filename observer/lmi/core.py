@@ -25,6 +25,7 @@ __all__ = [
     "assemble",
     "block_matrix",
     "bounded_real",
+    "disturbance_rows",
     "every_rule",
     "index_grid",
     "outputs_common",
@@ -100,6 +101,10 @@ class LmiFamily:
     reductions : callable ``(aug, data) -> dict`` or None
         Extra ``data`` that removes exactly redundant parts of the blocks for the solver
         (the verification assembles the blocks without it).
+    disturbance : callable ``(aug, data) -> ndarray of int`` or None
+        Bounded-real families whose blocks of one ``(j, h)`` share all but the
+        disturbance's coupling: the positions of the disturbance rows in a block (with the
+        solver's ``data``), for the exact lift of :mod:`observer.lmi.lift`.
     """
 
     name: str
@@ -110,6 +115,7 @@ class LmiFamily:
     attenuation: str | None = None
     collapse_h: bool = True
     reductions: Callable[[AugmentedModel, Mapping], dict] | None = None
+    disturbance: Callable[[AugmentedModel, Mapping], np.ndarray] | None = None
 
 
 def outputs_common(aug: AugmentedModel) -> bool:
@@ -245,6 +251,13 @@ def bounded_real(P: np.ndarray, A: np.ndarray, G: np.ndarray, kappa2: float, bet
         rows.append([Czb, z((K, nz, nw)), z((K, nz, n1)),
                      np.broadcast_to(-np.eye(nz), (K, nz, nz))])
     return block_matrix(rows)
+
+
+def disturbance_rows(aug: AugmentedModel, width: int, data: Mapping) -> np.ndarray:
+    """The rows ``n1 .. n1 + nw`` of ``w`` in a :func:`bounded_real` block whose
+    disturbance has ``width`` entries, or those ``data["w_columns"]`` keeps."""
+    kept = data.get("w_columns")
+    return aug.n1 + np.arange(width if kept is None else len(kept))
 
 
 def pairs_only(aug: AugmentedModel, data: Mapping) -> int:

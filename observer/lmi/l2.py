@@ -19,6 +19,7 @@ from observer.lmi.core import (
     LmiFamily,
     Var,
     bounded_real,
+    disturbance_rows,
     every_rule,
     varying_columns,
 )
@@ -68,5 +69,11 @@ def blocks(aug: AugmentedModel, beta: float, v: Mapping, idx: BlockIndex,
     return bounded_real(v["P"], closed_loop(aug, v, idx), PG, v["kappa2"][0, 0], beta)
 
 
+def disturbance(aug: AugmentedModel, data: Mapping) -> np.ndarray:
+    """``LmiFamily.disturbance``: the rows of ``w = [X1; u]`` in a block."""
+    return disturbance_rows(aug, aug.n1 + aug.Rt.shape[2], data)
+
+
 FAMILY = LmiFamily("l2", variables, blocks, every_rule, attenuation="kappa2",
-                   reductions=lambda aug, data: {"w_columns": active_disturbance(aug)})
+                   reductions=lambda aug, data: {"w_columns": active_disturbance(aug)},
+                   disturbance=disturbance)

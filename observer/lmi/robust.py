@@ -26,7 +26,14 @@ from collections.abc import Mapping
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.lmi.core import BlockIndex, LmiFamily, Var, bounded_real, varying_columns
+from observer.lmi.core import (
+    BlockIndex,
+    LmiFamily,
+    Var,
+    bounded_real,
+    disturbance_rows,
+    varying_columns,
+)
 from observer.lmi.decay import closed_loop
 from observer.lmi.noise import performance_output
 from observer.lmi.noise import variables as bounded_real_variables
@@ -81,7 +88,14 @@ def active_model_error(aug: AugmentedModel, plant: Mapping, residual: bool) -> n
     return active if active.size else np.arange(1)
 
 
+def disturbance(aug: AugmentedModel, data: Mapping) -> np.ndarray:
+    """``LmiFamily.disturbance``: the rows of ``w = [X1; u (; r)]`` in a block."""
+    width = aug.n1 * (2 if data.get("residual") else 1) + aug.Rt.shape[2]
+    return disturbance_rows(aug, width, data)
+
+
 FAMILY = LmiFamily(
     "robust", variables, blocks, plant_count, attenuation="kappa2",
     reductions=lambda aug, data: {"w_columns": active_model_error(aug, data["plant"],
-                                                                  bool(data.get("residual")))})
+                                                                  bool(data.get("residual")))},
+    disturbance=disturbance)
