@@ -38,6 +38,7 @@ block is asked to be ``<= -margin I``.
 
 from __future__ import annotations
 
+import importlib.util
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -76,6 +77,7 @@ __all__ = [
     "lmi_blocks",
     "psi_spectral_radii",
     "sdp_solvers",
+    "solver_available",
     "synthesize",
 ]
 
@@ -500,7 +502,7 @@ def solve_problem(lp: LmiProblem, solver: str) -> SolveOutcome:
 
 # ------------------------------------------------------------------------------ verify
 def sdp_solvers() -> tuple[str, ...]:
-    """The installed cvxpy solvers that accept semidefinite constraints."""
+    """The installed cvxpy solvers that accept semidefinite constraints (imports cvxpy)."""
     from cvxpy.constraints import PSD, SvecPSD
     from cvxpy.reductions.solvers.defines import INSTALLED_SOLVERS, SOLVER_MAP_CONIC
 
@@ -508,15 +510,31 @@ def sdp_solvers() -> tuple[str, ...]:
         {PSD, SvecPSD} & set(SOLVER_MAP_CONIC[name].SUPPORTED_CONSTRAINTS)))
 
 
+#: cvxpy's solvers of semidefinite programs and the module each needs: their availability
+#: is found without importing cvxpy (whose ``import`` loads its whole atom library and
+#: scipy.stats, 1-4 s); any other name is checked against :func:`sdp_solvers`.
+SDP_SOLVER_MODULES = {"CLARABEL": "clarabel", "SCS": "scs", "MOSEK": "mosek",
+                      "CVXOPT": "cvxopt", "COPT": "coptpy", "SDPA": "sdpap"}
+
+
+def solver_available(name: str) -> bool:
+    """``name`` (upper case) is an installed cvxpy solver of semidefinite programs; for
+    the solvers of :data:`SDP_SOLVER_MODULES` by finding cvxpy's and the solver's modules
+    (nothing imported)."""
+    module = SDP_SOLVER_MODULES.get(name)
+    if module is None:
+        return name in sdp_solvers()
+    return all(importlib.util.find_spec(m) is not None for m in ("cvxpy", module))
+
+
 def _validate_solver(solver) -> str:
     """``solver`` upper-cased, refused unless an installed SDP solver (no silent SCS)."""
     if not isinstance(solver, str):
         raise ArgumentTypeError(f"solver: expected a cvxpy solver name, got "
                                 f"{type(solver).__name__} {solver!r:.40}")
-    available = sdp_solvers()
-    if solver.upper() not in available:
+    if not solver_available(solver.upper()):
         raise ParameterError(f"solver: {solver!r:.40} is not an installed cvxpy solver of "
-                             f"semidefinite programs; choose from {', '.join(available)}")
+                             f"semidefinite programs; choose from {', '.join(sdp_solvers())}")
     return solver.upper()
 
 

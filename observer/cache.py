@@ -1,0 +1,368 @@
+"""A content-keyed on-disk cache of synthesis results and certificates (plain Python, numpy).
+
+An entry is keyed by the SHA-256 of everything its answer depends on: the model matrices
+(their exact bytes, dtype and shape), the method and every setting, the solver's name
+and version (and SCS's, the fallback), cvxpy's version, :data:`LMI_CODE_VERSION` and a
+digest of the LMI code's source.  Its value is one ``.npz`` file: the arrays of the
+result plus its scalars as a JSON document (``__meta__``); nothing is pickled, and it is
+read with ``allow_pickle=False``.
+
+* Writes are atomic: a temporary file in the entry's directory, then :func:`os.replace`.
+  Two processes writing the same key leave one whole entry (the last one wins; both are
+  the same answer).
+* An entry that cannot be read, is not of this format or is not the key's is a miss, and
+  the next write replaces it.
+* Location: ``$TESTBED_CACHE_DIR``, else the user cache directory
+  (``$XDG_CACHE_HOME/ts-observer-testbed``, by default ``~/.cache/ts-observer-testbed``;
+  ``~/Library/Caches`` on macOS, ``%LOCALAPPDATA%`` on Windows).
+* Disabled by ``TESTBED_NO_CACHE=1`` (any value but ``""`` and ``"0"``) or
+  ``SynthesisCache(enabled=False)`` (the CLI's ``--no-cache``).
+
+Typical use::
+
+    from observer.cache import cached_synthesize
+    result = cached_synthesize(aug, "decay", 0.9)            # solves once, then reads
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.metadata
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from observer.certify import Certificate, certified_decay
+from observer.decomposition import AugmentedModel
+from observer.synthesis import SynthesisResult, _validate, synthesize
+
+__all__ = [
+    "LMI_CODE_VERSION",
+    "SynthesisCache",
+    "cache_directory",
+    "cached_certified_decay",
+    "cached_synthesize",
+    "default_cache",
+    "key_of",
+]
+
+#: Bump when an LMI, its verification or what a result holds changes meaning: every entry
+#: written before then is a miss.  (The digest of the LMI code's source, also in the key,
+#: catches edits that forget it.)
+LMI_CODE_VERSION = 1
+#: The entry format (the layout of the ``.npz`` file).
+FORMAT = "ts-observer-cache/1"
+APP_NAME = "ts-observer-testbed"
+#: Modules whose source decides an answer, relative to the ``observer`` package.
+_LMI_SOURCES = ("lmi", "synthesis.py", "certificate.py", "certify.py", "diagnosis.py")
+_SOLVER_DISTRIBUTIONS = {"CLARABEL": "clarabel", "SCS": "scs", "MOSEK": "Mosek",
+                         "CVXOPT": "cvxopt", "COPT": "coptpy", "SDPA": "sdpa-python"}
+
+
+def cache_directory() -> Path:
+    """``$TESTBED_CACHE_DIR``, else the platform's user cache directory for this package."""
+    given = os.environ.get("TESTBED_CACHE_DIR")
+    if given:
+        return Path(given).expanduser()
+    home = Path.home()
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA") or home / "AppData" / "Local")
+        return base / APP_NAME / "Cache"
+    if sys.platform == "darwin":
+        return home / "Library" / "Caches" / APP_NAME
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg and Path(xdg).is_absolute() else home / ".cache") / APP_NAME
+
+
+def _disabled_by_environment() -> bool:
+    return os.environ.get("TESTBED_NO_CACHE", "") not in ("", "0")
+
+
+@dataclass
+class SynthesisCache:
+    """One cache directory; ``hits`` and ``misses`` count the look-ups of this object.
+
+    Parameters
+    ----------
+    directory : path, optional
+        Where the entries live (:func:`cache_directory` by default).
+    enabled : bool, optional
+        False: every look-up misses and nothing is written.  By default enabled unless
+        ``TESTBED_NO_CACHE`` is set.
+    """
+
+    directory: Path | None = None
+    enabled: bool | None = None
+    hits: int = field(default=0, init=False)
+    misses: int = field(default=0, init=False)
+
+    def __post_init__(self) -> None:
+        self.directory = cache_directory() if self.directory is None else Path(self.directory)
+        if self.enabled is None:
+            self.enabled = not _disabled_by_environment()
+
+    def path(self, kind: str, key: str) -> Path:
+        """The file of entry ``key`` of ``kind`` (``"synthesis"``, ``"certificate"``)."""
+        return self.directory / kind / f"{key}.npz"
+
+    def get(self, kind: str, key: str, cls: type | None = None) -> Any:
+        """The entry's arrays and JSON document (``cls``: the result they encode), or None:
+        a miss (absent, unreadable, or not a ``cls``)."""
+        entry = _read(self.path(kind, key), key) if self.enabled else None
+        if entry is not None and cls is not None:
+            try:
+                entry = decode(cls, *entry)
+            except (KeyError, TypeError, ValueError):
+                entry = None
+        if entry is None:
+            self.misses += 1
+        else:
+            self.hits += 1
+        return entry
+
+    def put(self, kind: str, key: str, arrays: Mapping[str, np.ndarray], meta: dict) -> bool:
+        """Write the entry atomically; False (and nothing written) when disabled or the
+        directory is not writable."""
+        if not self.enabled:
+            return False
+        target = self.path(kind, key)
+        document = json.dumps({"format": FORMAT, "key": key, **meta}, sort_keys=True)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            _write_atomically(target, {**arrays, "__meta__": np.frombuffer(
+                document.encode(), dtype=np.uint8)})
+        except OSError:
+            return False
+        return True
+
+
+def _write_atomically(target: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """``np.savez`` to a temporary file beside ``target``, then :func:`os.replace`."""
+    handle, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as f:
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _read(path: Path, key: str) -> tuple[dict[str, np.ndarray], dict] | None:
+    """The entry at ``path`` if it is a whole entry of this format for ``key``."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(z["__meta__"].tobytes().decode())
+            arrays = {name: z[name] for name in z.files if name != "__meta__"}
+    except Exception:  # absent, truncated, not a zip, not JSON...: a miss, rewritten later
+        return None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("key") != key:
+        return None
+    return arrays, meta
+
+
+def default_cache() -> SynthesisCache:
+    """A :class:`SynthesisCache` at :func:`cache_directory`, enabled unless
+    ``TESTBED_NO_CACHE`` says otherwise."""
+    return SynthesisCache()
+
+
+def _resolve(cache: SynthesisCache | bool | None) -> SynthesisCache:
+    if isinstance(cache, SynthesisCache):
+        return cache
+    return SynthesisCache(enabled=False) if cache is False else default_cache()
+
+
+# --------------------------------------------------------------------------------- keys
+@functools.cache
+def _source_digest() -> str:
+    """SHA-256 of the LMI code's source files (``""`` where they cannot be read)."""
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for name in _LMI_SOURCES:
+        entry = root / name
+        for path in sorted(entry.glob("*.py")) if entry.is_dir() else [entry]:
+            try:
+                digest.update(path.name.encode() + b"\0" + path.read_bytes())
+            except OSError:
+                return ""
+    return digest.hexdigest()
+
+
+def _version(distribution: str | None) -> str | None:
+    if distribution is None:
+        return None
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def solver_versions(solver: str) -> dict[str, str | None]:
+    """Versions of cvxpy, of ``solver`` and of SCS (the fallback), from package metadata
+    (nothing is imported)."""
+    names = {"cvxpy": "cvxpy", solver: _SOLVER_DISTRIBUTIONS.get(solver, solver.lower()),
+             "SCS": "scs"}
+    return {name: _version(dist) for name, dist in names.items()}
+
+
+def _scalar(value: Any) -> Any:
+    """Settings as exact JSON: floats as their hex form, numpy scalars as Python's."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return {"float": value.hex()}
+    return value
+
+
+def key_of(kind: str, arrays: Mapping[str, np.ndarray | None], settings: Mapping[str, Any]
+           ) -> str:
+    """SHA-256 of ``kind``, the arrays' exact bytes (with dtype and shape) and the settings,
+    with :data:`LMI_CODE_VERSION` and the source digest."""
+    digest = hashlib.sha256()
+    header = {"kind": kind, "lmi_code_version": LMI_CODE_VERSION, "source": _source_digest(),
+              "settings": {k: _scalar(v) for k, v in sorted(settings.items())},
+              "arrays": sorted(arrays)}
+    digest.update(json.dumps(header, sort_keys=True).encode())
+    for name in sorted(arrays):
+        a = arrays[name]
+        if a is None:
+            digest.update(f"\0{name}:None".encode())
+            continue
+        a = np.ascontiguousarray(a)
+        digest.update(f"\0{name}:{a.dtype.str}:{a.shape}\0".encode())
+        digest.update(a.tobytes())
+    return digest.hexdigest()
+
+
+def _model_arrays(aug: AugmentedModel) -> dict[str, np.ndarray]:
+    return {f"aug.{name}": getattr(aug, name) for name in ("Qt", "Rt", "Mt", "N", "Tt", "U")}
+
+
+# ------------------------------------------------------------------------------- values
+def _plain(value: Any) -> Any:
+    """JSON-ready Python values (numpy scalars as Python's, tuples as lists)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def encode(result: SynthesisResult | Certificate) -> tuple[dict[str, np.ndarray], dict]:
+    """A result's arrays (a dict of arrays as ``name.key``) and its other fields."""
+    arrays, fields_, dicts = {}, {}, []
+    for name in result.__dataclass_fields__:
+        value = getattr(result, name)
+        if isinstance(value, np.ndarray):
+            arrays[name] = value
+        elif isinstance(value, dict):
+            dicts.append(name)
+            arrays.update({f"{name}.{k}": np.asarray(v) for k, v in value.items()})
+        else:
+            fields_[name] = _plain(value)
+    return arrays, {"type": type(result).__name__, "fields": fields_, "dicts": dicts}
+
+
+def decode(cls: type, arrays: Mapping[str, np.ndarray], meta: dict):
+    """The inverse of :func:`encode` (KeyError / TypeError on an entry of another shape)."""
+    if meta["type"] != cls.__name__:
+        raise TypeError(f"entry holds a {meta['type']}, not a {cls.__name__}")
+    kwargs = dict(meta["fields"])
+    for name in meta["dicts"]:
+        kwargs[name] = {k.split(".", 1)[1]: v for k, v in arrays.items()
+                        if k.startswith(name + ".")}
+    kwargs.update({k: v for k, v in arrays.items() if "." not in k})
+    return cls(**kwargs)
+
+
+def _memo(cache: SynthesisCache, kind: str, key: str, cls: type, compute: Callable[[], Any]):
+    """The cached value of ``key``, or ``compute()`` stored under it."""
+    value = cache.get(kind, key, cls)
+    if value is not None:
+        return value
+    value = compute()
+    cache.put(kind, key, *encode(value))
+    return value
+
+
+# ---------------------------------------------------------------------------- wrappers
+def cached_synthesize(aug: AugmentedModel, method: str = "decay", beta: float = 0.9, *,
+                      cache: SynthesisCache | bool | None = None, margin: float = 1e-4,
+                      relaxation: str = "none", solver: str = "CLARABEL",
+                      lipschitz_constant: float | None = None,
+                      vertices: np.ndarray | None = None,
+                      plant: Mapping[str, np.ndarray] | None = None,
+                      residual: bool = False) -> SynthesisResult:
+    """:func:`observer.synthesize` through the cache: an entry with the same key is read
+    (no LMI is solved), otherwise the synthesis runs and is stored.
+
+    Parameters
+    ----------
+    aug, method, beta, margin, relaxation, solver, lipschitz_constant, vertices, plant,
+    residual
+        As for :func:`observer.synthesize` (checked the same way, before the look-up).
+    cache : SynthesisCache or bool, optional
+        The cache to use; None or True: :func:`default_cache`; False: none (a plain
+        :func:`observer.synthesize`).
+
+    Returns
+    -------
+    SynthesisResult
+        Equal, field for field and array for array, to the one first computed for the key
+        (its ``*_time_s`` are those of that computation).
+    """
+    args, margin, solver = _validate(aug, method, beta, margin, relaxation, solver,
+                                     lipschitz_constant, vertices, plant)
+    plant_arrays = {f"plant.{k}": v for k, v in (args.plant or {}).items()}
+    settings = {"method": args.method, "beta": args.beta, "margin": margin,
+                "relaxation": args.relaxation, "solver": solver,
+                "lipschitz_constant": args.lipschitz_constant, "residual": bool(residual),
+                "r": aug.r, "n_f": aug.n_f, "plant": args.plant is not None,
+                **{f"version.{k}": v for k, v in solver_versions(solver).items()}}
+    key = key_of("synthesis", {**_model_arrays(aug), "vertices": args.vertices,
+                               **plant_arrays}, settings)
+    return _memo(_resolve(cache), "synthesis", key, SynthesisResult, lambda: synthesize(
+        aug, args.method, args.beta, margin=margin, relaxation=args.relaxation,
+        solver=solver, lipschitz_constant=args.lipschitz_constant, vertices=args.vertices,
+        plant=args.plant, residual=residual))
+
+
+def cached_certified_decay(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray, *,
+                           region: float | None = None, margin: float = 1e-4,
+                           tol: float = 1e-3, cache: SynthesisCache | bool | None = None
+                           ) -> Certificate:
+    """:func:`observer.certify.certified_decay` through the cache (key: the model, the
+    gains and vertices' exact bytes, ``region``, ``margin``, ``tol``, Clarabel's version).
+
+    Parameters
+    ----------
+    aug, gains, vertices, region, margin, tol
+        As for :func:`observer.certify.certified_decay` (checked before the look-up).
+    cache : SynthesisCache or bool, optional
+        As for :func:`cached_synthesize`.
+
+    Returns
+    -------
+    Certificate
+    """
+    from observer.certify import _checked_options, _validated
+
+    gains, vertices = _validated(aug, gains, vertices)
+    margin, tol = _checked_options(margin, tol)
+    settings = {"region": region, "margin": margin, "tol": tol, "r": aug.r, "n_f": aug.n_f,
+                **{f"version.{k}": v for k, v in solver_versions("CLARABEL").items()}}
+    key = key_of("certified_decay", {**_model_arrays(aug), "gains": gains,
+                                     "vertices": vertices}, settings)
+    return _memo(_resolve(cache), "certificate", key, Certificate, lambda: certified_decay(
+        aug, gains, vertices, region=region, margin=margin, tol=tol))
