@@ -147,10 +147,10 @@ def test_unknown_channel_is_not_guessed_from_the_name(tmp_path):
 
 def test_zoom_uses_the_metrics_band_and_names_the_event(tmp_path, monkeypatch):
     """The band drawn is the summary's ``band`` (as the metrics used), not 5 % of the step."""
-    from testbed.report import figures
+    from testbed.report import canvas
 
     drawn = []
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append((path.name, fig)))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.append((path.name, fig)))
     record = with_channels(slim(make_record(120)))
     summary = make_run_summary(record)
     summary = replace_event(summary, 1, band=0.0123)  # the end of the fa window
@@ -174,9 +174,9 @@ def _with_baseline(record, tmp_path, name="run"):
     a summary whose ``estimators`` are the metrics of both, as the runner computes them."""
     import dataclasses
 
-    from testbed.metrics import estimator_metrics
+    from testbed.run.metrics import estimator_metrics
+    from testbed.run.summary import EstimatorSummary
     from testbed.scenario import BoundsConfig
-    from testbed.summary import EstimatorSummary
 
     f_ekf = np.vstack([record.f_est[:1].repeat(5, axis=0), record.f_est[:-5]])
     fs_onset = next(w.onset_s for w in record.windows if w.name == "fs")
@@ -195,10 +195,11 @@ def _with_baseline(record, tmp_path, name="run"):
 
 
 def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
-    from testbed.report import figures
+    from testbed.recording.styles import ESTIMATOR_COLOURS
+    from testbed.report import canvas
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     run, record = _with_baseline(with_channels(make_record(N_SAMPLES, seed=3)), tmp_path)
     text = write_report([run]).read_text()
     for fault in ("fa", "fs"):
@@ -215,6 +216,9 @@ def test_estimator_overlay_per_fault(tmp_path, monkeypatch):
         np.testing.assert_array_equal(truth, record.f_true[:, j])
         np.testing.assert_array_equal(ts, record.f_est[:, j])
         np.testing.assert_array_equal(ekf, record.baselines["ekf"][1][:, j])
+        # each estimator in the colour it has in the Rerun views (one definition)
+        colours = [line.get_color() for line in top.get_lines()[1:3]]
+        assert colours == [tuple(c / 255 for c in ESTIMATOR_COLOURS[e]) for e in ("ts", "ekf")]
     # fa: the EKF's 12 V spike (40 x the 0.3 V step) clips the whole-run axis to the
     # fault's scale, [-1, 2] x 0.3 V, and says so.
     top = drawn["run_estimators_fa.png"].axes[0]
@@ -244,14 +248,13 @@ def test_older_summary_sections_say_what_is_missing(runs):
 def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch):
     import dataclasses
 
-    from testbed.record import FaultWindow
-    from testbed.report import figures
+    from testbed.plant.signals import FaultWindow
+    from testbed.report import canvas
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     record = with_channels(slim(make_record(80)))
-    other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2,
-                                                             "actuator")])
+    other = dataclasses.replace(record, windows=[FaultWindow("fa", "step", 0.1, 0.5, 0.2)])
     dirs = [write_typed_run_dir(tmp_path / name, rec, make_run_summary(rec))
             for name, rec in (("a", record), ("b", record), ("c", other))]
     text = write_report(dirs, tmp_path / "out").read_text()
@@ -264,10 +267,10 @@ def test_overview_leaves_out_runs_with_other_fault_windows(tmp_path, monkeypatch
 
 
 def test_region_decay_figure_marks_where_nothing_is_certified(tmp_path, monkeypatch):
-    from testbed.report import figures
+    from testbed.report import canvas, figures
 
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.__setitem__(path.name, fig))
+    monkeypatch.setattr(canvas, "save", lambda fig, path: drawn.__setitem__(path.name, fig))
     curves = {"decay": ([10, 20, 30, 40], [0.83, 0.85, None, None]),
               "meanvalue": ([10, 20, 30, 40], [0.80, 0.81, 0.95, 0.99])}
     figures.region_decay_figure(curves, tmp_path / "region_decay.png", beta=0.9)
