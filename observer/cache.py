@@ -48,10 +48,13 @@ __all__ = [
     "LMI_CODE_VERSION",
     "SynthesisCache",
     "cache_directory",
+    "cached",
     "cached_certified_decay",
     "cached_synthesize",
     "default_cache",
+    "file_digest",
     "key_of",
+    "solver_versions",
 ]
 
 #: Bump when an LMI, its verification or what a result holds changes meaning: every entry
@@ -199,6 +202,15 @@ def _source_digest() -> str:
     return digest.hexdigest()
 
 
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (``""`` when it cannot be read): for a key that must change
+    with the source of a caller's computation."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return ""
+
+
 def _version(distribution: str | None) -> str | None:
     if distribution is None:
         return None
@@ -284,6 +296,19 @@ def decode(cls: type, arrays: Mapping[str, np.ndarray], meta: dict):
                         if k.startswith(name + ".")}
     kwargs.update({k: v for k, v in arrays.items() if "." not in k})
     return cls(**kwargs)
+
+
+def cached(kind: str, arrays: Mapping[str, np.ndarray | None], settings: Mapping[str, Any],
+           compute: Callable[[], Any], cls: type = Certificate,
+           cache: SynthesisCache | bool | None = None):
+    """The cached ``cls`` (a :class:`Certificate` or :class:`SynthesisResult`) computed from
+    ``arrays`` and ``settings``, or ``compute()`` stored under their key (:func:`key_of`).
+
+    For callers whose computation the key describes completely, e.g.
+    :func:`testbed.robot.certificates.certificate_summary`'s region searches (whose settings
+    name the vertex function and the digest of its source).
+    """
+    return _memo(_resolve(cache), kind, key_of(kind, arrays, settings), cls, compute)
 
 
 def _memo(cache: SynthesisCache, kind: str, key: str, cls: type, compute: Callable[[], Any]):

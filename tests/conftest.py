@@ -5,9 +5,17 @@ mjcf/flexible_joint_robot.xml): ``conftest_helpers.REFERENCE`` is the one copy t
 compare with.
 Every fixture here is session-scoped and must not be mutated by a test (the model classes
 are frozen dataclasses or treated as read-only).
+
+The synthesis cache (observer.cache) of the whole session, and of the processes its tests
+start, is a temporary directory, never the user's: ``TESTBED_CACHE_DIR`` is set before
+any test runs and the directory removed at the end.
 """
 
 from __future__ import annotations
+
+import os
+import shutil
+import tempfile
 
 import mujoco
 import pytest
@@ -16,6 +24,15 @@ from observer import augmented_model
 from testbed.plant import DEFAULT_MJCF
 from testbed.robot.parameters import RobotParameters
 from testbed.robot.ts_model import robot_ts_model
+
+_SESSION_CACHE = tempfile.mkdtemp(prefix="ts-observer-test-cache-")
+os.environ["TESTBED_CACHE_DIR"] = _SESSION_CACHE
+os.environ.pop("TESTBED_NO_CACHE", None)
+
+
+def pytest_unconfigure(config):
+    """Remove the session's cache directory."""
+    shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -16,6 +16,7 @@ import tomllib
 
 from testbed.cli import certify, report, run, sweep, synth
 from testbed.cli import list as list_command
+from testbed.cli.common import cache_setting
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
 from testbed.errors import RunFailedError as RunFailed
 
@@ -59,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     _quiet_libraries()
     try:
-        return _COMMANDS[args.command].command(args)
+        with cache_setting(getattr(args, "no_cache", False)):
+            return _COMMANDS[args.command].command(args)
     except KeyboardInterrupt:
         print(f"testbed {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.cli.common import load_scenario_arg
+from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
@@ -32,6 +32,7 @@ def add_parser(sub) -> None:
                      "(default: the scenario's observer.region_rad)")
     cer.add_argument("--beta", type=float, default=None,
                      help="decay of the largest-region search (default: the scenario's)")
+    add_no_cache(cer)
 
 
 def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:

@@ -1,11 +1,18 @@
-"""What several commands share: a scenario loaded with the command line's overrides.
+"""What several commands share: a scenario loaded with the command line's overrides, and
+the ``--no-cache`` flag of the commands that solve LMIs.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterator
+
 from testbed.errors import BadInputError as BadInput
 
 __all__ = [
+    "add_no_cache",
+    "cache_setting",
     "load_scenario_arg",
 ]
 
@@ -35,3 +42,29 @@ def load_scenario_arg(scenario_arg, method=None, beta=None, relaxation=None, reg
             raise BadInput("--method robust: the scenario has no observer.robust_scale "
                            "(the parameter box the gains must tolerate)") from None
         raise
+
+
+def add_no_cache(parser) -> None:
+    """The ``--no-cache`` flag of the commands that solve LMIs (run, synth, certify, sweep)."""
+    parser.add_argument("--no-cache", action="store_true",
+                        help="solve every LMI afresh: neither read nor write the on-disk "
+                        "synthesis cache ($TESTBED_CACHE_DIR, default "
+                        "~/.cache/ts-observer-testbed)")
+
+
+@contextlib.contextmanager
+def cache_setting(no_cache: bool) -> Iterator[None]:
+    """``TESTBED_NO_CACHE=1`` while the command runs when ``no_cache`` (so the processes it
+    starts, e.g. a sweep's workers, inherit it), restored afterwards."""
+    if not no_cache:
+        yield
+        return
+    before = os.environ.get("TESTBED_NO_CACHE")
+    os.environ["TESTBED_NO_CACHE"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("TESTBED_NO_CACHE", None)
+        else:
+            os.environ["TESTBED_NO_CACHE"] = before

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from observer.vocabulary import METHODS  # no cvxpy: --help stays fast
-from testbed.cli.common import load_scenario_arg
+from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_run_entry
@@ -29,6 +29,7 @@ def add_parser(sub) -> None:
     run.add_argument("--beta", type=float, default=None, help="override the decay rate")
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
     run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
+    add_no_cache(run)
 
 
 def _fmt(x, spec=".3f"):

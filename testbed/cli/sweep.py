@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from testbed.cli.common import add_no_cache
+
 __all__ = [
     "add_parser",
     "command",
@@ -24,6 +26,7 @@ def add_parser(sub) -> None:
                      help="dask scheduler (tcp://...) or ray cluster (auto); default: local")
     swp.add_argument("--rrd", action="store_true", help="keep each member's Rerun recording")
     swp.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
+    add_no_cache(swp)
 
 
 def command(args) -> int:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
-from testbed.cli.common import load_scenario_arg
+from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import BadInputError as BadInput
 
@@ -36,6 +36,7 @@ def add_parser(sub) -> None:
     syn.add_argument("--region-rad", type=float, default=None,
                      help="region |thl|, |thl_hat| <= R (rad) of the meanvalue design and the "
                      "certificate (default: the scenario's observer.region_rad)")
+    add_no_cache(syn)
 
 
 def _synth_own_model(args) -> int:
@@ -44,8 +45,8 @@ def _synth_own_model(args) -> int:
         check_assumptions,
         load_mean_value_vertices,
         load_model,
-        synthesize,
     )
+    from observer.cache import cached_synthesize
     from testbed.run.pipeline import x1_names
 
     if args.scenario is not None:
@@ -59,9 +60,9 @@ def _synth_own_model(args) -> int:
         if vertices is None:
             raise BadInput(f"{args.model}: method 'meanvalue' needs the key "
                            "mean_value_vertices (see observer/io.py)")
-    result = synthesize(aug, method=args.method or "decay", beta=beta,
-                        relaxation=args.relaxation or "none",
-                        lipschitz_constant=args.lipschitz_constant, vertices=vertices)
+    result = cached_synthesize(aug, method=args.method or "decay", beta=beta,
+                               relaxation=args.relaxation or "none",
+                               lipschitz_constant=args.lipschitz_constant, vertices=vertices)
     d = result.to_dict()
     d["model"] = str(args.model)
     d["assumptions"] = check_assumptions(model).to_dict()

@@ -15,7 +15,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
+from observer import FuzzyObserver, SynthesisResult, augmented_model
+from observer.cache import cached_synthesize
 from observer.decomposition import AugmentedModel
 from observer.estimator import ObserverTrajectory
 from testbed.errors import BadInputError
@@ -34,7 +35,9 @@ def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.
                  margin: float = 1e-4, relaxation: str = "none",
                  region_rad: float = math.pi / 2, link_angle_bound_rad: float = 0.02,
                  plant: Mapping | None = None) -> SynthesisResult:
-    """The LMI synthesis of the observer's gains on the robot (``observer.synthesize``).
+    """The LMI synthesis of the observer's gains on the robot (``observer.synthesize``,
+    through the on-disk cache :func:`observer.cache.cached_synthesize`: a design already
+    solved for the same matrices and settings is read, not solved).
 
     ``lipschitz``: the premise mismatch's constant on ``|thl| <= link_angle_bound_rad``;
     ``meanvalue``: the mean-value vertices on ``region_rad``; ``robust``: ``plant``, the
@@ -53,8 +56,8 @@ def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.
         if plant is None:
             raise BadInputError("method 'robust' needs the parameter box's plant vertices")
         extra["plant"] = plant
-    return synthesize(aug, method=method, beta=beta, margin=margin, relaxation=relaxation,
-                      lipschitz_constant=ell, **extra)
+    return cached_synthesize(aug, method=method, beta=beta, margin=margin,
+                             relaxation=relaxation, lipschitz_constant=ell, **extra)
 
 
 class TSObserver(EstimatorBase):

@@ -26,7 +26,8 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from observer import AugmentedModel, augmented_model, steady_state_bias
-from observer.certify import ANY_DECAY, Certificate, certified_decay, largest_certified_region
+from observer.cache import cached, cached_certified_decay, file_digest, solver_versions
+from observer.certify import ANY_DECAY, Certificate, largest_certified_region
 from testbed.errors import BadInputError
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
 from testbed.robot.premise import premise_from_estimate
@@ -110,16 +111,32 @@ def certificate_summary(aug: AugmentedModel, gains: np.ndarray, *, region_rad: f
     bisection of about 8-14 small LMI solves (about 0.5 s each search, uncontended).
     """
     vertices = vertices_of_region(aug)
-    decay = certified_decay(aug, gains, vertices(region_rad), region=region_rad,
-                            margin=margin)
-    at_beta = largest_certified_region(aug, gains, vertices, beta,
-                                       region_max=MAX_REGION_RAD, margin=margin)
+    decay = cached_certified_decay(aug, gains, vertices(region_rad), region=region_rad,
+                                   margin=margin)
     out = {"region_rad": float(region_rad), "beta": float(beta),
-           "decay_on_region": _brief(decay), "region_at_beta": _brief(at_beta)}
+           "decay_on_region": _brief(decay),
+           "region_at_beta": _brief(_largest_region(aug, gains, vertices, beta, margin))}
     if any_decay:
-        out["region_any_decay"] = _brief(largest_certified_region(
-            aug, gains, vertices, ANY_DECAY, region_max=MAX_REGION_RAD, margin=margin))
+        out["region_any_decay"] = _brief(_largest_region(aug, gains, vertices, ANY_DECAY,
+                                                         margin))
     return out
+
+
+def _largest_region(aug: AugmentedModel, gains: np.ndarray,
+                    vertices: Callable[[float], np.ndarray], beta: float,
+                    margin: float) -> Certificate:
+    """:func:`observer.certify.largest_certified_region` on :func:`mean_value_vertices`,
+    through the on-disk cache (the key names this module's source, which defines the
+    vertices)."""
+    arrays = {f"aug.{k}": getattr(aug, k) for k in ("Qt", "Rt", "Mt", "N", "Tt", "U")}
+    settings = {"vertices": "testbed.robot.certificates.mean_value_vertices",
+                "vertices_source": file_digest(__file__), "beta": float(beta),
+                "region_max": MAX_REGION_RAD, "margin": float(margin), "r": aug.r,
+                "n_f": aug.n_f, **{f"version.{k}": v
+                                   for k, v in solver_versions("CLARABEL").items()}}
+    return cached("largest_certified_region", {**arrays, "gains": np.asarray(gains)},
+                  settings, lambda: largest_certified_region(
+                      aug, gains, vertices, beta, region_max=MAX_REGION_RAD, margin=margin))
 
 
 def _brief(cert: Certificate) -> dict:

@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from observer import SynthesisResult, augmented_model, synthesize
-from observer.certify import Certificate, certified_decay
+from observer import SynthesisResult, augmented_model
+from observer.cache import cached_certified_decay, cached_synthesize
+from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.errors import BadInputError, PlantModelError
@@ -158,7 +159,8 @@ def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: Synthesis
 
     None when the model is not of the structure the certificate needs (e.g. ZOH rules, which
     are not affine in ``sin thl``) or there are no gains. It depends on the gains only, so
-    a sweep computes it once per synthesis, like the gains.
+    a sweep computes it once per synthesis, like the gains. Both go through the on-disk
+    cache (:mod:`observer.cache`), shared by every process and worker.
     """
     if not synthesis.feasible:
         return None
@@ -166,8 +168,9 @@ def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: Synthesis
         vertices = mean_value_vertices(aug, scenario.observer.region_rad)
     except BadInputError:
         return None
-    return certified_decay(aug, synthesis.gains, vertices,
-                           region=scenario.observer.region_rad, margin=scenario.observer.margin)
+    return cached_certified_decay(aug, synthesis.gains, vertices,
+                                  region=scenario.observer.region_rad,
+                                  margin=scenario.observer.margin)
 
 
 def paper_theorem_check(scenario: Scenario, model: DescriptorTSModel, aug=None
@@ -178,4 +181,4 @@ def paper_theorem_check(scenario: Scenario, model: DescriptorTSModel, aug=None
     report), not by every run of a sweep.
     """
     aug = augmented_model(model) if aug is None else aug
-    return synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)
+    return cached_synthesize(aug, method="paper", beta=0.5, margin=scenario.observer.margin)

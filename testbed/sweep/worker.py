@@ -1,9 +1,12 @@
 """What a worker does with one sweep member: run it and return its measured columns.
 
 A worker keeps the observer synthesis of each distinct nominal model and observer setting
-(:func:`synthesis_key`) and reuses it for the next member with the same key, so a sweep
-over perturbations, faults, noise or seeds solves the LMI once per worker, not once per
-member. The runner is called through :func:`_run` alone.
+(:func:`synthesis_key`) in memory and reuses it for the next member with the same key.
+Behind it is the on-disk cache of :mod:`observer.cache` (the run's design and certificate
+go through it), shared by every worker and process on the machine: a sweep over
+perturbations, faults, noise or seeds solves each LMI once, not once per worker or per
+sweep, unless ``--no-cache`` (``TESTBED_NO_CACHE=1``, inherited by the local workers).
+The runner is called through :func:`_run` alone.
 """
 
 from __future__ import annotations
@@ -43,7 +46,8 @@ def _run(scenario: Scenario):
     """``run_scenario`` with the synthesis and its certificate cached per :func:`synthesis_key`.
 
     Both depend on the nominal model and the observer settings only, so they are computed
-    for the first member with a key and reused, bit for bit, by the next ones.
+    (or read from the disk cache) for the first member with a key and reused, bit for bit,
+    by the next ones.
     """
     key = synthesis_key(scenario)
     cached = _SYNTHESES.get(key)
