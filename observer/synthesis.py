@@ -42,7 +42,7 @@ import importlib.util
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -67,9 +67,11 @@ from observer.lmi.core import (
     outputs_common,
     unpack,
 )
-from observer.lmi.lift import Lift, lift_common_principal, svec_cost
 from observer.validation import positive_number
 from observer.vocabulary import METHODS, Method, Relaxation
+
+if TYPE_CHECKING:
+    from observer.lmi.lift import Lift
 
 __all__ = [
     "METHODS",
@@ -277,6 +279,8 @@ LIFTED_CLARABEL_OPTIONS = {"direct_solve_method": "faer", "max_threads": 1,
 def _lift(fam: LmiFamily, aug: AugmentedModel, data: dict[str, Any], index: BlockIndex,
           F, g: np.ndarray, shape: tuple[int, int, int]) -> Lift | None:
     """The exact lift of the family's blocks where it applies and pays (else None)."""
+    from observer.lmi.lift import lift_common_principal, svec_cost
+
     K, s, _ = shape
     if fam.disturbance is None or K < LIFT_MIN_BLOCKS:
         return None

@@ -204,11 +204,12 @@ def test_entries_hold_no_pickle(aug, tmp_cache):
 
 
 def test_checking_the_solver_imports_no_cvxpy():
-    """The solver check of synthesize (and so a cache hit) imports neither cvxpy nor
-    scipy.stats: cvxpy is imported only when a problem is built."""
+    """Importing observer and the solver check of synthesize (and so a cache hit) import
+    neither cvxpy nor scipy: cvxpy is imported only when a problem is built."""
     code = ("import sys, observer, observer.cache; from observer.synthesis import "
             "_validate_solver; _validate_solver('clarabel'); _validate_solver('scs'); "
-            "print(sorted(m for m in ('cvxpy', 'scipy.stats') if m in sys.modules))")
+            "print(sorted(m for m in ('cvxpy', 'scipy.stats', 'scipy.sparse') "
+            "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "[]"

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from observer.decomposition import AugmentedModel
+
+if TYPE_CHECKING:  # scipy.sparse is imported when a map is built, not with the package
+    import scipy.sparse as sp
 
 __all__ = [
     "BlockIndex",
@@ -165,6 +168,8 @@ def assemble(family: LmiFamily, aug: AugmentedModel, beta: float, values: Mappin
 def affine_map(evaluate: Callable[[dict[str, np.ndarray]], np.ndarray],
                variables: list[Var]) -> tuple[sp.csr_matrix, np.ndarray, tuple[int, ...]]:
     """``vec(evaluate(x)) = F x + g`` by evaluating the blocks at the basis vectors."""
+    import scipy.sparse as sp
+
     nx = sum(v.size for v in variables)
     zero = np.zeros(nx)
     g_blocks = evaluate(unpack(variables, zero))
