@@ -8,8 +8,9 @@ canonicalisation) and solve times apart, the number and size of the LMI blocks, 
 solver status and whether the certificate was verified.
 
 Targets (per synthesis, build + compile + solve, on a 2-core machine): q = 2 under
-0.5 s, q = 8 under 10 s.  ``l2`` and ``noise`` minimise kappa^2 in one solve (plus one
-feasibility solve where that point misses the margin).
+0.5 s, q = 8 under 10 s.  "cpu s" is the process's CPU time of the call, which a loaded
+machine inflates much less than the wall time.  ``l2`` and ``noise`` minimise kappa^2 in
+one solve (plus one feasibility solve where that point misses the margin).
 
 Three families of models (``--family``, several allowed; default ``robot near``):
 ``robot`` takes one random model and lets its rules differ only in one column of
@@ -32,11 +33,26 @@ with an eight-solve bisection on kappa, paper 30-40 s at q = 8):
     near   2   0.000  0.05   0.28   0.03      0.21   -         0.26
     near   8   0.002  0.97   38.4   2.26      36.5   -         2.46
 
-``near`` q = 8 l2 and robust miss the 10 s target: 512 blocks of size 16-18 on 166
-variables, about 42 Clarabel iterations at 0.45-0.9 s each (the dense normal
-equations); looser Clarabel tolerances (36 iterations) and ``faer`` (1.13x) do not
-change that, and constraint generation (solving on the violated blocks only, 3 rounds)
-took 26 s against 19-33 s for the full problem on the same machine.
+Before issue 16, ``near`` q = 8 l2 and robust missed the 10 s target: 512 blocks of size
+16-18 on 166 variables, about 42 Clarabel iterations at 0.45-0.9 s each.  Since then
+their blocks reach the solver through the exact lift of :mod:`observer.lmi.lift` (64
+cones of size 12-14 and 512 of size 10) and Clarabel's ``faer`` factorisation; the point
+is still verified on all 512 original blocks.  Measured 2026-12-16, 2 cores at load
+11-15 (other jobs), so the wall times are inflated about 4x; "cpu s" is this process's
+CPU time, the figure to compare (before -> after, total wall s / cpu s):
+
+    family q   method  before           after
+    near   8   l2      110.4 / 25.7     47.8 / 10.3
+    near   8   robust  151.5 / 30.6     46.5 / 10.4
+    robot  8   l2      10.9 / 2.38      2.49 / 0.52
+    robot  8   robust  10.4 / 2.28      2.10 / 0.49
+
+The kappa agree within 0.1 % (l2 0.2369 -> 0.2367, robust 0.7288 -> 0.7287: the same
+optimum to the solver's tolerance).  Other things tried and measured on the full
+problem: looser Clarabel tolerances (fewer iterations, kappa 0.1-0.3 % off), ``faer``
+alone (1.1-1.2x), no chordal decomposition (slower), cvxopt (wrongly "infeasible"),
+constraint generation on the violated blocks (2.5x fewer block-iterations for l2, 1.4x
+for robust; no gain once lifted, whose common part dominates).
 
 Run: ``python benchmarks/bench_synthesis.py [--beta 0.95] [--relaxation none]
 [--rules 2 4 8] [--methods paper decay l2 lipschitz noise] [--family robot near]
