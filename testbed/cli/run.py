@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from observer.vocabulary import METHODS  # no cvxpy: --help stays fast
-from testbed.cli.common import load_scenario_arg
+from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_run_entry
@@ -30,6 +30,7 @@ def add_parser(sub) -> None:
     run.add_argument("--beta", type=float, default=None, help="override the decay rate")
     run.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
     run.add_argument("--quiet", action="store_true", help="no progress, no summary table")
+    add_no_cache(run)
 
 
 def default_out(name: str, args) -> Path:
@@ -50,7 +51,7 @@ def _fmt(x, spec=".3f"):
 def _print_summary(summary, out_dir: Path, stream) -> None:
     """The run's verdict, synthesis, every fault event and bounded signal, then timing.
 
-    ``summary`` is a :class:`~testbed.summary.RunSummary` (or its ``summary.json`` dict).
+    ``summary`` is a :class:`~testbed.run.summary.RunSummary` (or its ``summary.json`` dict).
     """
     from testbed.run.summary import RunSummary
 
