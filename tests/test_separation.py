@@ -275,3 +275,19 @@ def test_robot_separation_lowers_the_cross_coupling_of_decay(robot_aug):
     assert peaks[0] < peaks[1]
     scale = np.asarray(weights["fault_scale"])
     assert peaks[0] * scale[1] / scale[0] <= sep.bounds["cross_1"]
+
+
+def test_the_cache_keys_the_options(aug, tmp_path):
+    """Through :func:`observer.cache.cached_synthesize` two weightings are two entries (no
+    design is served for another's weights), and the same weighting is read back."""
+    from observer.cache import SynthesisCache, cached_synthesize
+
+    cache = SynthesisCache(tmp_path, enabled=True)
+    one = {**WEIGHTS, "refine": 0}
+    other = {**one, "cross": (1.0, 100.0)}
+    a = cached_synthesize(aug, "separation", BETA, cache=cache, options=one)
+    b = cached_synthesize(aug, "separation", BETA, cache=cache, options=other)
+    again = cached_synthesize(aug, "separation", BETA, cache=cache, options=one)
+    assert (cache.misses, cache.hits) == (2, 1)
+    assert not np.array_equal(a.gains, b.gains)
+    np.testing.assert_array_equal(again.gains, a.gains)
