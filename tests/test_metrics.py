@@ -1,4 +1,4 @@
-"""The settle-time and error-after-settling definitions of testbed.run.metrics."""
+"""The settle-time, steady-sample and error-after-settling definitions of testbed.run.metrics."""
 
 import numpy as np
 import pytest
@@ -63,7 +63,7 @@ def test_evaluate_bands_ends_bounds_and_ramps():
     f_est[150:160] = 0.2  # 10 samples late after the end: 0.10 s
     rec = _record(f_est, [FaultWindow("fa", "step", 0.5, 1.5, 0.2)], f_true)
     out = evaluate(rec, BoundsConfig(settle_time_s=0.08, band_rel=0.05, transient_s=0.2,
-                                     state_error={"motor_angle": 2e-3}))
+                                     steady_after_s=0.2, state_error={"motor_angle": 2e-3}))
     onset, end = out["faults"]
     assert (onset["event"], end["event"]) == ("onset", "end")
     assert np.isclose(onset["band"], 0.01) and np.isclose(onset["settle_time_s"], 0.05)
@@ -80,17 +80,18 @@ def test_evaluate_bands_ends_bounds_and_ramps():
     assert events == ["end"]
 
 
-def test_error_after_settling_excludes_transients_only():
+def test_error_after_settling_is_taken_on_the_steady_samples_only():
     from testbed.plant.signals import FaultWindow
     from testbed.run.metrics import evaluate
     from testbed.scenario import BoundsConfig
 
     f_true = np.where(t >= 1.0, 0.1, 0.0)
     f_est = f_true.copy()
-    f_est[100:105] = 5.0  # inside the transient after the onset at 1.0 s: excluded
-    f_est[180] = 0.1 + 0.03  # outside any transient: counted
+    f_est[100:105] = 5.0  # within steady_after_s of the onset at 1.0 s: excluded
+    f_est[180] = 0.1 + 0.03  # a steady sample: counted
     rec = _record(f_est, [FaultWindow("fa", "step", 1.0, 5.0, 0.1)], f_true)
-    sig = evaluate(rec, BoundsConfig(transient_s=0.2, fault_error={"fa": 0.02}))["signals"]
+    sig = evaluate(rec, BoundsConfig(transient_s=0.2, steady_after_s=0.2,
+                                     fault_error={"fa": 0.02}))["signals"]
     assert np.isclose(sig["fa"]["max_abs_error_after_settling"], 0.03)
     assert not sig["fa"]["pass"]
 
@@ -123,7 +124,7 @@ def test_estimator_metrics_hand_computed_peaks_settles_and_convergence():
     z_est = z.copy()
     z_est[120] = 0.5  # one state error outside every transient (0.2 s windows)
     out = estimator_metrics(t, f_true, f_est, z, z_est, windows,
-                            BoundsConfig(band_rel=0.05, transient_s=0.2),
+                            BoundsConfig(band_rel=0.05, transient_s=0.2, steady_after_s=0.2),
                             fault_names=("fa", "fs"), state_names=("x",),
                             cost_per_sample_us=12.5)
     ev = {(e["name"], e["event"]): e for e in out["events"]}
@@ -145,7 +146,7 @@ def test_estimator_metrics_hand_computed_peaks_settles_and_convergence():
     conv = out["convergence"]
     assert np.isclose(conv["per_fault"]["fa"], 0.10) and conv["per_fault"]["fs"] == 0.0
     assert np.isclose(conv["all"], 0.10) and np.isclose(conv["until_s"], 0.5)
-    # transients [0, 0.2), [0.5, 0.7), [1.0, 1.2), [1.5, 1.7): every fault error above
+    # not steady: [0, 0.2), [0.5, 0.7), [1.0, 1.2), [1.5, 1.7): every fault error above
     # lies inside one, the state error at 1.20 s does not
     assert out["signals"]["fa"]["max_abs_error_after_settling"] == 0.0
     assert np.isclose(out["signals"]["x"]["max_abs_error_after_settling"], 0.5)
@@ -221,8 +222,8 @@ def test_every_estimator_gets_the_same_metrics_keys_and_its_own_numbers():
     assert out["ekf"]["cost_per_sample_us"] == 3.0 and out["ts"]["cost_per_sample_us"] == 1.0
 
 
-def test_the_bias_is_the_signed_mean_outside_every_transient():
-    """A constant offset of -0.02 with a spike of +5 inside the transient after an event at
+def test_the_bias_is_the_signed_mean_over_the_steady_samples():
+    """A constant offset of -0.02 with a spike of +5 within steady_after_s of an event at
     t = 2 s: the bias is -0.02 exactly (the spike is excluded, the sign kept), the max |e|
     after settling 0.02."""
     from testbed.run.metrics import _signal_errors
@@ -231,7 +232,8 @@ def test_the_bias_is_the_signed_mean_outside_every_transient():
     t = np.arange(0, 6, 0.01)
     err = np.full(t.shape, -0.02)
     err[(t >= 2.0) & (t < 2.5)] = 5.0
-    stats = _signal_errors(t, [("fa", err)], np.array([0.0, 2.0]), BoundsConfig(transient_s=1.0))
+    stats = _signal_errors(t, [("fa", err)], np.array([0.0, 2.0]),
+                           BoundsConfig(steady_after_s=1.0))
     rmse, max_after, bias = stats["fa"]
     assert bias == pytest.approx(-0.02, abs=1e-15)
     assert max_after == pytest.approx(0.02, abs=1e-15)
@@ -248,3 +250,115 @@ def test_band_abs_per_fault_uses_each_fault_s_unit():
     assert BoundsConfig(band_abs=0.005).band_abs_for("fs") == 0.005
     with pytest.raises(ValueError):
         BoundsConfig(band_abs={"fx": 0.1})
+
+
+# ---- one definition of steady error for every estimator (issue 15 part 1) -------------
+# A 40 s record at T = 0.01 s: fa steps 0.2 V on [10, 25), fs 0.05 rad from 15 s to the end.
+T_LONG = np.arange(4000) * 0.01
+
+
+def _faults_long():
+    from testbed.plant.signals import FaultWindow
+
+    fa = np.where((T_LONG >= 10.0) & (T_LONG < 25.0), 0.2, 0.0)
+    fs = np.where(T_LONG >= 15.0, 0.05, 0.0)
+    windows = [FaultWindow("fa", "step", 10.0, 25.0, 0.2),
+               FaultWindow("fs", "step", 15.0, 40.0, 0.05)]
+    return np.stack([fa, fs], 1), windows
+
+
+def _estimate(f_true, tau, steady, cross=0.0):
+    """Each channel's error: after every change of that channel, the step decaying with
+    time constant ``tau``; plus a constant ``steady`` error; plus, after a change of the
+    OTHER channel, ``cross`` decaying with ``tau`` (cross-coupling)."""
+    err = np.full(f_true.shape, steady)
+    for c in range(2):
+        jumps = np.flatnonzero(np.diff(f_true[:, c])) + 1
+        for j in jumps:
+            step = f_true[j, c] - f_true[j - 1, c]
+            since = T_LONG - T_LONG[j]
+            decay = np.where(since >= 0, np.exp(-np.maximum(since, 0.0) / tau), 0.0)
+            err[:, c] -= step * decay
+            err[:, 1 - c] += cross * decay
+    return f_true + err
+
+
+def _scores(f_est, bounds):
+    from testbed.run.metrics import estimator_metrics
+
+    f_true, windows = _faults_long()
+    z = np.zeros((T_LONG.size, 1))
+    out = estimator_metrics(T_LONG, f_true, f_est, z, z, windows, bounds,
+                            fault_names=("fa", "fs"), state_names=("x",))
+    return out["signals"]
+
+
+def test_steady_mask_is_a_stated_distance_from_the_start_and_every_change():
+    from testbed.run.metrics import steady_mask
+
+    mask = steady_mask(T_LONG, np.array([10.0, 15.0, 25.0]), 5.0)
+    steady_t = T_LONG[mask]
+    # [5, 10), [20, 25), [30, 40): every sample 5 s or more after t = 0 and after each
+    # change at or before it
+    assert np.isclose(steady_t.min(), 5.0) and steady_t.size == 500 + 500 + 1000
+    assert not mask[(T_LONG >= 10.0) & (T_LONG < 20.0)].any()
+    assert mask[(T_LONG >= 20.0) & (T_LONG < 25.0)].all()
+
+
+def test_a_slow_estimator_with_a_small_steady_error_scores_that_error():
+    from testbed.scenario import BoundsConfig
+
+    f_true, _ = _faults_long()
+    # slow: time constant 0.5 s (0.2 e^{-10} ~ 1e-5 left after 5 s), steady error 1e-3
+    slow = _estimate(f_true, tau=0.5, steady=1e-3)
+    sig = _scores(slow, BoundsConfig())
+    assert sig["fa"]["max_abs_error_after_settling"] == pytest.approx(1e-3, rel=0.02)
+    assert sig["fa"]["mean_error_after_settling"] == pytest.approx(1e-3, rel=0.02)
+    assert sig["fs"]["max_abs_error_after_settling"] == pytest.approx(1e-3, rel=0.02)
+    # the old 1 s window would have scored its tail: 0.2 e^{-2} = 0.027 V
+    old = _scores(slow, BoundsConfig(steady_after_s=1.0))
+    assert old["fa"]["max_abs_error_after_settling"] > 0.02
+
+
+def test_a_fast_estimator_with_a_large_steady_error_scores_that_error():
+    from testbed.scenario import BoundsConfig
+
+    f_true, _ = _faults_long()
+    fast = _estimate(f_true, tau=0.01, steady=-0.02)  # settles in 0.05 s, biased 0.02
+    sig = _scores(fast, BoundsConfig())
+    assert sig["fa"]["max_abs_error_after_settling"] == pytest.approx(0.02, rel=1e-9)
+    assert sig["fa"]["mean_error_after_settling"] == pytest.approx(-0.02, rel=1e-9)
+
+
+def test_a_bound_is_not_passed_by_hiding_a_slow_tail():
+    """A slow estimator (time constant 3 s: 0.2 e^{-5/3} = 0.038 V left 5 s after a change)
+    fails a 0.01 V bound that a fast, slightly biased one passes: its tail beyond
+    steady_after_s is its steady error, and no window of its own hides it.  Both are scored
+    on the same samples, so the fast one's cross-coupling after the OTHER channel's change
+    (a 0.5 spike, gone in 0.3 s) does not fail it either."""
+    from testbed.run.metrics import judge
+    from testbed.scenario import BoundsConfig
+
+    f_true, _ = _faults_long()
+    bounds = BoundsConfig(fault_error={"fa": 0.01, "fs": 0.01})
+    slow = _estimate(f_true, tau=3.0, steady=1e-4)
+    fast = _estimate(f_true, tau=0.05, steady=5e-3, cross=0.5)
+    slow_sig, fast_sig = _scores(slow, bounds), _scores(fast, bounds)
+    assert slow_sig["fa"]["max_abs_error_after_settling"] > 0.03
+    assert fast_sig["fa"]["max_abs_error_after_settling"] == pytest.approx(5e-3, rel=1e-6)
+
+    def verdict(sig):
+        metrics = {"events": [], "signals": sig}
+        return judge(metrics, bounds, ("x",))["signals"]["fa"]["pass"]
+
+    assert not verdict(slow_sig) and verdict(fast_sig)
+
+
+def test_a_bound_without_a_steady_sample_is_bad_input(tmp_path):
+    from testbed.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match=r"bounds\.steady_after_s: 20\.0 s .* no steady"):
+        load_scenario("paper", bounds={"steady_after_s": 20.0})
+    # without a bound on the error after settling nothing needs steady samples
+    assert load_scenario("paper", bounds={"steady_after_s": 20.0, "fault_error": {},
+                                          "state_error": {}}).bounds.steady_after_s == 20.0

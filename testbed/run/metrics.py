@@ -11,10 +11,20 @@ settle time (of an event on channel c; ramp onsets have none: a ramp starts from
     The first time after the event from which ``|fh_c - f_c|`` stays within the band until
     the next event on any channel (or the end of the run).  ``None`` when the error is
     still outside the band at the last sample before that next event: it never settled.
-transient
+transient (the peak-error window)
     ``transient_s`` seconds after ``t = 0`` and after every event.
-error after settling (of a state or a fault)
-    ``max |estimate - true|`` over the samples outside every transient.
+steady samples (the same for every estimator)
+    The samples ``t_k`` with ``t_k - t_0 >= steady_after_s`` and ``t_k - e >= steady_after_s``
+    for every event ``e <= t_k`` (``bounds.steady_after_s``, default 5 s): at a stated
+    distance from the start and from every fault change on *any* channel.  They never
+    depend on an estimator's own settle time, so a slow estimator's tail counts as its
+    error unless it has died out ``steady_after_s`` after the change, and two estimators
+    are scored on the same samples.
+error after settling (of a state or a fault; ``S``: the steady samples)
+    ``max_abs_error_after_settling = max_{k in S} |e_k|`` and
+    ``mean_error_after_settling = (1/|S|) sum_{k in S} e_k`` (signed: the bias), with
+    ``e_k = estimate_k - true_k``; ``None`` when ``S`` is empty (a scenario that bounds
+    the error but leaves no steady sample is refused when it is loaded).
 rmse
     Root mean square of the error over the whole run.
 peak error (of an event, for every fault estimate; :func:`estimator_metrics`)
@@ -45,6 +55,7 @@ __all__ = [
     "event_times",
     "judge",
     "settle_time",
+    "steady_mask",
     "transient_mask",
 ]
 
@@ -85,6 +96,12 @@ def transient_mask(t: np.ndarray, events: np.ndarray, transient_s: float) -> np.
     return mask
 
 
+def steady_mask(t: np.ndarray, events: np.ndarray, steady_after_s: float) -> np.ndarray:
+    """True on the steady samples: ``steady_after_s`` or more after ``t[0]`` and after every
+    event at or before them (module docstring)."""
+    return ~transient_mask(t, events, steady_after_s)
+
+
 def _rmse(err: np.ndarray) -> float:
     return float(np.sqrt(np.mean(err**2)))
 
@@ -112,12 +129,12 @@ def _fault_events(t: np.ndarray, f_err: np.ndarray, windows, fault_names,
 
 
 def _signal_errors(t: np.ndarray, errors, events: np.ndarray, bounds: BoundsConfig):
-    """``name -> (rmse, max |error|, mean error)``, the last two outside every transient
-    (None when no sample is left); the mean is signed: the bias of the estimate."""
-    mask = transient_mask(t, events, bounds.transient_s)
+    """``name -> (rmse, max |error|, mean error)``, the last two over the steady samples
+    (None when there is none); the mean is signed: the bias of the estimate."""
+    steady = steady_mask(t, events, bounds.steady_after_s)
     out = {}
     for name, err in errors:
-        settled = err[~mask]
+        settled = err[steady]
         max_after = float(np.max(np.abs(settled))) if settled.size else None
         bias = float(np.mean(settled)) if settled.size else None
         out[name] = (_rmse(err), max_after, bias)
@@ -195,8 +212,8 @@ def estimator_metrics(t, f_true, f_est, z_true, z_est, windows, bounds: BoundsCo
     z_true, z_est : (N, n) true and estimated descriptor states (``state_names`` order).
     windows : list of FaultWindow
     bounds : BoundsConfig
-        ``band_rel``, ``band_abs``, ``transient_s``, ``check_fault_ends`` are used; the
-        bounds themselves are not (no pass/fail here).
+        ``band_rel``, ``band_abs``, ``transient_s``, ``steady_after_s``,
+        ``check_fault_ends`` are used; the bounds themselves are not (no pass/fail here).
     fault_names, state_names : sequence of str
     cost_per_sample_us : float, optional
         Measured by the caller, passed through.

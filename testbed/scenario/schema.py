@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
@@ -274,7 +275,11 @@ class BoundsConfig(_Strict):
     # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
     band_abs: NonNegative | dict[Literal["fa", "fs"], NonNegative] = 0.0
     check_fault_ends: bool = True
+    # The peak-error window after t = 0 and after each fault change (testbed.run.metrics).
     transient_s: NonNegative = 1.0
+    # Steady samples (the error after settling, for every estimator alike): at least this
+    # long after t = 0 and after every fault change at or before them.
+    steady_after_s: NonNegative = 5.0
     fault_error: dict[str, Positive] = {}
     state_error: dict[StateName, Positive] = {}
     require_sector: bool = True
@@ -374,6 +379,7 @@ class Scenario(_Strict):
         if (self.bounds.judge != "ts" and self.bounds.judge not in self.baselines
                 and not any(":" in b for b in self.baselines)):
             raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
+        self._steady_samples_exist()
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
         if ie is not None and len(ie) != n1:
@@ -382,6 +388,21 @@ class Scenario(_Strict):
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
         return self
+
+    def _steady_samples_exist(self) -> None:
+        """A bound on the error after settling needs a steady sample (testbed.run.metrics:
+        ``steady_after_s`` after t = 0 and after every fault change before it)."""
+        if not (self.bounds.fault_error or self.bounds.state_error):
+            return
+        t = np.arange(self.n_samples) * self.sampling.sample_time_s
+        wait = self.bounds.steady_after_s
+        steady = t >= t[0] + wait
+        for e in {f.start_s for f in self.faults} | {f.end_s for f in self.faults}:
+            steady &= ~((t >= e - 1e-12) & (t < e + wait))
+        if not steady.any():
+            raise ValueError(f"bounds.steady_after_s: {wait} s after t = 0 and after every "
+                             "fault change leaves no steady sample, but bounds.fault_error "
+                             "or bounds.state_error bounds the error after settling")
 
     # ---------------------------------------------------------------- helpers
     @property
