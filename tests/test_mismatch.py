@@ -14,7 +14,8 @@ from testbed.scenario import load_scenario
 
 MJCF = Path(__file__).resolve().parents[1] / "mjcf"
 SHORT = {"horizon_s": 4.0, "baselines": [],
-         "faults": [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3}]}
+         "faults": [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3}],
+         "bounds": {"steady_after_s": 0.5}}  # steady samples in a 4 s run
 
 
 @pytest.fixture(scope="module")

@@ -129,7 +129,7 @@ def test_the_bounds_can_judge_a_baseline_instead_of_the_ts_observer():
     entry in estimators; the T-S observer's metrics stay under estimators.ts."""
     faults = [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3}]
     s = run_scenario(load_scenario("paper", horizon_s=4.0, faults=faults, baselines=["ekf"],
-                                   bounds={"judge": "ekf"})).summary
+                                   bounds={"judge": "ekf", "steady_after_s": 0.5})).summary
     assert s.judged_by == "ekf"
     ekf = s.estimators["ekf"]
     assert [f.settle_time_s for f in s.faults] == [e.settle_time_s for e in ekf.events]

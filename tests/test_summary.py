@@ -27,7 +27,8 @@ def fresh_summary() -> dict:
         {"channel": "actuator", "start_s": 4.0, "end_s": 9.0, "magnitude": 0.3},
         {"channel": "sensor", "kind": "ramp", "start_s": 6.0, "end_s": 12.0, "magnitude": 0.05},
     ]
-    scenario = load_scenario("paper", horizon_s=15.0, faults=faults)
+    scenario = load_scenario("paper", horizon_s=15.0, faults=faults,
+                             bounds={"steady_after_s": 1.0})  # steady samples in 15 s
     return json.loads(run_scenario(scenario).summary.to_json())
 
 

@@ -34,6 +34,7 @@ horizon_s = 3.0
 faults = [{ channel = "actuator", start_s = 1.0, end_s = 2.0, magnitude = 0.3 }]
 "sampling.sensors.link_angle.noise_std" = 1e-5
 "bounds.transient_s" = 0.5
+"bounds.steady_after_s" = 0.5
 "bounds.fault_error" = { fa = 0.02 }
 "bounds.state_error" = {}
 """
@@ -357,7 +358,7 @@ def test_a_cached_synthesis_gives_the_uncached_run_bit_for_bit(monkeypatch):
     from testbed.sweep import worker as sweep_worker
 
     monkeypatch.setattr(sweep_worker, "_SYNTHESES", {})
-    short = {"horizon_s": 3.0, "baselines": ["kalman"],
+    short = {"horizon_s": 3.0, "baselines": ["kalman"], "bounds": {"steady_after_s": 0.5},
              "faults": [{"channel": "actuator", "start_s": 1.0, "end_s": 2.0, "magnitude": 0.3}]}
     first = load_scenario("paper", **short)
     second = load_scenario("paper", **short, seed=4,
