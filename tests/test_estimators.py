@@ -245,3 +245,71 @@ def test_pipeline_runs_every_estimator_through_the_registry(tmp_path):
 
 def test_shipped_scenarios_still_load():
     assert load_scenario("paper").baselines == ["ekf", "kalman"]
+
+
+# ---- defaults: a tuned settings file when shipped, else the rule; *_rule by name --------
+TUNED = '''
+[provenance]
+tune_file = "tune.toml"
+design_set = ["paper"]
+budget = "2 trials x 1 scenario"
+objective = "slowest settle"
+best_trial = 1
+date = "2025-01-01"
+
+[settings]
+fa_walk_std = 0.06
+fs_walk_std = 0.01
+'''
+
+
+def test_tuned_file_gives_the_defaults_and_the_rule_stays_by_name(tmp_path, monkeypatch):
+    import testbed.estimators.presets as presets
+
+    monkeypatch.setattr(presets, "TUNED_DIR", tmp_path)
+    rule = make("ekf", _context())
+    assert rule.settings_source == "rule" and rule.noise.fa_walk_std == 1e-2
+    (tmp_path / "ekf.toml").write_text(TUNED)
+    tuned = make("ekf", _context())
+    assert tuned.noise.fa_walk_std == 0.06 and tuned.noise.fs_walk_std == 0.01
+    assert tuned.noise.motor_torque_std == 1e-3  # not in the file: the rule's
+    assert tuned.settings_source == str(tmp_path / "ekf.toml")
+    assert tuned.filter.Q[4, 4] == pytest.approx(0.06**2)
+    # the scenario's settings override the file's, key by key
+    given = make("ekf", _context(), {"fa_walk_std": 0.02})
+    assert given.noise.fa_walk_std == 0.02 and given.noise.fs_walk_std == 0.01
+    assert given.settings_source.endswith(" + given")
+    # the rule by name ignores the file; kalman has no file here: the rule
+    assert make("ekf_rule", _context()).noise.fa_walk_std == 1e-2
+    assert make("kalman", _context()).settings_source == "rule"
+    assert make("kalman_rule", _context()).name == "kalman_rule"
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[settings]\nfa_walk_std = 0.1\n", "provenance: a tuned settings file needs"),
+    (TUNED.replace('best_trial = 1\n', ''), r"provenance\.best_trial: missing"),
+    (TUNED + "walk = 1\n", r"settings\.walk: unknown setting of ekf"),
+    (TUNED + "[extra]\n", "extra: unknown table"),
+    ("not toml [", "not a readable TOML file"),
+])
+def test_a_bad_tuned_file_is_named(tmp_path, monkeypatch, text, message):
+    import testbed.estimators.presets as presets
+
+    monkeypatch.setattr(presets, "TUNED_DIR", tmp_path)
+    (tmp_path / "ekf.toml").write_text(text)
+    with pytest.raises(EstimatorError, match=message) as info:
+        make("ekf", _context())
+    assert "ekf.toml" in str(info.value)
+
+
+def test_the_summary_records_each_filter_s_settings():
+    from testbed.run.pipeline import run_scenario
+
+    scenario = load_scenario("paper", horizon_s=2.0, faults=[], bounds={"fault_error": {},
+                             "state_error": {}}, baselines=["ekf", "kalman_rule"],
+                             estimator_settings={"ekf": {"fa_walk_std": 0.05}})
+    est = run_scenario(scenario).summary.estimators
+    assert est["ekf"].settings["fa_walk_std"] == 0.05
+    assert est["ekf"].settings_source.endswith(" + given")
+    assert est["kalman_rule"].settings_source == "rule"
+    assert est["ts"].settings is None

@@ -225,6 +225,10 @@ class EstimatorTrace:
     y_pred : (N, p) predicted outputs.
     cost_per_sample_us : float
         Wall-clock time of the estimator's ``run`` over the record divided by ``N`` (µs).
+    settings : dict, optional
+        The settings it ran with, when it says (``effective_settings``).
+    settings_source : str, optional
+        Where its defaults came from, when it says (``settings_source``).
     """
 
     name: str
@@ -232,6 +236,8 @@ class EstimatorTrace:
     f_est: np.ndarray
     y_pred: np.ndarray
     cost_per_sample_us: float
+    settings: dict | None = None
+    settings_source: str | None = None
 
 
 def time_estimator(run, n_samples: int) -> tuple[object, float]:

@@ -35,6 +35,7 @@ from testbed.robot.ts_model import continuous_dynamics
 __all__ = [
     "EKF",
     "RK4_SUBSTEPS",
+    "EKFRule",
     "rk4_step",
     "robot_ekf",
 ]
@@ -157,6 +158,7 @@ class EKF(FilterEstimator):
     """
 
     name = "ekf"
+    preset = "ekf"
 
     def _build(self) -> None:
         """The filter and ``P_{0|-1}`` from the settings."""
@@ -179,3 +181,10 @@ class EKF(FilterEstimator):
     def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Rows ``x_{k|k-1}`` over the record (the filter's loop)."""
         return self.filter.run(u, y, self.x_initial, self.P_initial).x_pred
+
+
+class EKFRule(EKF):
+    """The EKF on the untuned noise rule whatever tuned file is shipped: ``ekf_rule``."""
+
+    name = "ekf_rule"
+    preset = None

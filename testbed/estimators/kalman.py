@@ -33,6 +33,7 @@ from testbed.robot.parameters import STATE_NAMES, RobotParameters
 
 __all__ = [
     "Kalman",
+    "KalmanRule",
     "kalman_matrices",
     "robot_kalman",
 ]
@@ -81,6 +82,7 @@ class Kalman(FilterEstimator):
     """
 
     name = "kalman"
+    preset = "kalman"
 
     def _build(self) -> None:
         """The filter from the settings."""
@@ -107,3 +109,11 @@ class Kalman(FilterEstimator):
         acc = mech @ a_c[2:].T + (u[:, 0] + x[:, _N_MECH])[:, None] * b_c[2:]
         return (np.concatenate([mech, acc], axis=1),
                 x @ self.filter.C.T + u @ self.filter.D.T)
+
+
+class KalmanRule(Kalman):
+    """The Kalman filter on the untuned noise rule whatever tuned file is shipped:
+    ``kalman_rule``."""
+
+    name = "kalman_rule"
+    preset = None

@@ -2,10 +2,12 @@
 
 Both baselines (:mod:`~testbed.estimators.ekf`, :mod:`~testbed.estimators.kalman`)
 estimate ``x = [thm, thl, wm, wl, fa, (fs)]`` (:class:`RobotFilterSetup`) with the same
-``Q`` and ``R``, from one rule for every scenario.
+``Q`` and ``R``, from their noise settings (:class:`NoiseSettings`): a shipped tuned
+settings file's when there is one (:mod:`~testbed.estimators.presets`), else the rule
+below; ``ekf_rule`` and ``kalman_rule`` always run on the rule.
 
-Noise rule (one rule for every scenario, never tuned per scenario)
-------------------------------------------------------------------
+Noise rule (the untuned defaults, one rule for every scenario)
+--------------------------------------------------------------
 * Measurement noise: channel ``j`` has variance ``sigma_j^2 + q_j^2 / 12 + r_0^2``, from
   the scenario's sensor noise std ``sigma_j`` and quantisation step ``q_j`` (uniform
   rounding error), plus a floor ``r_0`` = :data:`MEASUREMENT_FLOOR_STD` (1e-5 in the
@@ -23,6 +25,7 @@ Noise rule (one rule for every scenario, never tuned per scenario)
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
@@ -30,7 +33,8 @@ from typing import ClassVar
 import numpy as np
 import scipy.linalg
 
-from testbed.estimators.base import EstimatorBase, EstimatorContext, Tunable
+from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
+from testbed.estimators.presets import tuned_settings
 from testbed.robot.parameters import RobotParameters
 
 __all__ = [
@@ -200,39 +204,82 @@ def filter_setup(context: EstimatorContext) -> RobotFilterSetup:
 
 
 class FilterEstimator(EstimatorBase):
-    """What the EKF and the Kalman filter share: their noise settings (:class:`NoiseSettings`,
-    defaults: the rule of the module docstring) and their initial estimate.
+    """What the EKF and the Kalman filter share: their noise settings (:class:`NoiseSettings`)
+    and their initial estimate.
+
+    A setting left out takes its default: the class's tuned settings file
+    (:func:`~testbed.estimators.presets.tuned_settings` of :attr:`preset`) when it exists,
+    else the rule of the module docstring (:data:`RULE`).
 
     Parameters
     ----------
     context : EstimatorContext
     motor_torque_std, link_torque_std, fa_walk_std, fs_walk_std, measurement_floor_std,
     initial_std :
-        As in :class:`NoiseSettings`.
+        As in :class:`NoiseSettings`; ``None``: the default.
+
+    Attributes
+    ----------
+    noise : NoiseSettings
+        The settings the filter runs with.
+    settings_source : str
+        ``"rule"`` or the tuned file's path (plus ``" + given"`` when settings were given).
 
     Raises
     ------
     ValueError
         A setting out of its domain (the registry names the field).
+    EstimatorError
+        A tuned file that cannot be used (named).
     """
 
     tunables: ClassVar[Mapping[str, Tunable]] = {
         key: Tunable(low, high, log=True) for key, (low, high) in NOISE_TUNABLES.items()}
+    #: The tuned settings file's name (``tuned/<preset>.toml``); None: always the rule.
+    preset: ClassVar[str | None] = None
 
     def __init__(self, context: EstimatorContext, *,
-                 motor_torque_std: float = TORQUE_NOISE_STD_NM,
-                 link_torque_std: float = TORQUE_NOISE_STD_NM,
-                 fa_walk_std: float = FAULT_WALK_STD["fa"],
-                 fs_walk_std: float = FAULT_WALK_STD["fs"],
-                 measurement_floor_std: float = MEASUREMENT_FLOOR_STD,
-                 initial_std: Sequence[float] = INITIAL_STD) -> None:
+                 motor_torque_std: float | None = None, link_torque_std: float | None = None,
+                 fa_walk_std: float | None = None, fs_walk_std: float | None = None,
+                 measurement_floor_std: float | None = None,
+                 initial_std: Sequence[float] | None = None) -> None:
         super().__init__(context)
-        self.noise = NoiseSettings(motor_torque_std, link_torque_std, fa_walk_std,
-                                   fs_walk_std, measurement_floor_std, tuple(initial_std))
+        given = {"motor_torque_std": motor_torque_std, "link_torque_std": link_torque_std,
+                 "fa_walk_std": fa_walk_std, "fs_walk_std": fs_walk_std,
+                 "measurement_floor_std": measurement_floor_std, "initial_std": initial_std}
+        defaults, source = self.default_settings()
+        merged = {k: defaults[k] if v is None else v for k, v in given.items()}
+        merged["initial_std"] = tuple(merged["initial_std"])
+        self.noise = NoiseSettings(**merged)
+        given_any = any(v is not None for v in given.values())
+        self.settings_source = source + (" + given" if given_any else "")
         self.setup = filter_setup(context)
         self.x_initial = np.asarray(context.initial_estimate, dtype=float).copy()
         self._x = self.x_initial.copy()
         self._build()
+
+    @property
+    def effective_settings(self) -> dict:
+        """Every noise setting the filter runs with (for the summary)."""
+        out = dataclasses.asdict(self.noise)
+        out["initial_std"] = list(out["initial_std"])
+        return out
+
+    @classmethod
+    def default_settings(cls) -> tuple[dict, str]:
+        """The defaults of every setting, and where they come from (``"rule"`` or the
+        tuned file's path)."""
+        defaults = dataclasses.asdict(RULE)
+        if cls.preset is None:
+            return defaults, "rule"
+        tuned, _, path = tuned_settings(cls.preset)
+        if path is None:
+            return defaults, "rule"
+        for key in tuned:
+            if key not in defaults:
+                raise EstimatorError(f"{path}: settings.{key}: unknown setting of "
+                                     f"{cls.preset}; expected one of {sorted(defaults)}")
+        return {**defaults, **tuned}, str(path)
 
     def _build(self) -> None:
         """Build the filter from ``self.noise`` and ``self.setup`` (subclasses)."""

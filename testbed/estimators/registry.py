@@ -2,7 +2,8 @@
 
 A spec (a scenario's ``baselines`` entry) is resolved by :func:`resolve`, in this order:
 
-1. a shipped name, :data:`SHIPPED` (``ts``, ``ekf``, ``kalman``);
+1. a shipped name, :data:`SHIPPED` (``ts``, ``ekf``, ``kalman``, ``ekf_rule``,
+   ``kalman_rule``);
 2. ``file.py:Class``: a Python file, relative to the scenario file (``relative_to``);
 3. ``package.module:Class``: a module on the Python path;
 4. a name in the entry-point group ``testbed.estimators`` (an installed package's
@@ -39,8 +40,8 @@ from testbed.estimators.base import (
     nominal_descriptor,
     time_estimator,
 )
-from testbed.estimators.ekf import EKF
-from testbed.estimators.kalman import Kalman
+from testbed.estimators.ekf import EKF, EKFRule
+from testbed.estimators.kalman import Kalman, KalmanRule
 from testbed.estimators.ts import TSObserver
 
 __all__ = [
@@ -53,8 +54,10 @@ __all__ = [
     "setting_names",
 ]
 
-#: The estimators shipped with the testbed, by name.
-SHIPPED: dict[str, type] = {"ts": TSObserver, "ekf": EKF, "kalman": Kalman}
+#: The estimators shipped with the testbed, by name (``*_rule``: the untuned noise rule,
+#: whatever tuned settings file is shipped for ``ekf`` / ``kalman``).
+SHIPPED: dict[str, type] = {"ts": TSObserver, "ekf": EKF, "kalman": Kalman,
+                            "ekf_rule": EKFRule, "kalman_rule": KalmanRule}
 #: The entry-point group an installed package registers its estimators in.
 ENTRY_POINT_GROUP = "testbed.estimators"
 
@@ -265,6 +268,10 @@ def run_estimator(est, u: np.ndarray, y: np.ndarray, context: EstimatorContext
     except Exception as exc:
         raise EstimatorFailure(f"estimator {name}: descriptor raised "
                                f"{type(exc).__name__}: {exc}") from None
+    settings = getattr(est, "effective_settings", None)
+    source = getattr(est, "settings_source", None)
     return EstimatorTrace(name=name, z_est=np.asarray(z_est, dtype=float),
                           f_est=x[:, N_MECH:], y_pred=np.asarray(y_pred, dtype=float),
-                          cost_per_sample_us=cost)
+                          cost_per_sample_us=cost,
+                          settings=dict(settings) if isinstance(settings, Mapping) else None,
+                          settings_source=source if isinstance(source, str) else None)

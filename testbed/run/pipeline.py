@@ -259,7 +259,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
-        name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
+        name: EstimatorSummary.from_dict(m | _settings_of(name, est, built),
+                                         source=f"estimators.{name}")
         for name, m in estimators.items()})
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
                     synthesis_s=synthesis_s)
@@ -278,6 +279,20 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     }
     return RunResult(record=record, summary=summary, synthesis=synthesis,
                      certificate=certificate)
+
+
+def _settings_of(name: str, est: Estimates, built: Built) -> dict:
+    """An estimator's settings for the summary: what it reports, else what it was given
+    (the T-S observer's are the summary's ``observer``)."""
+    trace = est.baselines.get(name)
+    if trace is None:
+        return {}
+    given = next((s.settings for s in built.estimators if s.name == name), None)
+    settings = trace.settings if trace.settings is not None else (given or None)
+    out = {} if settings is None else {"settings": settings}
+    if trace.settings_source is not None:
+        out["settings_source"] = trace.settings_source
+    return out
 
 
 @dataclass(frozen=True)

@@ -237,7 +237,10 @@ class EstimatorSummary(JsonSection):
 
     ``convergence``: time to converge from the initial estimate, per fault channel
     (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
-    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run.
+    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run;
+    ``settings``: the settings it ran with (the filters: every noise setting; a user's
+    estimator: those the scenario gave), ``settings_source``: where its defaults came from
+    (``"rule"`` or a tuned settings file, ``+ given`` with scenario settings).
     """
 
     events: list[EstimatorEvent]
@@ -246,6 +249,8 @@ class EstimatorSummary(JsonSection):
     convergence: dict[str, Any]
     signals: dict[str, dict[str, float | None]]
     cost_per_sample_us: float | None
+    settings: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+    settings_source: str | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
