@@ -1,0 +1,92 @@
+"""Step 5 of a run: every estimator through the registry on the record's ``(u_k, y_k)``.
+
+The T-S observer (``ts``, with the run's gains) and the scenario's baselines
+(:class:`~testbed.run.build.Built`'s resolved specs) run on the same samples
+(:mod:`testbed.estimators.registry`); :func:`estimator_settings` is what the summary
+says about each one's settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from observer import SynthesisResult
+from observer.decomposition import AugmentedModel
+from testbed.estimators.base import EstimatorTrace
+from testbed.estimators.registry import make, run_estimator
+from testbed.estimators.setup import estimator_context
+from testbed.robot.premise import premise_from_estimate
+from testbed.run.build import Built
+from testbed.run.simulate import PlantTrace
+from testbed.scenario import Scenario
+
+__all__ = [
+    "Estimates",
+    "estimate",
+    "estimator_settings",
+]
+
+
+@dataclass
+class Estimates:
+    """Step 5 over the record: what the T-S observer estimated, and the baselines.
+
+    Attributes
+    ----------
+    x1, x2, y_hat, weights : the estimate ``X1h_k`` used at sample k, ``X2h_k``, ``yh_k``
+        and the rule weights; NaN throughout when the synthesis found no gains.
+    cost_per_sample_us : the observer's measured cost (None without an observer).
+    baselines : name -> :class:`testbed.estimators.base.EstimatorTrace`, on the same samples.
+    """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    y_hat: np.ndarray
+    weights: np.ndarray
+    cost_per_sample_us: float | None
+    baselines: dict[str, EstimatorTrace]
+
+
+def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
+             synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
+    """Step 5 over the record: every estimator through the registry on ``(u_k, y_k)``.
+
+    The T-S observer (``ts``, with the run's gains; measured premise: the weights of the
+    true link angle) and the baselines, each built from the observer's nominal model
+    (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
+    ``y``.
+    """
+    context = built.context or estimator_context(scenario, built.params, built.model)
+    baselines = {}
+    for spec in built.estimators:
+        est = make(spec.cls, context, spec.settings, field=spec.field)
+        baselines[spec.name] = run_estimator(est, trace.u, trace.y, context)
+    N = trace.t.size
+    if not synthesis.feasible:
+        nan = np.full
+        return Estimates(nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
+                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines)
+    # measured premise: weights from the true link angle, projected onto the convex set
+    # like the estimate's (outside the sector they are not convex)
+    weights = (premise_from_estimate(trace.z_true[:, :4])
+               if scenario.observer.premise == "measured" else None)
+    ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
+    cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
+    traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
+    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines)
+
+
+def estimator_settings(name: str, est: Estimates, built: Built) -> dict:
+    """An estimator's settings for the summary: what it reports, else what it was given
+    (the T-S observer's are the summary's ``observer``)."""
+    trace = est.baselines.get(name)
+    if trace is None:
+        return {}
+    given = next((s.settings for s in built.estimators if s.name == name), None)
+    settings = trace.settings if trace.settings is not None else (given or None)
+    out = {} if settings is None else {"settings": settings}
+    if trace.settings_source is not None:
+        out["settings_source"] = trace.settings_source
+    return out
