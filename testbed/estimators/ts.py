@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
 from observer import FuzzyObserver, SynthesisResult, augmented_model, synthesize
 from observer.decomposition import AugmentedModel
+from observer.diagnosis import psi_spectral_radii
 from observer.estimator import ObserverTrajectory
 from testbed.errors import BadInputError
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFailure, Tunable
@@ -25,9 +27,66 @@ from testbed.robot.premise import premise_from_estimate, premise_mismatch_lipsch
 from testbed.robot.ts_model import robot_ts_model
 
 __all__ = [
+    "GAINS_KEY",
     "TSObserver",
     "design_gains",
+    "given_gains",
+    "load_gains",
 ]
+
+#: The key of the gains ``W_i`` (q, n1, p) in a gains file (``observer.gains``).
+GAINS_KEY = "gains"
+
+
+def load_gains(path: Path, aug: AugmentedModel) -> np.ndarray:
+    """The gains ``W_i`` of an ``.npz`` file: key ``gains``, shape ``(q, n1, p)``, finite.
+
+    Raises
+    ------
+    BadInputError
+        No such file, not an ``.npz``, no key ``gains`` or another key, wrong shape or
+        dtype, NaN or inf (one line naming the file and the key).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise BadInputError(f"{path}: no such gains file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise BadInputError(f"{path}: not an .npz file of arrays: {exc}") from None
+    if GAINS_KEY not in arrays:
+        raise BadInputError(f"{path}: {GAINS_KEY}: missing (the gains W_i, shape "
+                            f"{(aug.q, aug.n1, aug.p)})")
+    extra = sorted(set(arrays) - {GAINS_KEY})
+    if extra:
+        raise BadInputError(f"{path}: {extra[0]}: unknown key (a gains file holds "
+                            f"{GAINS_KEY!r} only)")
+    W = arrays[GAINS_KEY]
+    if W.dtype.kind not in "fiu":
+        raise BadInputError(f"{path}: {GAINS_KEY}: expected real numbers, got {W.dtype}")
+    if W.shape != (aug.q, aug.n1, aug.p):
+        raise BadInputError(f"{path}: {GAINS_KEY}: expected shape {(aug.q, aug.n1, aug.p)} "
+                            f"(rules, [states, faults], outputs), got {W.shape}")
+    if not np.isfinite(W).all():
+        raise BadInputError(f"{path}: {GAINS_KEY}: NaN or inf")
+    return W.astype(float)
+
+
+def given_gains(aug: AugmentedModel, gains: np.ndarray, *, source: str, beta: float,
+                margin: float, relaxation: str) -> SynthesisResult:
+    """A :class:`SynthesisResult` for gains that were given, not synthesised.
+
+    ``method`` is ``"given"``, ``feasible`` True (an observer exists; what is proven about
+    it is the run's certificate, :func:`observer.certify.certified_decay`), and
+    ``achieved_decay`` the largest spectral radius of ``Qt_j - W_j Tt_h`` (eq. 28).
+    """
+    psi = psi_spectral_radii(aug, gains)
+    return SynthesisResult(method="given", beta=beta, margin=margin, relaxation=relaxation,
+                           feasible=True, status="given", solver="none", gains=gains,
+                           psi_radii=psi, achieved_decay=float(psi.max()),
+                           findings=[f"gains given in {source} (not synthesised): what is "
+                                     "proven about them is the run's certificate"])
 
 
 def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.9,

@@ -18,7 +18,7 @@ from observer.model import DescriptorTSModel
 from testbed.errors import BadInputError, PlantModelError
 from testbed.estimators.base import EstimatorContext
 from testbed.estimators.setup import EstimatorSpec, estimator_context, scenario_estimators
-from testbed.estimators.ts import design_gains
+from testbed.estimators.ts import design_gains, given_gains, load_gains
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.robot.certificates import (
     mean_value_vertices,
@@ -105,6 +105,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     except PlantModelError as exc:
         raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
     model = robot_ts_model(params, **model_options(scenario))
+    if scenario.gains_path() is not None:  # checked now: bad input before anything runs
+        _given_gains(scenario, augmented_model(model))
     context = estimator_context(scenario, params, model)
     return Built(plant=plant, params=params, model=model, context=context,
                  estimators=scenario_estimators(scenario, context))
@@ -126,10 +128,14 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
     """Synthesise the gains for the scenario's observer settings (or overrides).
 
     ``params``: the nominal parameters ``model`` was built from (:attr:`Built.params`),
-    needed by method ``robust`` only; read from ``[model].mjcf`` when not given.
+    needed by method ``robust`` only; read from ``[model].mjcf`` when not given.  With
+    ``observer.gains`` the file's gains are the design (method ``"given"``; ``method`` and
+    ``beta`` overrides do not apply).
     """
     obs = scenario.observer
     aug = augmented_model(model) if aug is None else aug
+    if scenario.gains_path() is not None:
+        return _given_gains(scenario, aug)
     method = method or obs.method
     plant = None
     if method == "robust":
@@ -143,6 +149,18 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
                             link_angle_bound_rad=obs.link_angle_bound_rad, plant=plant)
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+
+
+def _given_gains(scenario: Scenario, aug: AugmentedModel) -> SynthesisResult:
+    """``observer.gains``: the file's gains as the run's design (exit 2 naming the file,
+    the scenario and the key when they do not fit the model)."""
+    path, obs = scenario.gains_path(), scenario.observer
+    try:
+        gains = load_gains(path, aug)
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: observer.gains: {exc}") from None
+    return given_gains(aug, gains, source=obs.gains, beta=obs.beta, margin=obs.margin,
+                       relaxation=obs.relaxation)
 
 
 def _robust_plant(scenario: Scenario, params: RobotParameters) -> dict[str, np.ndarray]:

@@ -220,6 +220,8 @@ class ObserverSettings(JsonSection):
     initial_estimate: list[float] | None
     #: Method "robust": the parameter box (factor ranges); absent when not given.
     robust_scale: dict[str, list[float]] | None = field(default=None, metadata=OPTIONAL)
+    #: The gains file (``observer.gains``); absent when the gains were synthesised.
+    gains: str | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass

@@ -77,6 +77,9 @@ class ObserverConfig(Strict):
     discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
+    # Gains W_i (q, n1, p) from a file (key "gains", relative to the scenario) instead of
+    # the synthesis: a user's own design run on the plant, certified like any other.
+    gains: Annotated[str, Field(min_length=1)] | None = None
     # Method "robust": the box of plant parameters the gains must tolerate, as factors on
     # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
     # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
@@ -252,6 +255,12 @@ class Scenario(Strict):
         if self.plant.mjcf is None:
             return ROBOT_MJCF.resolve()
         return self._relative_to_file(self.plant.mjcf)
+
+    def gains_path(self) -> Path | None:
+        """``observer.gains`` from the scenario file (None: the gains are synthesised)."""
+        if self.observer.gains is None:
+            return None
+        return self._relative_to_file(self.observer.gains)
 
     def model_mjcf_path(self) -> Path:
         """The MJCF the observer's nominal model is derived from (default: the plant's)."""
