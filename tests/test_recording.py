@@ -472,3 +472,29 @@ def test_meta_json_blocks_read_back_with_one_gain_row_a_line(record, tmp_path):
     (block,) = re.findall(r"## gains\n\n```json\n(.*?)\n```", doc, flags=re.S)
     assert json.loads(block) == gains
     assert "  [0.125, -2.5]," in block.splitlines()
+
+
+def test_a_user_estimator_is_drawn_with_its_own_colour(record, tmp_path):
+    """A baseline without a fixed style (a user's ``luenberger``) gets every path of a
+    shipped one, under its own name and a colour no other estimator of the run has."""
+    import dataclasses
+
+    from testbed.recording.paths import error_path, estimate_path
+    from testbed.recording.styles import ESTIMATOR_COLOURS
+
+    rec = dataclasses.replace(record, baselines={
+        "ekf": (record.z_est + 0.01, 0.9 * record.f_est),
+        "luenberger": (record.z_true + 0.03, record.f_true + 0.03)})
+    chunks = list(RrdReader(write_recording(rec, tmp_path / "user.rrd")).stream().collect()
+                  .stream())
+    np.testing.assert_array_equal(_scalars(chunks, "estimate/luenberger/fault/fa"),
+                                  record.f_true[:, 0] + 0.03)
+    paths = [f("luenberger", kind, n) for kind, names in (("fault", record.fault_names),
+                                                          ("state", record.state_names))
+             for n in names for f in (estimate_path, error_path)]
+    seen = {_static(chunks, p, "SeriesLines:colors")[0] for p in paths}
+    assert len(seen) == 1
+    others = {_rgba(ESTIMATOR_COLOURS[e]) for e in ("ts", "ekf")}
+    assert seen.isdisjoint(others)
+    (name,) = _static(chunks, "estimate/luenberger/fault/fa", "SeriesLines:names")
+    assert "luenberger" in name.split()

@@ -137,13 +137,14 @@ def _print_estimators(summary, w) -> None:
     faults = [n for n in summary.signals if n in ("fa", "fs")]
     # "peak x": the largest error in this fault's estimate after a change of ANOTHER fault
     # (cross-coupling); its own changes always give at least the step (a prediction).
-    w(f"  {'estimator':9s} {'slowest settle':>14s} "
+    width = max(9, *(len(name) for name in est))
+    w(f"  {'estimator':{width}s} {'slowest settle':>14s} "
       + " ".join(f"{n + ' after settle':>15s} {n + ' peak x':>9s}" for n in faults)
       + f" {'us/sample':>10s}\n")
     for name, e in est.items():
         cells = " ".join(f"{_fmt(e.signals[n]['max_abs_error_after_settling'], '.3g'):>15s} "
                          f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
-        w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
+        w(f"  {name:{width}s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
           f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
 
 
@@ -177,4 +178,6 @@ def command(args) -> int:
             fh.write(result.summary.to_json())
     if not args.quiet:
         _print_summary(result.summary, out_dir, sys.stdout)
+    for message in (result.summary.estimator_failures or {}).values():
+        sys.stderr.write(f"testbed run: {scenario.name}: {message}\n")  # one line each
     return EXIT_OK if result.summary.passed else EXIT_FAIL

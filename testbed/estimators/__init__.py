@@ -6,7 +6,8 @@ the :class:`Estimator` protocol, :class:`EstimatorBase`, :class:`EstimatorTrace`
 :mod:`~testbed.estimators.kalman` (the baselines ``ekf``, ``kalman``),
 :mod:`~testbed.estimators.noise_rule` (their shared ``Q``/``R`` and noise settings),
 :mod:`~testbed.estimators.registry` (specs to classes: :func:`resolve`, :func:`make`,
-:func:`run_estimator`) and :mod:`~testbed.estimators.setup` (a scenario's estimators).
+:func:`run_estimator`), :mod:`~testbed.estimators.setup` (a scenario's estimators) and
+:mod:`~testbed.estimators.conformance` (:func:`check`: does an estimator keep the contract).
 """
 
 from testbed.estimators.base import (
@@ -18,6 +19,7 @@ from testbed.estimators.base import (
     EstimatorTrace,
     Tunable,
 )
+from testbed.estimators.conformance import check
 from testbed.estimators.registry import SHIPPED, make, resolve, run_estimator
 
 __all__ = [
@@ -29,6 +31,7 @@ __all__ = [
     "EstimatorFailure",
     "EstimatorTrace",
     "Tunable",
+    "check",
     "make",
     "resolve",
     "run_estimator",

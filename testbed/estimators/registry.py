@@ -223,7 +223,7 @@ def make(spec: str | type, context: EstimatorContext, settings: Mapping | None =
 
 
 def _check_estimate(name: str, x, n_samples: int, n_state: int) -> np.ndarray:
-    """What ``run`` returned, as a float (N, 4 + nf) array with some finite sample."""
+    """What ``run`` returned, as a finite float (N, 4 + nf) array."""
     try:
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -232,9 +232,12 @@ def _check_estimate(name: str, x, n_samples: int, n_state: int) -> np.ndarray:
     if x.shape != (n_samples, n_state):
         raise EstimatorFailure(f"estimator {name}: run returned shape {x.shape}, expected "
                                f"({n_samples}, {n_state})")
-    if not np.isfinite(x).any():
-        raise EstimatorFailure(f"estimator {name}: run returned no finite value (NaN or "
-                               "inf everywhere)")
+    finite = np.isfinite(x).all(axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        what = "no finite value" if not np.isfinite(x).any() else "NaN or inf"
+        raise EstimatorFailure(f"estimator {name}: run returned {what} (first at sample "
+                               f"{k})")
     return x
 
 
@@ -249,8 +252,8 @@ def run_estimator(est, u: np.ndarray, y: np.ndarray, context: EstimatorContext
     Raises
     ------
     EstimatorFailure
-        The estimator raised, or returned the wrong shape or no finite value (one line
-        naming it); nothing else of the run is touched.
+        The estimator raised, or returned the wrong shape, NaN or inf (one line naming it
+        and the first such sample); nothing else of the run is touched.
     """
     name = estimator_name(type(est))
     u = np.asarray(u, dtype=float)

@@ -8,13 +8,13 @@ says about each one's settings.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from observer import SynthesisResult
 from observer.decomposition import AugmentedModel
-from testbed.estimators.base import EstimatorTrace
+from testbed.estimators.base import EstimatorFailure, EstimatorTrace
 from testbed.estimators.registry import make, run_estimator
 from testbed.estimators.setup import estimator_context
 from testbed.robot.premise import premise_from_estimate
@@ -39,6 +39,8 @@ class Estimates:
         and the rule weights; NaN throughout when the synthesis found no gains.
     cost_per_sample_us : the observer's measured cost (None without an observer).
     baselines : name -> :class:`testbed.estimators.base.EstimatorTrace`, on the same samples.
+    failures : name -> one line: the baselines that broke (raised, wrong shape, no finite
+        value); they are not in ``baselines``, and the others ran as if they were absent.
     """
 
     x1: np.ndarray
@@ -47,6 +49,7 @@ class Estimates:
     weights: np.ndarray
     cost_per_sample_us: float | None
     baselines: dict[str, EstimatorTrace]
+    failures: dict[str, str] = field(default_factory=dict)
 
 
 def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
@@ -56,18 +59,17 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
     The T-S observer (``ts``, with the run's gains; measured premise: the weights of the
     true link angle) and the baselines, each built from the observer's nominal model
     (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
-    ``y``.
+    ``y``.  A baseline that breaks is isolated (:attr:`Estimates.failures`); the T-S
+    observer breaking (:class:`~testbed.estimators.base.EstimatorFailure`) fails the run.
     """
     context = built.context or estimator_context(scenario, built.params, built.model)
-    baselines = {}
-    for spec in built.estimators:
-        est = make(spec.cls, context, spec.settings, field=spec.field)
-        baselines[spec.name] = run_estimator(est, trace.u, trace.y, context)
+    baselines, failures = _baselines(built, context, trace)
     N = trace.t.size
     if not synthesis.feasible:
         nan = np.full
         return Estimates(nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
-                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines)
+                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines,
+                         failures)
     # measured premise: weights from the true link angle, projected onto the convex set
     # like the estimate's (outside the sector they are not convex)
     weights = (premise_from_estimate(trace.z_true[:, :4])
@@ -75,7 +77,25 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
     ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
     cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
     traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
-    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines)
+    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines, failures)
+
+
+def _baselines(built: Built, context, trace: PlantTrace
+               ) -> tuple[dict[str, EstimatorTrace], dict[str, str]]:
+    """Every baseline on the record; one that breaks is recorded, not raised."""
+    traces, failures = {}, {}
+    for spec in built.estimators:
+        try:
+            est = make(spec.cls, context, spec.settings, field=spec.field)
+        except Exception as exc:  # built once at build(): a user's constructor broke now
+            failures[spec.name] = (f"estimator {spec.name}: construction raised "
+                                   f"{type(exc).__name__}: {exc}")
+            continue
+        try:
+            traces[spec.name] = run_estimator(est, trace.u, trace.y, context)
+        except EstimatorFailure as exc:
+            failures[spec.name] = str(exc)
+    return traces, failures
 
 
 def estimator_settings(name: str, est: Estimates, built: Built) -> dict:

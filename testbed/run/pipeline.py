@@ -11,7 +11,7 @@ estimator, the T-S observer among them) goes through :mod:`testbed.estimators.re
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -198,7 +198,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
-    metrics = judge(estimators[scenario.bounds.judge], scenario.bounds, record.state_names)
+    judged = estimators.get(scenario.bounds.judge)  # None: the judged baseline broke
+    metrics = ({"faults": [], "signals": {}, "pass": False} if judged is None
+               else judge(judged, scenario.bounds, record.state_names))
     if certificate is None:
         certificate = certify_design(scenario, aug, synthesis)
     plant = _plant_summary(scenario, built)
@@ -206,6 +208,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
+    if est.failures:  # a broken baseline fails the run, after every other estimator ran
+        result = replace(result, passed=False,
+                         failure=result.failure or "; ".join(est.failures.values()))
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
         name: EstimatorSummary.from_dict(m | estimator_settings(name, est, built),
                                          source=f"estimators.{name}")
@@ -214,6 +219,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
+    summary.estimator_failures = est.failures or None
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.meta = {
         "scenario": scenario.name,

@@ -346,6 +346,9 @@ class RunSummary(JsonSection):
     judged_by: str | None = field(metadata=OPTIONAL)
     timing: Timing
     failure: str | None = field(default=None, metadata=OPTIONAL)
+    #: Baselines that broke during the run (raised, wrong shape, no finite value): name ->
+    #: one line; they have no ``estimators`` entry and the run fails. Absent when none.
+    estimator_failures: dict[str, str] | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)
 
     def to_json(self) -> str:
