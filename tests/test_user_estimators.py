@@ -187,3 +187,22 @@ def test_cli_exit_1_one_line_and_a_complete_output(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["estimator_failures"] == {"raises": lines[0].split("b: ", 1)[1]}
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_constructor_that_raises_is_bad_input_when_built(tmp_path):
+    from testbed.estimators import EstimatorError
+    from testbed.run.build import build
+    from testbed.scenario import load_scenario
+
+    (tmp_path / "bad.py").write_text(BROKEN + textwrap.dedent('''
+        class Refuses(Raises):
+            name = "refuses"
+            def __init__(self, context, *, level=1):
+                super().__init__(context)
+                raise RuntimeError(f"level {level} is not supported")
+    '''))
+    scenario_file = tmp_path / "s.toml"
+    scenario_file.write_text('name = "b"\nhorizon_s = 3.0\nbaselines = ["bad.py:Refuses"]\n')
+    with pytest.raises(EstimatorError, match=r"s\.toml: baselines\[0\]: refuses "
+                       r"cannot be built: RuntimeError: level 1"):
+        build(load_scenario(scenario_file))

@@ -95,7 +95,8 @@ def scenario_estimators(scenario: Scenario, context: EstimatorContext) -> list[E
     EstimatorError
         ``baselines[k]``: unknown, not importable, not an estimator class, or a name
         taken twice; ``estimator_settings.<name>``: not among the baselines, an unknown
-        setting or one the estimator refuses; ``bounds.judge``: not among the
+        setting, one the estimator refuses, or a constructor that raises; ``bounds.judge``:
+        not among the
         estimators (every message names the scenario file and the field).
     """
     specs = _resolve_all(scenario)
@@ -114,4 +115,8 @@ def scenario_estimators(scenario: Scenario, context: EstimatorContext) -> list[E
             make(s.cls, context, s.settings, field=s.field)
         except EstimatorError as exc:
             raise _fail(scenario, exc, s.field) from None
+        except Exception as exc:  # a user's constructor: it cannot be built from this file
+            where = f"baselines[{scenario.baselines.index(s.spec)}]"
+            raise EstimatorError(f"{scenario.path}: {where}: {s.name} cannot be built: "
+                                 f"{type(exc).__name__}: {exc}") from None
     return specs
