@@ -21,8 +21,8 @@ TESTBED = ROOT / "testbed"
 #: The packages of testbed/, lowest first (docs/architecture.md). ``base`` is the
 #: top-level modules (errors, typed_json, outdir); ``testbed/__main__.py`` is the console
 #: entry and sits with ``cli``. A package not listed fails :func:`test_every_package_has_a_layer`.
-LAYERS = ("base", "robot", "scenario", "plant", "estimators", "run", "recording", "report",
-          "sweep", "cli")
+LAYERS = ("base", "robot", "scenario", "plant", "estimators", "control", "run", "recording",
+          "report", "sweep", "cli")
 
 #: Packages that sit beside ``sweep`` (they may import sweep and below; cli may import them).
 BESIDE_SWEEP = ("tune", "calibrate", "benchmark")

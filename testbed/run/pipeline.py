@@ -11,7 +11,7 @@ observer) in :mod:`testbed.estimators.ts`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ from observer import SynthesisResult, augmented_model
 from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
+from testbed.control.summary import ControlSummary
 from testbed.estimators.base import EstimatorTrace
 from testbed.estimators.baselines import run_baselines
 from testbed.estimators.ts import observe
@@ -33,6 +34,7 @@ from testbed.robot.premise import (
     sector_weights,
 )
 from testbed.run.build import Built, build, certify_design, design_observer
+from testbed.run.control_run import control_runs
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
 from testbed.run.simulate import PlantTrace, simulate
@@ -236,7 +238,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if synthesis is None:
         synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
     synthesis_s = time.perf_counter() - wall0
-    trace = simulate(scenario, built.plant, progress=progress)
+    # [control]: the closed loops (an estimator feeding back steps inside them)
+    control = None if scenario.control is None else control_runs(scenario, built, aug, synthesis)
+    trace = simulate(scenario, built.plant, progress=progress) if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
@@ -249,7 +253,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
-    sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
+    if control is not None and not control.summary.passed:
+        result = replace(result, passed=False, failure=result.failure or control.summary.failure)
+    sections = _Sections(plant=plant, model=model, certificate=cert,
+                         control=None if control is None else control.summary, estimators={
         name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
         for name, m in estimators.items()})
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
@@ -257,6 +264,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
+    record.control = {} if control is None else control.signals
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -279,6 +287,7 @@ class _Sections:
     model: ModelSummary
     certificate: CertificateSummary | None
     estimators: dict[str, EstimatorSummary]
+    control: ControlSummary | None = None
 
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
@@ -312,6 +321,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=sections.estimators,
         certificate=sections.certificate,
+        control=sections.control,
         judged_by=None if scenario.bounds.judge == "ts" else scenario.bounds.judge,
         timing=timing,
         failure=result.failure,

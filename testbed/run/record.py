@@ -19,7 +19,12 @@ from testbed.errors import BadInputError
 from testbed.plant.signals import FaultChannel, FaultWindow
 from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
 
-__all__ = ["ARRAY_NAMES", "LEGACY_FAULT_CHANNELS", "RunRecord"]
+__all__ = ["ARRAY_NAMES", "CONTROL_SIGNALS", "LEGACY_FAULT_CHANNELS", "RunRecord"]
+
+#: The signals of each closed loop a record keeps (``[control]``): the reference ``r``,
+#: the link angle delivered to the controller (with the sensor fault), the plant's true
+#: link angle, the voltage sent to the motor ``u`` (C5) and the command ``u_cmd`` (C4).
+CONTROL_SIGNALS = ("reference", "link_measured", "link_true", "u", "u_cmd")
 
 ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu_true",
                "mu_est", "qpos")
@@ -90,6 +95,10 @@ class RunRecord:
     #: Baseline estimators on the same samples: ``name -> (z_est, f_est)``, shaped like
     #: ``z_est`` and ``f_est`` (testbed.estimators).
     baselines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: ``[control]``: each closed loop's signals, ``accommodate value -> {signal: (N,)}``
+    #: (:data:`CONTROL_SIGNALS`), the accommodated loop first; stored as
+    #: ``control_<i>_<signal>`` with the loops' names in the labels.
+    control: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -114,10 +123,13 @@ class RunRecord:
             meta=self.meta,
             fault_channels=list(self.fault_channels) or None,
             baselines=list(self.baselines) or None,
+            control=list(self.control) or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
         for name, (z_est, f_est) in self.baselines.items():
             arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
+        for i, signals in enumerate(self.control.values()):
+            arrays.update({f"control_{i}_{key}": signals[key] for key in CONTROL_SIGNALS})
         np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
@@ -138,6 +150,7 @@ class RunRecord:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
         baselines = _read_baselines(path, labels.baselines or [])
+        control = _read_control(path, labels.control or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
         if _legacy_labels(raw):  # written before windows stated their channel
@@ -151,6 +164,7 @@ class RunRecord:
             meta=labels.meta,
             fault_channels=channels,
             baselines=baselines,
+            control=control,
         )
         _check_shapes(record, path)
         for name, (z_est, f_est) in baselines.items():
@@ -186,6 +200,7 @@ class _Labels(JsonSection):
     meta: dict[str, Any]
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
     baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
+    control: list[str] | None = field(default=None, metadata=OPTIONAL)
 
 
 def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -201,6 +216,25 @@ def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray,
             if z_est.dtype.kind != "f" or f_est.dtype.kind != "f":
                 raise BadInputError(f"{path}: {keys[0]}: expected a float array")
             out[name] = (z_est, f_est)
+    return out
+
+
+def _read_control(path: Path, names: list[str]) -> dict[str, dict[str, np.ndarray]]:
+    """Each closed loop's signals a record's labels announce (one row per sample)."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        n = data["t"].shape[0]
+        for i, name in enumerate(names):
+            signals = {}
+            for key in CONTROL_SIGNALS:
+                array = f"control_{i}_{key}"
+                if array not in data.files:
+                    raise BadInputError(f"{path}: lacks the array {array!r}")
+                if data[array].dtype.kind != "f" or data[array].shape != (n,):
+                    raise BadInputError(f"{path}: {array}: expected a float array of shape "
+                                        f"({n},)")
+                signals[key] = data[array]
+            out[name] = signals
     return out
 
 

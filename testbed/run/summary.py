@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from testbed.control.summary import ControlSummary
 from testbed.errors import BadInputError
 from testbed.typed_json import OPTIONAL, JsonSection
 
@@ -328,6 +329,8 @@ class RunSummary(JsonSection):
     #: T-S observer (``bounds.judge``); absent for the T-S observer.
     judged_by: str | None = field(metadata=OPTIONAL)
     timing: Timing
+    #: ``[control]``: the closed loops' tracking and effort (testbed.control.summary).
+    control: ControlSummary | None = field(default=None, metadata=OPTIONAL)
     failure: str | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)
 

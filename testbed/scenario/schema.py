@@ -18,6 +18,7 @@ from pydantic import Field, field_validator, model_validator
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
 from testbed.robot.parameters import SCALED_FIELD
+from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 
@@ -253,8 +254,8 @@ class ObserverConfig(Strict):
         return self
 
 
-class BoundsConfig(Strict):
-    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+class BoundsConfig(ControlBounds):
+    """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
@@ -304,10 +305,10 @@ class Scenario(Strict):
     input: InputConfig = InputConfig()
     faults: list[FaultConfig] = []
     observer: ObserverConfig = ObserverConfig()
-    # Estimators run beside the T-S observer on the same samples (testbed.estimators);
-    # pass/fail stays the T-S observer's.
+    # Run beside the T-S observer on the same samples; pass/fail stays the T-S observer's.
     baselines: list[Literal["ekf", "kalman"]] = []
     bounds: BoundsConfig = BoundsConfig()
+    control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
     path: str = ""
 
     @model_validator(mode="after")
@@ -360,7 +361,7 @@ class Scenario(Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
-        return self
+        return check_control(self)
 
     # ---------------------------------------------------------------- helpers
     @property

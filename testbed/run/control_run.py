@@ -1,0 +1,136 @@
+"""The closed loops of a ``[control]`` scenario, for :func:`testbed.run.pipeline.run_scenario`.
+
+:func:`control_runs` runs the accommodated loop and every compared one
+(``control.compare``) on the same plant, seed and schedule, and returns the accommodated
+loop as the run's :class:`~testbed.run.simulate.PlantTrace` (what the estimators and the
+record read), its metrics beside the compared loops' (the summary's ``control``), and
+each loop's signals for the record (:attr:`ControlOutcome.signals`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from observer import FuzzyObserver, SynthesisResult
+from observer.decomposition import AugmentedModel
+from testbed.control.closed_loop import LoopTrace, closed_loop
+from testbed.control.feedback import (
+    EstimatorFeedback,
+    FaultFeedback,
+    InjectedFaults,
+    NoFeedback,
+)
+from testbed.control.metrics import control_summary, run_metrics
+from testbed.control.summary import ControlSummary
+from testbed.errors import RunFailedError
+from testbed.robot.premise import premise_from_estimate
+from testbed.run.build import Built
+from testbed.run.simulate import PlantTrace
+from testbed.scenario import Scenario
+from testbed.scenario.control import ACCOMMODATE_NONE, ACCOMMODATE_TRUE
+
+__all__ = [
+    "ControlOutcome",
+    "control_runs",
+]
+
+@dataclass
+class ControlOutcome:
+    """The closed loops of a run.
+
+    Attributes
+    ----------
+    trace : PlantTrace
+        The accommodated loop, as the run's plant trace.
+    summary : ControlSummary
+        The summary's ``control`` section.
+    signals : dict
+        ``accommodate value -> {signal: (N,) array}`` for
+        :data:`~testbed.run.record.CONTROL_SIGNALS`, the
+        accommodated loop first.
+    estimates : (N, 4 + nf) or None
+        The in-loop estimator's ``x_{k|k-1}`` rows of the accommodated loop.
+    """
+
+    trace: PlantTrace
+    summary: ControlSummary
+    signals: dict[str, dict[str, np.ndarray]]
+    estimates: np.ndarray | None
+
+
+class _TSStepped:
+    """The fuzzy observer (17) behind ``reset``/``step`` (``X1h_{k+1}`` from sample k)."""
+
+    def __init__(self, aug: AugmentedModel, synthesis: SynthesisResult, x0) -> None:
+        self._obs = FuzzyObserver(aug, synthesis.gains, premise_from_estimate)
+        self._x0 = np.zeros(aug.n1) if x0 is None else np.asarray(x0, float)
+        self._x = self._x0
+
+    def reset(self) -> np.ndarray:
+        self._x = self._x0.copy()
+        return self._x
+
+    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
+        self._x = self._obs.step(self._x, u_k, y_k)[0]
+        return self._x
+
+
+def _feedback(name: str, scenario: Scenario, aug: AugmentedModel,
+              synthesis: SynthesisResult) -> FaultFeedback:
+    """The source of ``(fa_hat, fs_hat)`` that ``accommodate = name`` asks for."""
+    if name == ACCOMMODATE_NONE:
+        return NoFeedback()
+    if name == ACCOMMODATE_TRUE:
+        return InjectedFaults()
+    if name == "ts":
+        if not synthesis.feasible:
+            raise RunFailedError(f"{scenario.name}: control.accommodate = 'ts': no observer "
+                                 f"(synthesis infeasible: {synthesis.reason})")
+        return EstimatorFeedback(_TSStepped(aug, synthesis, scenario.observer.initial_estimate),
+                                 scenario.n_samples)
+    raise RunFailedError(f"{scenario.name}: control: estimator {name!r} cannot run in the "
+                         "loop yet")
+
+
+def _loop(name: str, scenario: Scenario, built: Built, aug: AugmentedModel,
+          synthesis: SynthesisResult) -> LoopTrace:
+    """One closed loop; an estimate that overflows is a failed run, named."""
+    feedback = _feedback(name, scenario, aug, synthesis)
+    try:
+        return closed_loop(scenario, built.plant, built.params, feedback)
+    except (ValueError, ArithmeticError) as exc:
+        raise RunFailedError(f"{scenario.name}: the closed loop with control.accommodate = "
+                             f"{name!r} diverged: {exc}") from None
+
+
+def _signals(loop: LoopTrace) -> dict[str, np.ndarray]:
+    link = loop.z_true[:, 1]
+    return {"reference": loop.reference, "link_measured": loop.link_measured,
+            "link_true": link.copy(), "u": loop.u[:, 0].copy(), "u_cmd": loop.u_cmd}
+
+
+def control_runs(scenario: Scenario, built: Built, aug: AugmentedModel,
+                 synthesis: SynthesisResult) -> ControlOutcome:
+    """Every closed loop of ``scenario.control`` (the accommodated one first).
+
+    Raises
+    ------
+    RunFailedError
+        A loop diverged, or an estimator cannot feed back (no observer).
+    """
+    cfg = scenario.control
+    loops = {name: _loop(name, scenario, built, aug, synthesis) for name in cfg.runs}
+    windows = loops[cfg.accommodate].faults.windows
+    metrics = {name: run_metrics(name, loop.t, loop.z_true[:, 1], loop.reference, loop.u,
+                                 windows, interleaved=loop.interleaved)
+               for name, loop in loops.items()}
+    main = loops[cfg.accommodate]
+    trace = PlantTrace(**{f.name: getattr(main, f.name) for f in fields(PlantTrace)})
+    return ControlOutcome(
+        trace=trace,
+        summary=control_summary(cfg, scenario.sampling.sensor_fault_output, metrics,
+                                scenario.bounds),
+        signals={name: _signals(loop) for name, loop in loops.items()},
+        estimates=main.estimates)
