@@ -77,6 +77,7 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
     _print_plant_vs_model(summary, w)
     _print_certificate(summary, w)
     _print_estimators(summary, w)
+    _print_control(summary, w)
     t = summary.timing
     w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "
       f"simulation {t.simulate_s:.2f} s) -> {out_dir}\n")
@@ -133,6 +134,31 @@ def _print_estimators(summary, w) -> None:
                          f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
         w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
           f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
+
+
+def _loop_line(name: str, run) -> str:
+    return (f"{name}: tracking RMSE {run.tracking_rmse_rad:.3g} rad, max "
+            f"{run.tracking_max_abs_rad:.3g} rad, max |u| {run.effort_max_abs_v:.3g} V at "
+            f"{run.effort_max_time_s:.2f} s")
+
+
+def _print_control(summary, w) -> None:
+    """The closed loops of a ``[control]`` run: tracking and effort, per fault window."""
+    c = summary.control
+    if c is None:
+        return
+    loop = "an estimator in the loop" if c.interleaved else "no estimator in the loop"
+    w(f"  control, accommodated with {c.accommodate} ({loop}): {_loop_line('', c)[2:]}\n")
+    for win in c.windows:
+        ratios = ", ".join(f"x{_fmt(v, '.3g')} of {k}" for k, v in (win.rmse_ratio or {}).items())
+        w(f"    {win.name} window [{win.start_s:g}, {win.end_s:g}) s: RMSE "
+          f"{win.tracking_rmse_rad:.3g} rad{' (' + ratios + ')' if ratios else ''}, max |u| "
+          f"{win.effort_max_abs_v:.3g} V\n")
+    for name, run in c.compare.items():
+        w(f"    compared {_loop_line(name, run)}\n")
+    for b in c.bounds:
+        w(f"  {'ok  ' if b.passed else 'FAIL'} bounds.{b.name}: {_fmt(b.value, '.4g')} "
+          f"(bound {b.bound:.4g})\n")
 
 
 def command(args) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
+from testbed.recording.control import control_views
 from testbed.recording.paths import (
     EVENTS_PATH,
     META_PATH,
@@ -110,7 +111,9 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
     estimate, and every estimator's error; then the rule weights from the true state vs
     from the estimate, and the output residuals), *States* (per state: true vs every
     estimator's estimate), *State errors* (per state: every estimator's error) and
-    *Input & outputs*. One view per fault and per state, so each plot has one unit and
+    *Input & outputs* (and *Control*, the closed loops of a ``[control]`` run:
+    :func:`testbed.recording.control.control_views`). One view per fault and per state,
+    so each plot has one unit and
     the estimators (:func:`estimators`) are told apart by colour. On the right: the robot
     in 3D (when ``has_3d``), the metadata document and the fault event log. The time
     panel opens on the ``sim_time`` timeline; every time axis opens on the whole run
@@ -134,6 +137,8 @@ def default_blueprint(record: RunRecord, has_3d: bool) -> rrb.Blueprint:
         rrb.Grid(*_state_tab(record, end), grid_columns=2, name="States"),
         rrb.Grid(*_state_error_tab(record, end), grid_columns=2, name="State errors"),
         rrb.Vertical(*_io_tab(record, end), name="Input & outputs"),
+        *([rrb.Grid(*control_views(record, lambda name, paths: _series_view(name, paths, end)),
+                    grid_columns=2, name="Control")] if record.control else []),
         active_tab=0,
     )
     row_shares = [2.0, 2.0, 1.0] if has_3d else [3.0, 1.0]

@@ -32,6 +32,7 @@ import rerun as rr
 from rerun.error_utils import catch_and_log_exceptions
 
 from testbed.recording.blueprint import default_blueprint
+from testbed.recording.control import control_series
 from testbed.recording.geometry import _log_robot
 from testbed.recording.paths import (
     EVENTS_PATH,
@@ -192,7 +193,7 @@ def _series_specs(record: RunRecord) -> list[_Series]:
             f"mu_{i + 1}(estimate)", _colour(i))
     specs += [_Series(input_path(name), m["u"][:, i], _label(name, "V"), _colour(i),
                       _TRUE_WIDTH) for i, name in enumerate(record.input_names)]
-    return specs
+    return specs + [_Series(*row) for row in control_series(record)]  # [control] loops
 
 
 def _signal_matrices(record: RunRecord) -> dict[str, np.ndarray]:

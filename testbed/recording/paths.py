@@ -22,6 +22,7 @@ and the layout.
     events                               fault onsets and ends (text log)
     meta                                 run metadata (markdown)
     robot/<body>/<geom>                  MuJoCo geometry, body poses per sample
+    control/<run>/...                    [control]: each closed loop (recording/control.py)
 """
 
 from __future__ import annotations

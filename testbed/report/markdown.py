@@ -17,6 +17,7 @@ from testbed.report.claims import (
     ClaimRow,
     max_weight_mismatch,
 )
+from testbed.report.control import control_lines
 from testbed.report.runs import ReportRun, overview_runs
 from testbed.report.sections import certificate_lines, estimator_lines, plant_model_lines
 from testbed.report.text import cell, fmt, method_text, table, unit_text, verdict
@@ -111,6 +112,7 @@ def run_section(run: ReportRun, out_dir: Path) -> list[str]:
     lines += estimator_lines(run.summary, units)
     lines += certificate_lines(run.summary)
     lines += plant_model_lines(run.summary)
+    lines += control_lines(run.summary)
     lines += ["### Figures", ""]
     for caption, file in run.figures:
         lines += [f"**{cell(caption)}**", "", f"![{cell(caption)}]({file})", ""]
