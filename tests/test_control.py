@@ -182,7 +182,7 @@ def test_run_metrics_over_the_run_and_a_window():
     ref = np.zeros(10)
     link = np.where((t >= 1.0) & (t < 3.0), 0.2, 0.0)
     u = np.linspace(-1.0, 3.5, 10)
-    w = FaultWindow("fa", "step", 1.0, 3.0, 0.3, channel="actuator")
+    w = FaultWindow("fa", "step", 1.0, 3.0, 0.3)
     run = run_metrics("none", t, link, ref, u, [w], interleaved=False)
     assert run.tracking_rmse_rad == pytest.approx(math.sqrt(4 * 0.04 / 10))
     assert run.tracking_max_abs_rad == pytest.approx(0.2)
@@ -193,7 +193,7 @@ def test_run_metrics_over_the_run_and_a_window():
 
 def test_ratios_and_bounds_of_the_accommodated_run():
     t = np.arange(10) * 0.5
-    w = FaultWindow("fa", "step", 1.0, 3.0, 0.3, channel="actuator")
+    w = FaultWindow("fa", "step", 1.0, 3.0, 0.3)
     runs = {name: run_metrics(name, t, np.full(10, e), np.zeros(10), np.ones(10), [w],
                               interleaved=False)
             for name, e in (("ts", 0.01), ("none", 0.05), ("true", 0.004))}

@@ -58,7 +58,7 @@ def run_metrics(accommodate: str, t: np.ndarray, link_angle: np.ndarray,
         mask = window_mask(t, w)
         if mask.any():
             per_window.append(ControlWindow(
-                name=w.name, channel=w.channel, kind=w.kind, start_s=w.onset_s, end_s=w.end_s,
+                name=w.name, kind=w.kind, start_s=w.onset_s, end_s=w.end_s,
                 **_figures(t[mask], error[mask], u[mask])))
     return ControlRun(accommodate=accommodate, interleaved=interleaved, windows=per_window,
                       **_figures(t, error, u))

@@ -24,14 +24,13 @@ __all__ = [
 
 @dataclass
 class ControlWindow(JsonSection):
-    """Tracking and effort over one fault window ``[start_s, end_s)``.
+    """Tracking and effort over one fault window ``[start_s, end_s)`` of fault ``name``.
 
     ``rmse_ratio[c]`` (the accommodated run only): this window's tracking RMSE divided by
     compared run ``c``'s in the same window (None when that is 0).
     """
 
     name: str
-    channel: str | None
     kind: str
     start_s: float
     end_s: float

@@ -9,7 +9,8 @@ each loop's signals for the record (:attr:`ControlOutcome.signals`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -33,8 +34,12 @@ from testbed.scenario.control import ACCOMMODATE_NONE, ACCOMMODATE_TRUE
 
 __all__ = [
     "ControlOutcome",
+    "ControlSummary",
     "control_runs",
+    "with_control",
 ]
+
+_V = TypeVar("_V")
 
 @dataclass
 class ControlOutcome:
@@ -109,6 +114,13 @@ def _signals(loop: LoopTrace) -> dict[str, np.ndarray]:
     link = loop.z_true[:, 1]
     return {"reference": loop.reference, "link_measured": loop.link_measured,
             "link_true": link.copy(), "u": loop.u[:, 0].copy(), "u_cmd": loop.u_cmd}
+
+
+def with_control(verdict: _V, control: ControlOutcome | None) -> _V:
+    """The run's verdict (``passed``, ``failure``) failed too when a control bound fails."""
+    if control is None or control.summary.passed:
+        return verdict
+    return replace(verdict, passed=False, failure=verdict.failure or control.summary.failure)
 
 
 def control_runs(scenario: Scenario, built: Built, aug: AugmentedModel,
