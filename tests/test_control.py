@@ -25,11 +25,11 @@ from testbed.control.law import (
     saturate,
 )
 from testbed.control.metrics import control_summary, run_metrics
+from testbed.estimators.registry import make
 from testbed.plant.signals import FaultWindow
 from testbed.robot.premise import premise_from_estimate
 from testbed.robot.ts_model import continuous_dynamics
 from testbed.run.build import build, design_observer
-from testbed.run.control_run import _TSStepped
 from testbed.scenario import BoundsConfig, load_scenario
 from testbed.scenario.control import ControlConfig
 
@@ -153,7 +153,8 @@ def test_the_estimator_in_the_loop_is_its_offline_run_on_the_record(actuator_run
     # Information pattern: the controller got x_{k|k-1}; run offline over the loop's u
     # and y, the observer gives the same rows, bit for bit.
     s, built, aug, syn = actuator_run
-    feedback = EstimatorFeedback(_TSStepped(aug, syn, None), s.n_samples)
+    ts = make("ts", built.context, {"gains": syn.gains})
+    feedback = EstimatorFeedback(ts, s.n_samples, name="ts")
     loop = closed_loop(s, built.plant, built.params, feedback)
     offline = FuzzyObserver(aug, syn.gains, premise_from_estimate).run(loop.u, loop.y)
     assert loop.interleaved and np.array_equal(loop.estimates, offline.x1)

@@ -21,6 +21,8 @@ from typing import Protocol
 
 import numpy as np
 
+from testbed.estimators.base import EstimatorFailure
+
 __all__ = [
     "EstimatorFeedback",
     "FaultFeedback",
@@ -90,32 +92,58 @@ class EstimatorFeedback:
         Built on the observer's nominal model (never the plant).
     n_samples : int
         ``N``: :attr:`rows` keeps every ``x_{k|k-1}`` the controller was given.
+    name : str
+        How messages name it (its ``accommodate`` value).
+
+    Raises
+    ------
+    EstimatorFailure
+        From :meth:`reset`, :meth:`estimate` or :meth:`observe`: the estimator raised, or
+        returned an estimate of the wrong shape or with a NaN or infinite fault row (the
+        controller cannot use it); one line naming it and the sample.
     """
 
     interleaved = True
 
-    def __init__(self, estimator: SteppedEstimator, n_samples: int) -> None:
+    def __init__(self, estimator: SteppedEstimator, n_samples: int, name: str = "") -> None:
         self.estimator = estimator
+        self.name = name or type(estimator).__name__
         self._n = int(n_samples)
         self.rows: np.ndarray | None = None
         self._x = np.zeros(0)
+        self._size = 0
         self._k = 0
+
+    def _checked(self, call, *args) -> np.ndarray:
+        where = f"estimator {self.name!r} in the loop, sample {self._k}"
+        try:
+            x = np.array(call(*args), dtype=float)
+        except Exception as exc:  # whatever an estimator raises is its failure
+            raise EstimatorFailure(f"{where}: raised {type(exc).__name__}: "
+                                   f"{' '.join(str(exc).split())}") from None
+        if x.ndim != 1 or x.size <= FA_ROW or (self._size and x.size != self._size):
+            raise EstimatorFailure(f"{where}: returned shape {x.shape}, expected "
+                                   f"({self._size or '4 + nf'},)")
+        if not np.isfinite(x[FA_ROW:]).all():
+            raise EstimatorFailure(f"{where}: its fault estimate is not finite: "
+                                   f"{x[FA_ROW:]}")
+        return x
 
     def reset(self) -> None:
         """``x_{0|-1}`` from the estimator's ``reset()``."""
-        self._x = np.array(self.estimator.reset(), dtype=float)
-        self.rows = np.full((self._n, self._x.size), np.nan)
-        self._k = 0
+        self._k, self._size = 0, 0
+        self._x = self._checked(self.estimator.reset)
+        self._size = self._x.size
+        self.rows = np.full((self._n, self._size), np.nan)
 
     def estimate(self, k: int, injected: np.ndarray) -> tuple[float, float]:
         """The fault rows of ``x_{k|k-1}``."""
+        self._k = k
         x = self._x
         self.rows[k] = x
-        self._k = k
         fs = float(x[FS_ROW]) if x.size > FS_ROW else 0.0
         return float(x[FA_ROW]), fs
 
     def observe(self, u_k: float, y_k: np.ndarray) -> None:
         """``x_{k+1|k} = step(u_k, y_k)``."""
-        self._x = np.array(self.estimator.step(np.array([u_k]), np.asarray(y_k, float)),
-                           dtype=float)
+        self._x = self._checked(self.estimator.step, np.array([u_k]), np.asarray(y_k, float))

@@ -15,6 +15,7 @@ from observer import SynthesisResult, augmented_model, synthesize
 from observer.certify import Certificate, certified_decay
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
+from testbed.control.specs import FeedbackSpec, feedback_specs
 from testbed.errors import BadInputError, PlantModelError
 from testbed.estimators.base import EstimatorContext
 from testbed.estimators.setup import EstimatorSpec, estimator_context, scenario_estimators
@@ -54,6 +55,8 @@ class Built:
         What every estimator of the run is given (the nominal model, the sensors).
     estimators : list of EstimatorSpec
         The scenario's baselines, resolved, their settings checked.
+    feedback : dict of str to FeedbackSpec
+        The estimators ``[control]`` feeds back (testbed.control.specs), resolved.
     """
 
     plant: FlexibleJointPlant
@@ -61,6 +64,7 @@ class Built:
     model: DescriptorTSModel
     context: EstimatorContext | None = None
     estimators: list[EstimatorSpec] = field(default_factory=list)
+    feedback: dict[str, FeedbackSpec] = field(default_factory=dict)
 
 
 def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
@@ -96,7 +100,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
         naming the scenario file, the field and the MJCF).
     BadInputError
         A perturbation the plant refuses; a baseline that cannot be resolved or one of
-        its settings (:func:`testbed.estimators.setup.scenario_estimators`).
+        its settings (:func:`testbed.estimators.setup.scenario_estimators`); an estimator
+        ``[control]`` feeds back that cannot be (:func:`testbed.control.specs.feedback_specs`).
     """
     plant = _open_plant(scenario) if plant is None else plant
     field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
@@ -107,7 +112,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     model = robot_ts_model(params, **model_options(scenario))
     context = estimator_context(scenario, params, model)
     return Built(plant=plant, params=params, model=model, context=context,
-                 estimators=scenario_estimators(scenario, context))
+                 estimators=scenario_estimators(scenario, context),
+                 feedback=feedback_specs(scenario, context))
 
 
 def model_options(scenario: Scenario) -> dict:

@@ -14,8 +14,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from observer import FuzzyObserver, SynthesisResult
-from observer.decomposition import AugmentedModel
+from observer import SynthesisResult
 from testbed.control.closed_loop import LoopTrace, closed_loop
 from testbed.control.feedback import (
     EstimatorFeedback,
@@ -26,7 +25,7 @@ from testbed.control.feedback import (
 from testbed.control.metrics import control_summary, run_metrics
 from testbed.control.summary import ControlSummary
 from testbed.errors import RunFailedError
-from testbed.robot.premise import premise_from_estimate
+from testbed.estimators.registry import estimator_name, make
 from testbed.run.build import Built
 from testbed.run.simulate import PlantTrace
 from testbed.scenario import Scenario
@@ -65,44 +64,32 @@ class ControlOutcome:
     estimates: np.ndarray | None
 
 
-class _TSStepped:
-    """The fuzzy observer (17) behind ``reset``/``step`` (``X1h_{k+1}`` from sample k)."""
-
-    def __init__(self, aug: AugmentedModel, synthesis: SynthesisResult, x0) -> None:
-        self._obs = FuzzyObserver(aug, synthesis.gains, premise_from_estimate)
-        self._x0 = np.zeros(aug.n1) if x0 is None else np.asarray(x0, float)
-        self._x = self._x0
-
-    def reset(self) -> np.ndarray:
-        self._x = self._x0.copy()
-        return self._x
-
-    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
-        self._x = self._obs.step(self._x, u_k, y_k)[0]
-        return self._x
-
-
-def _feedback(name: str, scenario: Scenario, aug: AugmentedModel,
+def _feedback(name: str, scenario: Scenario, built: Built,
               synthesis: SynthesisResult) -> FaultFeedback:
-    """The source of ``(fa_hat, fs_hat)`` that ``accommodate = name`` asks for."""
+    """The source of ``(fa_hat, fs_hat)`` that ``accommodate = name`` asks for.
+
+    An estimator is built by the registry on the run's context (the nominal model); the
+    T-S observer with the run's gains.
+    """
     if name == ACCOMMODATE_NONE:
         return NoFeedback()
     if name == ACCOMMODATE_TRUE:
         return InjectedFaults()
-    if name == "ts":
+    spec = built.feedback[name]
+    settings = spec.settings
+    if estimator_name(spec.cls) == "ts":
         if not synthesis.feasible:
-            raise RunFailedError(f"{scenario.name}: control.accommodate = 'ts': no observer "
+            raise RunFailedError(f"{scenario.name}: {spec.field} = {name!r}: no observer "
                                  f"(synthesis infeasible: {synthesis.reason})")
-        return EstimatorFeedback(_TSStepped(aug, synthesis, scenario.observer.initial_estimate),
-                                 scenario.n_samples)
-    raise RunFailedError(f"{scenario.name}: control: estimator {name!r} cannot run in the "
-                         "loop yet")
+        settings = {"gains": synthesis.gains}
+    estimator = make(spec.cls, built.context, settings, field=spec.field)
+    return EstimatorFeedback(estimator, scenario.n_samples, name=name)
 
 
-def _loop(name: str, scenario: Scenario, built: Built, aug: AugmentedModel,
-          synthesis: SynthesisResult) -> LoopTrace:
+def _loop(name: str, scenario: Scenario, built: Built, synthesis: SynthesisResult
+          ) -> LoopTrace:
     """One closed loop; an estimate that overflows is a failed run, named."""
-    feedback = _feedback(name, scenario, aug, synthesis)
+    feedback = _feedback(name, scenario, built, synthesis)
     try:
         return closed_loop(scenario, built.plant, built.params, feedback)
     except (ValueError, ArithmeticError) as exc:
@@ -123,8 +110,8 @@ def with_control(verdict: _V, control: ControlOutcome | None) -> _V:
     return replace(verdict, passed=False, failure=verdict.failure or control.summary.failure)
 
 
-def control_runs(scenario: Scenario, built: Built, aug: AugmentedModel,
-                 synthesis: SynthesisResult) -> ControlOutcome:
+def control_runs(scenario: Scenario, built: Built, synthesis: SynthesisResult
+                 ) -> ControlOutcome:
     """Every closed loop of ``scenario.control`` (the accommodated one first).
 
     Raises
@@ -133,7 +120,7 @@ def control_runs(scenario: Scenario, built: Built, aug: AugmentedModel,
         A loop diverged, or an estimator cannot feed back (no observer).
     """
     cfg = scenario.control
-    loops = {name: _loop(name, scenario, built, aug, synthesis) for name in cfg.runs}
+    loops = {name: _loop(name, scenario, built, synthesis) for name in cfg.runs}
     windows = loops[cfg.accommodate].faults.windows
     metrics = {name: run_metrics(name, loop.t, loop.z_true[:, 1], loop.reference, loop.u,
                                  windows, interleaved=loop.interleaved)

@@ -246,7 +246,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if synthesis is None:
         synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
     synthesis_s = time.perf_counter() - wall0
-    control = None if scenario.control is None else control_runs(scenario, built, aug, synthesis)
+    control = None if scenario.control is None else control_runs(scenario, built, synthesis)
     trace = simulate(scenario, built.plant, progress=progress) if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)

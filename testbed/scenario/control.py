@@ -22,7 +22,6 @@ Scenario = Any
 __all__ = [
     "ACCOMMODATE_NONE",
     "ACCOMMODATE_TRUE",
-    "SHIPPED_ESTIMATORS",
     "ControlBounds",
     "ControlConfig",
     "check_control",
@@ -30,22 +29,21 @@ __all__ = [
 
 #: ``accommodate`` values that name no estimator: nothing feeds back, or the injected faults.
 ACCOMMODATE_NONE, ACCOMMODATE_TRUE = "none", "true"
-#: Estimators known by name (a user estimator is a ``module:Class`` or ``file.py:Class``).
-SHIPPED_ESTIMATORS = ("ts", "ekf", "kalman")
 
 #: A controller gain: zero switches the term off, a negative gain is refused.
 Gain = Annotated[float, Field(ge=0)]
 
 
 def _check_source(value: str) -> str:
-    """An ``accommodate`` value: ``none``, ``true``, a shipped estimator or a class spec."""
-    if value in (ACCOMMODATE_NONE, ACCOMMODATE_TRUE, *SHIPPED_ESTIMATORS):
-        return value
-    module, _, cls = value.rpartition(":")
-    if module and cls.isidentifier():
-        return value  # a user estimator: resolved (and refused if unknown) before the run
-    raise ValueError(f"unknown estimator {value!r}: expected 'none', 'true', one of "
-                     f"{list(SHIPPED_ESTIMATORS)} or 'module:Class' / 'file.py:Class'")
+    """An ``accommodate`` value: ``none``, ``true`` or an estimator spec (not empty).
+
+    The spec (a shipped name, ``module:Class``, ``file.py:Class``, an entry point) is
+    resolved when the run is built (:mod:`testbed.control.specs`): an unknown one is
+    refused there, before anything runs.
+    """
+    if not value.strip():
+        raise ValueError("an estimator spec must not be empty (or 'none', 'true')")
+    return value
 
 
 class ControlConfig(Strict):
