@@ -152,12 +152,14 @@ class TrackingLaw:
         self._previous_link = math.nan
 
     def _term(self, gain: float, target: float, reading: np.ndarray, name: str) -> float:
+        """``gain (target - reading[name])``; 0 for a zero gain or a dropped reading."""
         if gain == 0.0 or name not in self._col:
             return 0.0
         value = reading[self._col[name]]
         return 0.0 if math.isnan(value) else gain * (target - value)
 
     def _link_rate_term(self, k: int, reading: np.ndarray) -> float:
+        """``kd_l (r'_k - wl~_k)`` (C3-C4); remembers the link reading for ``k + 1``."""
         kd = self.cfg.link_kd
         if "link_velocity" in self._col:
             return self._term(kd, self.ref.r1[k], reading, "link_velocity")

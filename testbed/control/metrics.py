@@ -65,6 +65,7 @@ def run_metrics(accommodate: str, t: np.ndarray, link_angle: np.ndarray,
 
 
 def _ratio(a: float, b: float) -> float | None:
+    """``a / b``, None when ``b`` is 0 (no ratio to a perfect loop)."""
     return None if b == 0.0 else a / b
 
 

@@ -44,6 +44,7 @@ def control_path(run: str, *parts: str) -> str:
 
 
 def _run_colour(run: str, i: int) -> tuple[int, int, int]:
+    """The loop's colour: its estimator's, red for ``none``, purple for ``true``."""
     spare = ((44, 160, 44), (255, 127, 14), (140, 86, 75), (23, 190, 207))
     return _RUN_COLOURS.get(run) or ESTIMATOR_COLOURS.get(run) or spare[i % len(spare)]
 

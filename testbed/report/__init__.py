@@ -65,10 +65,13 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     with the fault windows shaded (the analogues of the paper's Figs. 1-8), and
     ``zoomNN`` one per fault event listed in ``summary.json``, and ``estimators_<fault>``
     (every estimator overlaid, with a settling and a cross-coupling zoom) when the record
-    holds baseline estimates. ``main.png`` overlays the fault estimates and errors of the
-    runs with the first run's fault windows (:func:`~testbed.report.runs.overview_runs`).
-    The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
-    plant-vs-model sections those of :mod:`testbed.report.sections`.
+    holds baseline estimates, and ``controlNN`` one per fault window of a ``[control]``
+    run (every closed loop's tracking error and voltage, with and without accommodation:
+    :mod:`testbed.report.control`). ``main.png`` overlays the fault estimates and errors
+    of the runs with the first run's fault windows
+    (:func:`~testbed.report.runs.overview_runs`). The claims are those of
+    :mod:`testbed.report.claims`; the estimators, certificate, plant-vs-model and control
+    sections those of :mod:`testbed.report.sections`.
     """
     from testbed.report.control import control_figures
     from testbed.report.estimator_figures import estimator_figures
