@@ -64,30 +64,25 @@ def test_reference_derivatives_are_those_of_the_sines():
         assert np.max(np.abs(numeric - r[n + 1][100:-100])) < 1e-6
 
 
-def _rk4(f, x, t, h):
-    k1 = f(t, x)
-    k2 = f(t + h / 2, x + h / 2 * k1)
-    k3 = f(t + h / 2, x + h / 2 * k2)
-    k4 = f(t + h, x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
 def test_feedforward_makes_the_nominal_model_follow_the_reference(robot_parameters):
     # (C2) is the nominal ODE's inverse: driven by u_ff alone from the trajectory's start,
-    # the model's link angle is r.
+    # the model's link angle is r (classical RK4, u_ff at the stages' times).
     cfg = ControlConfig(amplitudes_rad=[0.6, 0.2], frequencies_rad_s=[0.5, 2.0])
-    p = robot_parameters
+    p, h, n = robot_parameters, 1e-3, 4000
+    ref = feedforward(cfg, p, np.arange(2 * n + 1) * (h / 2))  # every half step
 
-    def rhs(t, x):
-        u = feedforward(cfg, p, np.array([t])).u_ff
-        return continuous_dynamics(p, x[None], u, np.zeros(1))[0]
+    def rhs(j, x):  # at t = j h / 2
+        return continuous_dynamics(p, x[None], ref.u_ff[j:j + 1], np.zeros(1))[0]
 
-    ref0 = feedforward(cfg, p, np.zeros(1))
-    x = np.array([ref0.motor_angle[0], ref0.r[0], ref0.motor_velocity[0], ref0.r1[0]])
-    h, worst = 1e-3, 0.0
-    for i in range(4000):
-        x = _rk4(rhs, x, i * h, h)
-        worst = max(worst, abs(x[1] - reference(cfg, np.array([(i + 1) * h]))[0][0]))
+    x = np.array([ref.motor_angle[0], ref.r[0], ref.motor_velocity[0], ref.r1[0]])
+    worst = 0.0
+    for i in range(n):
+        k1 = rhs(2 * i, x)
+        k2 = rhs(2 * i + 1, x + h / 2 * k1)
+        k3 = rhs(2 * i + 1, x + h / 2 * k2)
+        k4 = rhs(2 * i + 2, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        worst = max(worst, abs(x[1] - ref.r[2 * i + 2]))
     assert worst < 1e-6
     off = feedforward(ControlConfig(feedforward=False), p, np.array([0.0, 1.0]))
     assert np.all(off.u_ff == 0.0) and np.array_equal(off.motor_angle, off.r)

@@ -16,7 +16,9 @@ from rerun.chunk import RrdReader
 
 from testbed.cli import main
 from testbed.recording.log import write_recording
-from testbed.report import write_report
+from testbed.report.control import control_figures
+from testbed.report.runs import ReportRun
+from testbed.report.sections import fault_units, summary_lines
 from testbed.run.pipeline import run_scenario
 from testbed.run.record import CONTROL_SIGNALS, RunRecord
 from testbed.run.summary import RunSummary
@@ -103,13 +105,13 @@ def test_the_recording_has_every_loop_and_its_views_match(result, tmp_path):
 
 
 def test_the_report_draws_each_window_with_and_without_accommodation(result, tmp_path):
-    run = tmp_path / "run"
-    run.mkdir()
-    result.record.save_npz(run / "record.npz")
-    (run / "summary.json").write_text(result.summary.to_json())
-    text = write_report([run], tmp_path / "report").read_text()
-    assert "### Fault-tolerant control" in text and "run_control01.png" in text
-    assert (tmp_path / "report" / "run_control01.png").is_file()
+    run = ReportRun(tmp_path, "run", result.summary, result.record)
+    assert control_figures(run, tmp_path) == [
+        ("run: fa window [1, 2) s, tracking error and voltage with and without "
+         "accommodation", "run_control01.png")]
+    assert (tmp_path / "run_control01.png").is_file()
+    text = "\n".join(summary_lines(result.summary, fault_units(result.record)))
+    assert "### Fault-tolerant control" in text and "none: " in text
 
 
 USER = '''
