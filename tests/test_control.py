@@ -157,6 +157,27 @@ def test_the_estimator_in_the_loop_is_its_offline_run_on_the_record(actuator_run
     assert np.array_equal(loop.fa_hat, loop.estimates[:, 4])
 
 
+def test_the_information_pattern_holds_with_delays_drops_and_noise():
+    # the record's y is what the estimator was given (delayed, NaN where dropped): offline
+    # over it the observer reproduces the estimates the controller used
+    s = load_scenario("sensor_only", horizon_s=2.0, faults=[], control={"accommodate": "ts"},
+                      plant={"perturb": {"measurement_delay_samples": 2,
+                                         "input_delay_samples": 1}},
+                      sampling={"drop_probability": 0.1,
+                                "sensors": {"link_angle": {"noise_std": 1e-3}}})
+    built = build(s)
+    aug = augmented_model(built.model)
+    syn = design_observer(s, built.model, aug=aug, params=built.params)
+    feedback = EstimatorFeedback(make("ts", built.context, {"gains": syn.gains}),
+                                 s.n_samples, name="ts")
+    loop = closed_loop(s, built.plant, built.params, feedback)
+    assert np.isnan(loop.y[:2]).all() and np.isnan(loop.y[2:]).any()
+    offline = FuzzyObserver(aug, syn.gains, premise_from_estimate).run(loop.u, loop.y)
+    assert np.array_equal(loop.estimates, offline.x1)
+    # the controller read what the estimator was given: y_{k-d}, NaN where dropped
+    assert np.array_equal(loop.link_measured, loop.y[:, 1], equal_nan=True)
+
+
 def test_the_sensor_correction_reads_y_minus_fs_hat():
     s = _scenario("sensor", accommodate="true", actuator=False)
     built = build(s)
