@@ -39,6 +39,7 @@ __all__ = [
     "CertificateSummary",
     "EstimatorEvent",
     "EstimatorSummary",
+    "FaultChange",
     "FaultEvent",
     "ModelSummary",
     "ObserverSettings",
@@ -85,7 +86,7 @@ class SynthesisSummary(JsonSection):
     n_blocks: int
     block_size: int
     n_variables: int
-    build_time_s: float
+    build_time_s: float  # wall clock (not deterministic), as the two below and Timing
     compile_time_s: float
     solve_time_s: float
     findings: list[str]
@@ -102,8 +103,9 @@ class SynthesisSummary(JsonSection):
 
 
 @dataclass
-class FaultEvent(JsonSection):
-    """The settling of one fault event (an onset or an end), see :mod:`testbed.run.metrics`.
+class FaultChange(JsonSection):
+    """One fault change (an onset or an end) and its settling: the fields every event of
+    the summary shares, in this order (:class:`FaultEvent`, :class:`EstimatorEvent`).
 
     ``onset_s`` is the time of the *event*: the window's end for ``event == "end"`` (the
     JSON key keeps its historical name; :attr:`time_s` says what it is).
@@ -116,8 +118,6 @@ class FaultEvent(JsonSection):
     magnitude: float
     band: float
     settle_time_s: float | None
-    settle_bound_s: float | None
-    passed: bool = field(metadata={"key": "pass"})
 
     @property
     def time_s(self) -> float:
@@ -128,6 +128,15 @@ class FaultEvent(JsonSection):
     def settled(self) -> bool:
         """True when the estimate entered the band and stayed there."""
         return self.settle_time_s is not None and math.isfinite(self.settle_time_s)
+
+
+@dataclass
+class FaultEvent(FaultChange):
+    """The settling of one fault event of the T-S observer against its bound (see
+    :mod:`testbed.run.metrics`)."""
+
+    settle_bound_s: float | None
+    passed: bool = field(metadata={"key": "pass"})
 
 
 @dataclass
@@ -215,20 +224,13 @@ class ObserverSettings(JsonSection):
 
 
 @dataclass
-class EstimatorEvent(JsonSection):
+class EstimatorEvent(FaultChange):
     """One fault change as one estimator saw it (see ``testbed.run.metrics.estimator_metrics``).
 
     ``peak_error[c]`` is ``max |fh_c - f_c|`` over the transient window after the event,
     for *every* fault channel ``c``: the changed one, and the others (cross-coupling).
     """
 
-    name: str
-    kind: Literal["step", "ramp", "stuck"]
-    event: Literal["onset", "end"]
-    onset_s: float
-    magnitude: float
-    band: float
-    settle_time_s: float | None
     peak_error: dict[str, float | None]
 
 
@@ -238,7 +240,8 @@ class EstimatorSummary(JsonSection):
 
     ``convergence``: time to converge from the initial estimate, per fault channel
     (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
-    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run.
+    and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run (wall
+    clock, not deterministic: see :class:`Timing`).
     """
 
     events: list[EstimatorEvent]
@@ -276,7 +279,14 @@ class CertificateSummary(JsonSection):
 
 @dataclass
 class Timing(JsonSection):
-    """Wall-clock seconds (not deterministic, unlike everything else in the summary)."""
+    """Wall-clock seconds of the run's stages: the whole run, the physics, the syntheses.
+
+    Measured, so not deterministic. They are not the only measured fields of the summary:
+    every synthesis section's ``build_time_s``, ``compile_time_s`` and ``solve_time_s``
+    (``synthesis`` and ``paper_theorem``) and each estimator's ``cost_per_sample_us`` are
+    wall-clock too. Everything else is a function of the scenario and the code: the same
+    scenario and seed give it bit for bit.
+    """
 
     wall_s: float
     simulate_s: float
