@@ -11,11 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from observer.decomposition import AugmentedModel
+
+if TYPE_CHECKING:  # scipy.sparse is imported when a map is built, not with the package
+    import scipy.sparse as sp
 
 __all__ = [
     "BlockIndex",
@@ -24,6 +27,8 @@ __all__ = [
     "affine_map",
     "assemble",
     "block_matrix",
+    "bounded_real",
+    "disturbance_rows",
     "every_rule",
     "index_grid",
     "outputs_common",
@@ -99,6 +104,10 @@ class LmiFamily:
     reductions : callable ``(aug, data) -> dict`` or None
         Extra ``data`` that removes exactly redundant parts of the blocks for the solver
         (the verification assembles the blocks without it).
+    disturbance : callable ``(aug, data) -> ndarray of int`` or None
+        Bounded-real families whose blocks of one ``(j, h)`` share all but the
+        disturbance's coupling: the positions of the disturbance rows in a block (with the
+        solver's ``data``), for the exact lift of :mod:`observer.lmi.lift`.
     """
 
     name: str
@@ -109,6 +118,7 @@ class LmiFamily:
     attenuation: str | None = None
     collapse_h: bool = True
     reductions: Callable[[AugmentedModel, Mapping], dict] | None = None
+    disturbance: Callable[[AugmentedModel, Mapping], np.ndarray] | None = None
 
 
 def outputs_common(aug: AugmentedModel) -> bool:
@@ -158,6 +168,8 @@ def assemble(family: LmiFamily, aug: AugmentedModel, beta: float, values: Mappin
 def affine_map(evaluate: Callable[[dict[str, np.ndarray]], np.ndarray],
                variables: list[Var]) -> tuple[sp.csr_matrix, np.ndarray, tuple[int, ...]]:
     """``vec(evaluate(x)) = F x + g`` by evaluating the blocks at the basis vectors."""
+    import scipy.sparse as sp
+
     nx = sum(v.size for v in variables)
     zero = np.zeros(nx)
     g_blocks = evaluate(unpack(variables, zero))
@@ -188,6 +200,69 @@ def varying_columns(*stacks: np.ndarray) -> np.ndarray:
 def block_matrix(rows: list[list[np.ndarray]]) -> np.ndarray:
     """Stack ``(K, a, b)`` arrays laid out as a block matrix into ``(K, s, s)``."""
     return np.concatenate([np.concatenate(row, axis=2) for row in rows], axis=1)
+
+
+def bounded_real(P: np.ndarray, A: np.ndarray, G: np.ndarray, kappa2: float, beta: float,
+                 Cz: np.ndarray | None = None) -> np.ndarray:
+    """The bounded-real-lemma blocks of ``e+ = psi e + Gamma w`` (one per stack entry).
+
+    With ``A = P psi`` (K, n1, n1), ``G = P Gamma`` (K, n1, nw) and the performance output
+    ``z = Cz e`` (nz, n1)::
+
+        [[-b^2 P, 0,           A',  Cz'],
+         [ 0,     -kappa^2 I,  G',  0  ],
+         [ A,     G,           -P,  0  ],
+         [ Cz,    0,           0,   -I ]]  < 0
+
+    is, by a Schur complement on the last two block rows, ``V+ - b^2 V + |z|^2 <
+    kappa^2 |w|^2`` for ``V = e' P e`` (docs/method.md section 7, ``l2``, ``noise``,
+    ``robust``).  Without ``Cz`` the last block row and column are absent (``l2``).
+
+    Parameters
+    ----------
+    P : ndarray (n1, n1)
+        The Lyapunov matrix.
+    A : ndarray (K, n1, n1)
+        ``P psi`` for each block.
+    G : ndarray (K, n1, nw)
+        ``P Gamma``: the disturbance's input matrix times ``P``.
+    kappa2 : float
+        ``kappa^2`` (a decision).
+    beta : float
+        Decay rate ``b``.
+    Cz : ndarray (nz, n1), optional
+        The performance output.
+
+    Returns
+    -------
+    ndarray (K, s, s)
+        ``s = 2 n1 + nw (+ nz)``; affine in ``P, A, G, kappa2``.
+    """
+    n1, K, nw = P.shape[0], A.shape[0], G.shape[2]
+    negP = np.broadcast_to(-P, (K, n1, n1))
+    z = np.zeros
+    rows = [
+        [beta**2 * negP, z((K, n1, nw)), np.swapaxes(A, 1, 2)],
+        [z((K, nw, n1)), np.broadcast_to(-kappa2 * np.eye(nw), (K, nw, nw)),
+         np.swapaxes(G, 1, 2)],
+        [A, G, negP],
+    ]
+    if Cz is not None:
+        nz = Cz.shape[0]
+        Czb = np.broadcast_to(Cz, (K, nz, n1))
+        rows[0].append(np.swapaxes(Czb, 1, 2))
+        rows[1].append(z((K, nw, nz)))
+        rows[2].append(z((K, n1, nz)))
+        rows.append([Czb, z((K, nz, nw)), z((K, nz, n1)),
+                     np.broadcast_to(-np.eye(nz), (K, nz, nz))])
+    return block_matrix(rows)
+
+
+def disturbance_rows(aug: AugmentedModel, width: int, data: Mapping) -> np.ndarray:
+    """The rows ``n1 .. n1 + nw`` of ``w`` in a :func:`bounded_real` block whose
+    disturbance has ``width`` entries, or those ``data["w_columns"]`` keeps."""
+    kept = data.get("w_columns")
+    return aug.n1 + np.arange(width if kept is None else len(kept))
 
 
 def pairs_only(aug: AugmentedModel, data: Mapping) -> int:
