@@ -30,6 +30,7 @@ from testbed.robot.premise import (
     sector_weights,
 )
 from testbed.run.build import Built, build, certify_design, design_observer
+from testbed.run.control_run import ControlSummary, control_runs, with_control
 from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
@@ -193,7 +194,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if synthesis is None:
         synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
     synthesis_s = time.perf_counter() - wall0
-    trace = simulate(scenario, built.plant, progress=progress)
+    control = None if scenario.control is None else control_runs(scenario, built, synthesis)
+    trace = simulate(scenario, built.plant, progress=progress) if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
@@ -211,7 +213,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if est.failures:  # a broken baseline fails the run, after every other estimator ran
         result = replace(result, passed=False,
                          failure=result.failure or "; ".join(est.failures.values()))
-    sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
+    result = with_control(result, control)
+    sections = _Sections(plant=plant, model=model, certificate=cert,
+                         control=None if control is None else control.summary, estimators={
         name: EstimatorSummary.from_dict(m | estimator_settings(name, est, built),
                                          source=f"estimators.{name}")
         for name, m in estimators.items()})
@@ -221,6 +225,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                        trace.warnings, timing, sections)
     summary.estimator_failures = est.failures or None
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
+    record.control = {} if control is None else control.signals
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -243,6 +248,7 @@ class _Sections:
     model: ModelSummary
     certificate: CertificateSummary | None
     estimators: dict[str, EstimatorSummary]
+    control: ControlSummary | None = None
 
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
@@ -276,6 +282,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=sections.estimators,
         certificate=sections.certificate,
+        control=sections.control,
         judged_by=None if scenario.bounds.judge == "ts" else scenario.bounds.judge,
         timing=timing,
         failure=result.failure,

@@ -18,6 +18,7 @@ from pydantic import Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
+from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
@@ -96,8 +97,8 @@ class ObserverConfig(Strict):
         return self
 
 
-class BoundsConfig(Strict):
-    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+class BoundsConfig(ControlBounds):
+    """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
@@ -162,6 +163,7 @@ class Scenario(Strict):
     # (checked against the estimator's settings when the run is built).
     estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
+    control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
     path: str = ""
 
     @model_validator(mode="after")
@@ -217,7 +219,7 @@ class Scenario(Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
-        return self
+        return check_control(self)
 
     def _steady_samples_exist(self) -> None:
         """A bound on the error after settling needs a steady sample (testbed.run.metrics:
