@@ -24,12 +24,22 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from observer.ekf_fused import FusedLinearStep
 from observer.exceptions import (
     ArgumentTypeError,
     DimensionError,
     DivergenceError,
     ParameterError,
     SignalError,
+)
+from observer.filter_checks import (
+    _as_2d,
+    _check_square,
+    _covariance,
+    _linearised,
+    _matrix,
+    _raise_if_diverged,
+    _vector,
 )
 from observer.validation import real_array
 
@@ -63,87 +73,6 @@ class FilterTrajectory:
     p_pred_diag: np.ndarray
 
 
-#: Relative tolerance of the symmetry and semidefiniteness checks of a covariance.
-_COV_TOL = 1e-9
-
-
-def _check_square(name: str, mat: np.ndarray, size: int) -> None:
-    if mat.shape != (size, size):
-        raise DimensionError(f"{name}: expected shape ({size}, {size}), got {mat.shape}")
-
-
-def _matrix(name: str, value, ndim: int = 2) -> np.ndarray:
-    """A finite real array with ``ndim`` dimensions (ParameterError / ArgumentTypeError)."""
-    arr = real_array(name, value)
-    if arr.ndim != ndim:
-        raise DimensionError(f"{name}: expected {ndim} dimension(s), got shape {arr.shape}")
-    return arr
-
-
-def _covariance(name: str, value, definite: bool) -> np.ndarray:
-    """A symmetric positive semidefinite (``definite``: definite) square matrix."""
-    M = _matrix(name, value)
-    if M.shape[0] != M.shape[1]:
-        raise DimensionError(f"{name}: expected a square matrix, got shape {M.shape}")
-    scale = max(float(np.abs(M).max(initial=0.0)), 1e-300)
-    if np.abs(M - M.T).max(initial=0.0) > _COV_TOL * scale:
-        raise ParameterError(f"{name}: a covariance must be symmetric")
-    low = float(np.linalg.eigvalsh(M).min(initial=np.inf))
-    if (low <= 0.0) if definite else (low < -_COV_TOL * scale):
-        kind = "positive definite" if definite else "positive semidefinite"
-        raise ParameterError(f"{name}: must be {kind}, smallest eigenvalue {low:.3g}")
-    return M
-
-
-def _as_2d(u, y, m: int, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """``u`` (N, m) finite and ``y`` (N, p) without inf (NaN: not sampled)."""
-    u = real_array("u", u, value_error=SignalError, type_error=SignalError)
-    y = real_array("y", y, allow_nan=True, value_error=SignalError, type_error=SignalError)
-    if u.ndim == 1:
-        u = u[:, None]
-    if y.ndim == 1:
-        y = y[:, None]
-    n_samples = y.shape[0] if y.ndim else 0
-    if u.shape != (n_samples, m) or y.shape != (n_samples, p):
-        raise DimensionError(
-            f"u, y: expected shapes ({n_samples}, {m}) and ({n_samples}, {p}), "
-            f"got {u.shape} and {y.shape}"
-        )
-    return u, y
-
-
-def _vector(name: str, value, size: int, allow_nan: bool = False) -> np.ndarray:
-    vec = np.atleast_1d(real_array(name, value, allow_nan=allow_nan, value_error=SignalError,
-                                   type_error=SignalError))
-    if vec.shape != (size,):
-        raise DimensionError(f"{name}: expected shape ({size},), got {vec.shape}")
-    return vec
-
-
-def _linearised(name: str, result, rows: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """What a :data:`LinearizedFunction` returned: a (rows,) value and (rows, n) Jacobian."""
-    try:
-        value, jac = result
-    except (TypeError, ValueError):
-        raise ArgumentTypeError(f"{name}: must return (value, jacobian), got "
-                                f"{type(result).__name__}") from None
-    value = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
-    jac = np.asarray(jac, dtype=float) if not isinstance(jac, np.ndarray) else jac
-    if value.shape != (rows,) or jac.shape != (rows, n):
-        raise DimensionError(f"{name}: returned shapes {value.shape} and {jac.shape}, "
-                             f"expected ({rows},) and ({rows}, {n})")
-    return value, jac
-
-
-def _raise_if_diverged(name: str, *arrays: np.ndarray) -> None:
-    for arr in arrays:
-        if not np.isfinite(arr).all():
-            rows = np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1) if arr.ndim else [0]
-            k = int(np.argmin(rows))
-            raise DivergenceError(f"{name}: the estimate overflows to inf or NaN at sample "
-                                  f"{k} (a filter far outside its model's range)")
-
-
 class ExtendedKalmanFilter:
     """Extended Kalman filter for ``x+ = f(x, u) + w``, ``y = h(x, u) + v``.
 
@@ -151,8 +80,10 @@ class ExtendedKalmanFilter:
     ----------
     transition : LinearizedFunction
         ``(x, u) -> (f(x, u), df/dx)``, shapes ``(n,)`` and ``(n, n)``.
-    output : LinearizedFunction
-        ``(x, u) -> (h(x, u), dh/dx)``, shapes ``(p,)`` and ``(p, n)``.
+    output : LinearizedFunction or (p, n) array_like
+        ``(x, u) -> (h(x, u), dh/dx)``, shapes ``(p,)`` and ``(p, n)``; or a constant
+        matrix ``H`` for a linear output ``h(x, u) = H x``, which :meth:`run` and
+        :meth:`step` then compute in one pass per sample (:mod:`observer.ekf_fused`).
     process_cov : (n, n) array_like
         ``Q = E[w w']``.
     measurement_cov : (p, p) array_like
@@ -166,29 +97,51 @@ class ExtendedKalmanFilter:
     ``K = P H_s' S^-1``, ``x+ = x + K (y_s - h_s)``, ``P+ = (I - K H_s) P (I - K H_s)' +
     K R_ss K'`` (Joseph form, symmetric and positive semidefinite in floating point).
     Prediction: ``x- = f(x+, u)``, ``P- = F P+ F' + Q`` with ``F = df/dx`` at ``x+``.
+    With a linear output the two are one product per sample (:mod:`observer.ekf_fused`):
+    the same filter, equal to the separate steps to rounding.
 
     References
     ----------
     Simon, *Optimal State Estimation*, Wiley 2006, section 13.2 (the discrete-time EKF).
     """
 
-    def __init__(self, transition: LinearizedFunction, output: LinearizedFunction,
-                 process_cov, measurement_cov, n_inputs: int = 1):
-        for name, fn in (("transition", transition), ("output", output)):
-            if not callable(fn):
-                raise ArgumentTypeError(f"{name}: expected a callable (x, u) -> (value, "
-                                        f"jacobian), got {type(fn).__name__}")
+    def __init__(self, transition: LinearizedFunction,
+                 output: LinearizedFunction | np.ndarray, process_cov, measurement_cov,
+                 n_inputs: int = 1):
+        if not callable(transition):
+            raise ArgumentTypeError(f"transition: expected a callable (x, u) -> (value, "
+                                    f"jacobian), got {type(transition).__name__}")
+        H = None
+        if isinstance(output, np.ndarray | list | tuple):
+            H = _matrix("output", output)  # a constant output matrix: y = H x
+        elif not callable(output):
+            raise ArgumentTypeError(f"output: expected a callable (x, u) -> (value, "
+                                    f"jacobian) or an output matrix, got "
+                                    f"{type(output).__name__}")
         if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer):
             raise ArgumentTypeError(f"n_inputs: expected an integer, got {n_inputs!r}")
         if n_inputs < 0:
             raise ParameterError(f"n_inputs: must be >= 0, got {n_inputs}")
         self.transition = transition
-        self.output = output
         self.Q = _covariance("process_cov", process_cov, definite=False)
         self.R = _covariance("measurement_cov", measurement_cov, definite=True)
         n, p = self.Q.shape[0], self.R.shape[0]
         self.n, self.p, self.m = n, p, int(n_inputs)
         self._eye = np.eye(n)
+        self._fused = None
+        if H is None:
+            self.output = output
+        else:
+            if H.shape != (p, n):
+                raise DimensionError(f"output: expected an output matrix of shape ({p}, {n}),"
+                                     f" got {H.shape}")
+            self.output = self._linear_output
+            self._fused = FusedLinearStep(transition, H, self.Q, self.R)
+
+    def _linear_output(self, x, u) -> tuple[np.ndarray, np.ndarray]:
+        """``h(x, u) = H x`` and its Jacobian ``H`` (a constant output matrix)."""
+        H = self._fused.H
+        return H.dot(x), H
 
     def _state(self, x, P) -> tuple[np.ndarray, np.ndarray]:
         x = _vector("x", x, self.n)
@@ -283,17 +236,44 @@ class ExtendedKalmanFilter:
         x = _vector("x_initial", x_initial, self.n).copy()
         P = _covariance("P_initial", P_initial, definite=False).copy()
         _check_square("P_initial", P, self.n)
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            if self._fused is not None:
+                X, Y, Pd, x = self._fused.run(u, y, x, P)
+            else:
+                X, Y, Pd, x = self._loop(u, y, x, P)
+        _raise_if_diverged("run", X, Y, Pd, x[None])
+        return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
+
+    def _loop(self, u, y, x, P) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`update` then :meth:`predict`, sample by sample (a nonlinear output)."""
         N = y.shape[0]
         X = np.empty((N, self.n))
         Y = np.empty((N, self.p))
         Pd = np.empty((N, self.n))
-        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
-            for k in range(N):
-                X[k], Pd[k] = x, np.diag(P)
-                x_post, P_post, Y[k] = self._update(x, P, u[k], y[k])
-                x, P = self._predict(x_post, P_post, u[k])
-        _raise_if_diverged("run", X, Y, Pd, x[None])
-        return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
+        for k in range(N):
+            X[k], Pd[k] = x, np.diag(P)
+            x_post, P_post, Y[k] = self._update(x, P, u[k], y[k])
+            x, P = self._predict(x_post, P_post, u[k])
+        return X, Y, Pd, x
+
+    def step(self, x, P, u, y) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: the update with ``y_k`` then the prediction, as :meth:`run` does it.
+
+        ``(x_{k+1|k}, P_{k+1|k})`` from ``x_{k|k-1}`` (n,), ``P_{k|k-1}`` (n, n), ``u_k``
+        (m,) and ``y_k`` (p,, NaN: not sampled); a loop of :meth:`step` gives :meth:`run`'s
+        predictions bit for bit.  Raises as :meth:`update` does.
+        """
+        x, P = self._state(x, P)
+        u = _vector("u", u, self.m)
+        y = _vector("y", y, self.p, allow_nan=True)
+        with np.errstate(all="ignore"):
+            if self._fused is not None:
+                x_next, P_next = self._fused.step(x, P, u, y)
+            else:
+                x_post, P_post, _ = self._update(x, P, u, y)
+                x_next, P_next = self._predict(x_post, P_post, u)
+        _raise_if_diverged("step", x_next[None], P_next[None])
+        return x_next, P_next
 
 
 class SteadyStateKalmanFilter:

@@ -349,7 +349,8 @@ def _linear(matrix, offset):
 def test_extended_kalman_filter(data):
     transition = data.draw(st.sampled_from(
         [_linear(FA, FB), lambda x, u: (x[:1], FA), lambda x, u: x, None]), label="f")
-    output = data.draw(st.sampled_from([_linear(FC, FD), lambda x, u: (x, FC)]), label="h")
+    output = data.draw(st.sampled_from([_linear(FC, FD), lambda x, u: (x, FC), FC, FC[:, :1],
+                                        "FC"]), label="h")  # a matrix: the one-pass path
     Q = data.draw(mutation(FQ), label="Q")
     R = data.draw(mutation(FR), label="R")
     n_inputs = data.draw(st.sampled_from([1, 0, -1, 1.0, "1", True]), label="n_inputs")
@@ -494,10 +495,12 @@ def test_filters_refuse_bad_matrices(name, value):
 def test_filters_refuse_bad_records_and_accept_nan_outputs():
     kf = SteadyStateKalmanFilter(FA, FB, FC, FD, FQ, FR)
     ekf = ExtendedKalmanFilter(_linear(FA, FB), _linear(FC, FD), FQ, FR)
+    one_pass = ExtendedKalmanFilter(_linear(FA, FB), FC, FQ, FR)
     y = FY.copy()
     y[2] = np.nan
     assert_clean(kf.run(FU, y, np.zeros(2)))
     assert_clean(ekf.run(FU, y, np.zeros(2), np.eye(2)))
+    assert_clean(one_pass.run(FU, y, np.zeros(2), np.eye(2)))
     y[3] = np.inf
     u = FU.copy()
     u[1] = np.nan
@@ -505,6 +508,8 @@ def test_filters_refuse_bad_records_and_accept_nan_outputs():
         args = {"u": FU, "y": FY, "x_initial": np.zeros(2), **bad}
         assert str(refused(kf.run, **args)).startswith(next(iter(bad)))
         assert str(refused(ekf.run, P_initial=np.eye(2), **args)).startswith(next(iter(bad)))
+        assert str(refused(one_pass.run, P_initial=np.eye(2), **args)).startswith(
+            next(iter(bad)))
 
 
 def test_filter_without_a_stabilising_dare_solution_is_a_parameter_error():

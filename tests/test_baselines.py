@@ -13,7 +13,8 @@ import scipy.integrate
 from conftest_helpers import REFERENCE
 
 from testbed.estimators.baselines import run_baselines
-from testbed.estimators.ekf import rk4_step
+from testbed.estimators.ekf import RK4_SUBSTEPS, rk4_step
+from testbed.estimators.ekf_transition import RobotTransition
 from testbed.estimators.kalman import kalman_matrices, robot_kalman
 from testbed.estimators.noise_rule import RobotFilterSetup
 from testbed.robot.parameters import RobotParameters
@@ -29,30 +30,70 @@ def _setup(noise=(0.0, 0.0, 0.0)):
     return RobotFilterSetup(T, OUTPUTS, "link_angle", np.asarray(noise), np.zeros(3))
 
 
-def test_rk4_step_matches_an_adaptive_reference():
+def _scalar_step(params, x, u, fa, sample_time, substeps=RK4_SUBSTEPS):
+    """:class:`RobotTransition` (the EKF's) with rk4_step's signature."""
+    step = RobotTransition(params, sample_time, 5, substeps)
+    x_next, F = step(np.append(np.asarray(x, float), fa), np.array([u]))
+    return x_next[:4], F[:4, :5]
+
+
+#: The two implementations of the EKF's transition: the reference and the EKF's own.
+STEPS = pytest.mark.parametrize("step", [rk4_step, _scalar_step], ids=["arrays", "scalars"])
+
+
+@STEPS
+def test_rk4_step_matches_an_adaptive_reference(step):
     x = np.array([0.4, -1.2, 2.0, -3.0])
     u, fa = 0.7, 0.3
     ref = scipy.integrate.solve_ivp(lambda _t, s: continuous_dynamics(PARAMS, s, u, fa),
                                     (0.0, T), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
-    got, _ = rk4_step(PARAMS, x, u, fa, T)
+    got, _ = step(PARAMS, x, u, fa, T)
     # RK4 local error ~ (|lambda| h)^5 / 120 with |lambda| h ~ 0.04 at h = 3 ms: ~1e-9
     assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
-def test_rk4_jacobian_is_the_derivative_of_the_step():
+@STEPS
+def test_rk4_jacobian_is_the_derivative_of_the_step(step):
     x = np.array([0.4, -1.2, 2.0, -3.0])
     u, fa = 0.7, 0.3
-    _, jac = rk4_step(PARAMS, x, u, fa, T)
+    _, jac = step(PARAMS, x, u, fa, T)
     eps = 1e-6
     fd = np.empty((4, 5))
     for j in range(5):
         d = np.zeros(5)
         d[j] = eps
-        hi = rk4_step(PARAMS, x + d[:4], u, fa + d[4], T)[0]
-        lo = rk4_step(PARAMS, x - d[:4], u, fa - d[4], T)[0]
+        hi = step(PARAMS, x + d[:4], u, fa + d[4], T)[0]
+        lo = step(PARAMS, x - d[:4], u, fa - d[4], T)[0]
         fd[:, j] = (hi - lo) / (2 * eps)
     # central differences: truncation ~ eps^2 |f'''| ~ 1e-12, rounding ~ 1e-16 / eps ~ 1e-10
     np.testing.assert_allclose(jac, fd, rtol=1e-7, atol=1e-8)
+
+
+# link damping B_l > 0 gives the g1 g4 monomial a nonzero coefficient (E A^2 E = A_33 E)
+@pytest.mark.parametrize("params", [PARAMS, RobotParameters(**{**REFERENCE,
+                                                               "link_damping": 0.02})],
+                         ids=["robot", "link damping"])
+@pytest.mark.parametrize("substeps", [1, 3, RK4_SUBSTEPS])
+def test_scalar_transition_is_rk4_step(params, substeps):
+    """The state bit for bit (the same operations), the Jacobian to rounding, the faults
+    held (identity rows and columns past the mechanics)."""
+    step = RobotTransition(params, T, 6, substeps)
+    rng = np.random.default_rng(11)
+    for x in rng.normal(0.0, 2.0, (25, 6)):
+        u = rng.normal()
+        mech, jac = rk4_step(params, x[:4], u, x[4], T, substeps)
+        x_next, F = step(x, np.array([u]))
+        np.testing.assert_array_equal(x_next[:4], mech)
+        np.testing.assert_array_equal(x_next[4:], x[4:])
+        # two groupings of the same sums of products: measured <= 7e-16 of the largest term
+        np.testing.assert_allclose(F[:4, :5], jac, rtol=0, atol=2e-15 * np.abs(jac).max())
+        np.testing.assert_array_equal(F[4:], np.eye(6)[4:])
+        np.testing.assert_array_equal(F[:4, 5], np.zeros(4))
+
+
+def test_scalar_transition_of_a_diverged_estimate_is_nan():
+    x_next, F = RobotTransition(PARAMS, T, 6, RK4_SUBSTEPS)(np.full(6, np.inf), np.zeros(1))
+    assert np.isnan(x_next).all() and np.isnan(F).all()
 
 
 def _simulate_own_model(n=3300, noise=(0.0, 0.0, 0.0), seed=0):
@@ -181,3 +222,33 @@ def test_scalar_rhs_is_continuous_dynamics():
     for s in rng.normal(0.0, 2.0, (20, 4)):
         np.testing.assert_allclose(_rhs(PARAMS, s, 0.4), continuous_dynamics(PARAMS, s, 0.4),
                                    rtol=1e-14, atol=1e-14)  # same formula, same rounding
+
+
+def test_shipped_ekf_is_the_separate_update_and_prediction_to_rounding():
+    """The EKF's one-pass sample with its scalar RK4 against the same filter as separate
+    update and prediction with rk4_step's arrays (dropped and partial samples included)."""
+    from observer.filters import ExtendedKalmanFilter
+    from testbed.estimators.ekf import robot_ekf
+    from testbed.estimators.noise_rule import INITIAL_STD
+
+    t, u, y, _ = _simulate_own_model(n=1500, noise=(2e-4, 2e-4, 2e-3))
+    y[np.random.default_rng(2).random(t.size) < 0.1] = np.nan
+    y[7::50, 1] = np.nan
+    shipped = robot_ekf(PARAMS, _setup(noise=(2e-4, 2e-4, 2e-3)))
+    H = shipped.output(np.zeros(6), np.zeros(1))[1]
+
+    def transition(x, u):
+        mech, phi = rk4_step(PARAMS, x[:4], float(u[0]), x[4], T)
+        F = np.eye(6)
+        F[:4, :5] = phi
+        return np.concatenate([mech, x[4:]]), F
+
+    separate = ExtendedKalmanFilter(transition, lambda x, u: (H @ x, H), shipped.Q, shipped.R)
+    x0, P0 = np.zeros(6), np.diag(np.asarray(INITIAL_STD) ** 2)
+    got, ref = shipped.run(u, y, x0, P0), separate.run(u, y, x0, P0)
+    # both are ~1e-11 of each column's range from a long-double evaluation of the filter
+    # (benchmarks/ekf_precision.py; here <= 6e-13 apart); a wrong grouping would differ in
+    # the leading digits
+    for a, b in ((got.x_pred, ref.x_pred), (got.y_pred, ref.y_pred),
+                 (got.p_pred_diag, ref.p_pred_diag)):
+        assert np.all(np.abs(a - b).max(axis=0) <= 1e-10 * np.abs(b).max(axis=0))

@@ -8,7 +8,7 @@ reproducing the steady-state filter sample by sample.
 import numpy as np
 import pytest
 
-from observer.exceptions import DimensionError
+from observer.exceptions import ArgumentTypeError, DimensionError, DivergenceError
 from observer.filters import ExtendedKalmanFilter, SteadyStateKalmanFilter
 
 # A damped oscillator plus a random-walk bias on its input (a 3-state fault model).
@@ -114,3 +114,57 @@ def test_dimension_errors():
     with pytest.raises(DimensionError, match="u, y"):
         SteadyStateKalmanFilter(A, B, C, D, Q, R).run(np.zeros((4, 1)), np.zeros((5, 2)),
                                                       np.zeros(3))
+
+
+def _one_pass_ekf() -> ExtendedKalmanFilter:
+    """:func:`_linear_ekf` with its output (D = 0) given as the matrix C: one pass a sample."""
+    return ExtendedKalmanFilter(lambda x, u: (A @ x + B @ u, A), C, Q, R, n_inputs=1)
+
+
+def _gappy_record():
+    u, y = _record()
+    y[10] = np.nan  # a pure prediction
+    y[15::40, 1] = np.nan  # one channel: the subset gain
+    return u, y
+
+
+def test_one_pass_sample_is_the_separate_update_and_prediction():
+    u, y = _gappy_record()
+    x0, P0 = np.array([0.2, 0.0, 0.0]), np.eye(3)
+    one, ref = _one_pass_ekf().run(u, y, x0, P0), _linear_ekf().run(u, y, x0, P0)
+    # the same products grouped differently: rounding only (measured <= 1e-15 apart)
+    for a, b in ((one.x_pred, ref.x_pred), (one.y_pred, ref.y_pred),
+                 (one.p_pred_diag, ref.p_pred_diag), (one.x_next, ref.x_next)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("make", [_linear_ekf, _one_pass_ekf], ids=["separate", "one pass"])
+def test_a_loop_of_step_is_run_bit_for_bit(make):
+    u, y = _gappy_record()
+    ekf = make()
+    x, P = np.array([0.2, 0.0, 0.0]), np.eye(3)
+    traj = ekf.run(u, y, x, P)
+    for k in range(len(y)):
+        np.testing.assert_array_equal(traj.x_pred[k], x)
+        np.testing.assert_array_equal(traj.p_pred_diag[k], np.diag(P))
+        x, P = ekf.step(x, P, u[k], y[k])
+    np.testing.assert_array_equal(traj.x_next, x)
+
+
+@pytest.mark.parametrize("p", [1, 2, 3, 4])
+def test_small_inverse_is_the_inverse(p):
+    from observer.ekf_fused import small_inverse
+
+    rng = np.random.default_rng(p)
+    M = rng.normal(size=(p, p))
+    S = M @ M.T + 1e-3 * np.eye(p)
+    np.testing.assert_allclose(small_inverse(S) @ S, np.eye(p), rtol=0, atol=1e-10)
+    with pytest.raises(DivergenceError, match="singular"):
+        small_inverse(np.zeros((p, p)))
+
+
+def test_output_matrix_of_the_wrong_shape_is_refused():
+    with pytest.raises(DimensionError, match="output"):
+        ExtendedKalmanFilter(lambda x, u: (A @ x, A), C[:, :2], Q, R)
+    with pytest.raises(ArgumentTypeError, match="output"):
+        ExtendedKalmanFilter(lambda x, u: (A @ x, A), "C", Q, R)

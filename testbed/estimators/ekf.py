@@ -5,7 +5,9 @@ nonlinear ODE of docs/method.md section 8, stepped over ``T`` with the input hel
 classical RK4 with :data:`RK4_SUBSTEPS` substeps (one-step error below 1e-9 relative
 to an adaptive reference at ``rtol = 1e-12`` on the robot, see the tests); its
 Jacobian is the exact derivative of that RK4 map (the stages differentiated by the
-chain rule, checked against central differences).
+chain rule, checked against central differences).  :func:`rk4_step` is the reference;
+the filter steps with :class:`~testbed.estimators.ekf_transition.RobotTransition`, the
+same map in scalars (the state bit for bit, the Jacobian to rounding).
 
 Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule`.
 """
@@ -17,6 +19,7 @@ import math
 import numpy as np
 
 from observer.filters import ExtendedKalmanFilter
+from testbed.estimators.ekf_transition import RobotTransition
 from testbed.estimators.noise_rule import (
     _N_MECH,
     RobotFilterSetup,
@@ -118,22 +121,13 @@ def _output_rows(params: RobotParameters, setup: RobotFilterSetup, x: np.ndarray
 
 def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalmanFilter:
     """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring)."""
-    nf = setup.n_faults
-
-    def transition(x, u):
-        mech, phi = rk4_step(params, x[:_N_MECH], float(u[0]), x[_N_MECH], setup.sample_time)
-        F = np.eye(setup.n_state)
-        F[:_N_MECH, : _N_MECH + 1] = phi
-        return np.concatenate([mech, x[_N_MECH:_N_MECH + nf]]), F
-
+    # rk4_step's map in scalars (the state bit for bit, the Jacobian to rounding)
+    transition = RobotTransition(params, setup.sample_time, setup.n_state, RK4_SUBSTEPS)
     if any(o.endswith("acceleration") for o in setup.outputs):
         def output(x, u):
             return _output_rows(params, setup, x, float(u[0]))
-    else:  # y linear in x: one constant H
-        H = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
-
-        def output(x, u):
-            return H @ x, H
+    else:  # y linear in x: one constant H (the filter's one-pass sample)
+        output = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
 
     return ExtendedKalmanFilter(transition, output, _process_cov(params, setup),
                                 _measurement_cov(setup), n_inputs=1)
