@@ -293,6 +293,80 @@ class FlexibleJointPlant:
         self._forward()
         return float(self.data.sensordata[adr])
 
+    @property
+    def constraint_free(self) -> bool:
+        """No constraint can become active: no limits, friction loss, equality, contact.
+
+        Then ``qacc`` is the unconstrained acceleration, a function of the state and the
+        control alone (no solver, no warm start), which :meth:`rollout` relies on.
+        """
+        m = self.model
+        flags = int(m.opt.disableflags)
+        if flags & int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT):
+            return True
+        contacts = not flags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT) and (
+            m.npair > 0 or bool(np.any(m.geom_contype) and np.any(m.geom_conaffinity)))
+        return not (contacts or m.neq or m.nflex or np.any(m.jnt_limited)
+                    or np.any(m.tendon_limited) or np.any(m.dof_frictionloss)
+                    or np.any(m.tendon_frictionloss))
+
+    def rollout(self, u: np.ndarray, actuator_fault: np.ndarray, n_steps: int
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Samples of an open-loop run from the current state in one ``mujoco.rollout``.
+
+        Sample ``k`` holds ``ctrl = u[k] + actuator_fault[k]`` over ``n_steps`` physics
+        steps (a zero-order hold), as :meth:`set_input` then :meth:`advance` would; every
+        step is ``mj_step`` on this plant's data (``mujoco.rollout`` sets the control
+        before each step and records the state after it).  Row ``k`` of the result is
+        what :meth:`descriptor_state` and :meth:`qpos` return after ``set_input`` at
+        ``t_k``: the accelerations by ``mj_forward`` at the recorded state with that
+        control, the same numbers as long as :attr:`constraint_free` (no warm-started
+        solver).  The data ends, like the loop's, after the last sample's steps.
+
+        Returns
+        -------
+        (z, qpos) : (N, 6) and (N, nq), or None
+            None when MuJoCo warned: ``mujoco.rollout`` stops stepping at a warning, the
+            per-sample loop does not (the caller runs that instead).
+
+        Raises
+        ------
+        ValueError
+            An input or fault is not finite (as :meth:`set_input`).
+        """
+        from mujoco import rollout
+
+        bad = ~(np.isfinite(u) & np.isfinite(actuator_fault))
+        if bad.any():
+            k = int(np.argmax(bad))
+            self.set_input(u[k], actuator_fault[k])  # raises its ValueError
+        ctrl = np.asarray(u, float) + np.asarray(actuator_fault, float)  # set_input's sum
+        m, n = self.model, len(ctrl)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state0 = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, self.data, state0, spec)
+        control = np.zeros((1, n * n_steps, m.nu))
+        control[0, :, self._ctrl] = np.repeat(ctrl, n_steps)
+        states = rollout.rollout(m, self.data, state0[None], control)[0][0]
+        if any(stat.number for stat in self.data.warning):
+            return None
+        samples = np.concatenate([state0[None], states[n_steps - 1 : (n - 1) * n_steps :
+                                                        n_steps]])
+        qpos0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+        qvel0 = qpos0 + m.nq
+        z = np.empty((n, 6))
+        z[:, :4] = samples[:, [qpos0 + self._qpos_m, qpos0 + self._qpos_l,
+                               qvel0 + self._dof_m, qvel0 + self._dof_l]]
+        scratch = mujoco.MjData(m)
+        qacc, ctrl_k = scratch.qacc, ctrl.tolist()
+        for k in range(n):
+            mujoco.mj_setState(m, scratch, samples[k], spec)
+            scratch.ctrl[self._ctrl] = ctrl_k[k]
+            mujoco.mj_forward(m, scratch)
+            z[k, 4], z[k, 5] = qacc[self._dof_m], qacc[self._dof_l]
+        self._u, self._fa = float(u[-1]), float(actuator_fault[-1])
+        return z, samples[:, qpos0 : qpos0 + m.nq].copy()
+
     def qpos(self) -> np.ndarray:
         """Copy of ``data.qpos``."""
         return self.data.qpos.copy()

@@ -66,6 +66,21 @@ class InputSignal:
         else:  # pragma: no cover - the schema forbids other kinds
             raise ValueError(f"input.kind: unknown kind {cfg.kind!r}")
 
+    def open_loop_values(self) -> np.ndarray:
+        """``u_k`` of every sample at once, for an open-loop input: :meth:`value` of each.
+
+        Raises
+        ------
+        ValueError
+            The input is a feedback law (``kind = "pd"``): it needs the measurements.
+        """
+        if self.closed_loop:
+            raise ValueError("input.kind: a feedback law has no open-loop values")
+        u = np.asarray(self.open_loop, dtype=float)
+        if self.cfg.limit_v is not None:
+            u = np.clip(u, -self.cfg.limit_v, self.cfg.limit_v)
+        return u
+
     def value(self, k: int, motor_angle_measured: float, motor_velocity_measured: float) -> float:
         """``u_k``; the PD law uses the measured (noisy, possibly faulty) signals."""
         if not self.closed_loop:
@@ -194,6 +209,29 @@ class SensorSampler:
         if self.dropped[k]:
             return np.nan, np.nan
         return ma, mv
+
+    def sample_all(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(y, f)`` of every sample, (N, p) and (N, nf): :meth:`sample` of each row of ``z``.
+
+        The same operations on whole columns; a stuck sensor (whose frozen value is
+        per-sample state) is sampled row by row with :meth:`sample`.
+        """
+        f = self.faults
+        col = self.fault_column
+        if col is not None and f.stuck.any():
+            rows = [self.sample(k, z[k]) for k in range(len(z))]
+            return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        y = z[:, self.output_index] + self.noise
+        fk = np.zeros((len(z), 1 if col is None else 2))
+        fk[:, 0] = f.actuator
+        if col is not None:
+            y[:, col] += f.sensor
+            fk[:, 1] = f.sensor
+        if self._quant.size:
+            y[:, self._quant_mask] = (np.round(y[:, self._quant_mask] / self._quant)
+                                      * self._quant)
+        y[self.dropped] = np.nan
+        return y, fk
 
     def sample(self, k: int, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(y_k, f_k)``: the reading of sample ``k`` and the faults it should reveal.

@@ -14,6 +14,12 @@ One sample ``k`` (time ``t_k = k T``) of :func:`simulate` does, in this order:
 Step 5 never feeds back into the plant (the PD law uses measurements, not estimates), so
 :func:`estimate` runs the observer over the whole record after the physics: the numbers are
 those of an interleaved loop, bit for bit.
+
+Two paths give the same numbers: :func:`_loop_samples` does the steps sample by sample
+(needed when ``u_k`` depends on the measurements, a PD law); :func:`_rollout_samples`,
+for an open-loop input, computes every ``u_k + fa_k`` first and runs the physics of the
+whole record in one ``mujoco.rollout`` (each control held over the sample's physics
+steps, the zero-order hold), then samples the sensors on whole columns.
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ class PlantTrace:
     simulate_s: float
     noise_std: np.ndarray
     quantisation: np.ndarray
+    path: str = "loop"  # "rollout" or "loop": which of simulate's two paths ran
 
 
 def _progress_printer(stream) -> Callable[[float], None]:
@@ -91,9 +98,92 @@ def _delayed(rows: np.ndarray, samples: int) -> np.ndarray:
     return out
 
 
+@dataclass
+class _Samples:
+    """The per-sample rows both paths of :func:`simulate` produce."""
+
+    u: np.ndarray
+    z_true: np.ndarray
+    y: np.ndarray
+    f_true: np.ndarray
+    qpos: np.ndarray
+
+
+@dataclass
+class _Run:
+    """What a run's samples are made from: signals, faults, sensors and the delays."""
+
+    n: int
+    steps: int
+    n_faults: int
+    faults: FaultSchedule
+    sensors: SensorSampler
+    u_sig: InputSignal
+    y_delay: int
+    u_delay: int
+
+
+def _loop_samples(run: _Run, plant: FlexibleJointPlant, show) -> _Samples:
+    """Steps 1-4 and 6, sample by sample (any input; a feedback law needs this)."""
+    N, sensors = run.n, run.sensors
+    z_true = np.empty((N, len(STATE_NAMES)))
+    y = np.empty((N, len(sensors.outputs)))
+    u = np.empty((N, 1))
+    f_true = np.zeros((N, run.n_faults))
+    qpos = np.empty((N, plant.model.nq))
+    measured = np.empty((N, 2))
+    for k in range(N):
+        u[k, 0] = _input_value(run.u_sig, sensors, plant, k, measured, run.y_delay)  # 1-2
+        # 3: the motor receives the input commanded u_delay samples ago (0 before).
+        applied = u[k - run.u_delay, 0] if k >= run.u_delay else 0.0
+        plant.set_input(applied, run.faults.actuator[k])
+        z_true[k] = plant.descriptor_state()
+        qpos[k] = plant.qpos()
+        y[k], f_true[k] = sensors.sample(k, z_true[k])                        # 4
+        plant.advance(run.steps)                                              # 6
+        if show is not None and (k % 200 == 0 or k == N - 1):
+            show((k + 1) / N)
+    return _Samples(u=u, z_true=z_true, y=y, f_true=f_true, qpos=qpos)
+
+
+def _rollout_samples(run: _Run, plant: FlexibleJointPlant) -> _Samples | None:
+    """Steps 1-4 and 6 of an open-loop input: the physics in one ``mujoco.rollout``
+    (:meth:`FlexibleJointPlant.rollout`), the sensors on whole columns; the same numbers
+    as :func:`_loop_samples` bit for bit (a test).  None when MuJoCo warned (the loop
+    then runs instead)."""
+    u = run.u_sig.open_loop_values()
+    applied = np.zeros(run.n)  # 3: the input commanded u_delay samples ago (0 before)
+    applied[run.u_delay:] = u[: run.n - run.u_delay]
+    rows = plant.rollout(applied, run.faults.actuator, run.steps)
+    if rows is None:
+        return None
+    z_true, qpos = rows
+    y, f_true = run.sensors.sample_all(z_true)                                # 4
+    return _Samples(u=u[:, None], z_true=z_true, y=y, f_true=f_true, qpos=qpos)
+
+
+def _prepare(scenario: Scenario) -> tuple[np.ndarray, _Run]:
+    """The sample times and what the samples are made from (the noise drawn here)."""
+    T = scenario.sampling.sample_time_s
+    N = scenario.n_samples
+    t = np.arange(N) * T
+    rng = np.random.default_rng(scenario.seed)
+    faults = FaultSchedule.from_scenario(scenario, t)
+    perturb = scenario.plant.perturb
+    return t, _Run(n=N, steps=scenario.steps_per_sample, n_faults=len(scenario.fault_names),
+                   faults=faults, sensors=SensorSampler(scenario, faults, rng, STATE_NAMES),
+                   u_sig=InputSignal(scenario.input, t, scenario.horizon_s),
+                   y_delay=perturb.measurement_delay_samples,
+                   u_delay=perturb.input_delay_samples)
+
+
 def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = False
              ) -> PlantTrace:
     """Steps 1-4 and 6 of every sample: the plant, its input, faults and sensors.
+
+    An open-loop input on a plant without constraints runs in one ``mujoco.rollout``
+    (:func:`_rollout_samples`); a feedback law, or a plant whose accelerations depend on a
+    warm-started constraint solver, runs sample by sample (:func:`_loop_samples`).
 
     Parameters
     ----------
@@ -103,41 +193,24 @@ def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = 
     progress : bool
         Print a progress line on stderr.
     """
-    T = scenario.sampling.sample_time_s
-    N = scenario.n_samples
-    t = np.arange(N) * T
-    steps = scenario.steps_per_sample
-    rng = np.random.default_rng(scenario.seed)
-    faults = FaultSchedule.from_scenario(scenario, t)
-    sensors = SensorSampler(scenario, faults, rng, STATE_NAMES)
-    u_sig = InputSignal(scenario.input, t, scenario.horizon_s)
+    t, run = _prepare(scenario)
     ic = scenario.plant.initial
-    plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
-
-    z_true = np.empty((N, len(STATE_NAMES)))
-    y = np.empty((N, len(sensors.outputs)))
-    u = np.empty((N, 1))
-    f_true = np.zeros((N, len(scenario.fault_names)))
-    qpos = np.empty((N, plant.model.nq))
-    perturb = scenario.plant.perturb
-    y_delay, u_delay = perturb.measurement_delay_samples, perturb.input_delay_samples
-    measured = np.empty((N, 2))
     show = _progress_printer(sys.stderr) if progress else None
     sim0 = time.perf_counter()
-    for k in range(N):
-        u[k, 0] = _input_value(u_sig, sensors, plant, k, measured, y_delay)   # 1-2
-        # 3: the motor receives the input commanded u_delay samples ago (0 before).
-        applied = u[k - u_delay, 0] if k >= u_delay else 0.0
-        plant.set_input(applied, faults.actuator[k])
-        z_true[k] = plant.descriptor_state()
-        qpos[k] = plant.qpos()
-        y[k], f_true[k] = sensors.sample(k, z_true[k])                        # 4
-        plant.advance(steps)                                                  # 6
-        if show is not None and (k % 200 == 0 or k == N - 1):
-            show((k + 1) / N)
+    rows, path = None, "rollout"
+    if not run.u_sig.closed_loop and plant.constraint_free:
+        plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
+        rows = _rollout_samples(run, plant)
+        if rows is not None and show is not None:
+            show(1.0)
+    if rows is None:
+        plant.reset(ic.motor_angle, ic.link_angle, ic.motor_velocity, ic.link_velocity)
+        rows, path = _loop_samples(run, plant, show), "loop"
     # The observer is told the commanded u_k and receives y_{k - d}: the delays are
     # unmodelled. f_true stays the fault acting at t_k.
-    return PlantTrace(t=t, u=u, z_true=z_true, y=_delayed(y, y_delay), f_true=f_true,
-                      qpos=qpos, faults=faults, warnings=plant.check_warnings(),
-                      simulate_s=time.perf_counter() - sim0, noise_std=sensors.noise_std,
-                      quantisation=sensors.quantisation)
+    return PlantTrace(t=t, u=rows.u, z_true=rows.z_true, y=_delayed(rows.y, run.y_delay),
+                      f_true=rows.f_true, qpos=rows.qpos, faults=run.faults,
+                      warnings=plant.check_warnings(),
+                      simulate_s=time.perf_counter() - sim0,
+                      noise_std=run.sensors.noise_std,
+                      quantisation=run.sensors.quantisation, path=path)
