@@ -9,7 +9,9 @@ chain rule, checked against central differences).  :func:`rk4_step` is the refer
 the filter steps with :class:`~testbed.estimators.ekf_transition.RobotTransition`, the
 same map in scalars (the state bit for bit, the Jacobian to rounding).
 
-Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule`.
+Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule` (the rule by
+default; :class:`EKF`'s keyword settings change them).  :class:`EKF` is the estimator
+``ekf`` of the registry (:mod:`testbed.estimators.registry`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from observer.filters import ExtendedKalmanFilter
 from testbed.estimators.ekf_transition import RobotTransition
 from testbed.estimators.noise_rule import (
     _N_MECH,
+    RULE,
+    FilterEstimator,
+    NoiseSettings,
     RobotFilterSetup,
     _measurement_cov,
     _mech_jacobian,
@@ -31,6 +36,7 @@ from testbed.robot.parameters import STATE_NAMES, RobotParameters
 from testbed.robot.ts_model import continuous_dynamics
 
 __all__ = [
+    "EKF",
     "RK4_SUBSTEPS",
     "rk4_step",
     "robot_ekf",
@@ -119,8 +125,10 @@ def _output_rows(params: RobotParameters, setup: RobotFilterSetup, x: np.ndarray
     return y, H
 
 
-def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalmanFilter:
-    """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring)."""
+def robot_ekf(params: RobotParameters, setup: RobotFilterSetup,
+              noise: NoiseSettings = RULE) -> ExtendedKalmanFilter:
+    """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring), with the
+    ``Q`` and ``R`` of ``noise`` (default: the rule)."""
     # rk4_step's map in scalars (the state bit for bit, the Jacobian to rounding)
     transition = RobotTransition(params, setup.sample_time, setup.n_state, RK4_SUBSTEPS)
     if any(o.endswith("acceleration") for o in setup.outputs):
@@ -129,5 +137,39 @@ def robot_ekf(params: RobotParameters, setup: RobotFilterSetup) -> ExtendedKalma
     else:  # y linear in x: one constant H (the filter's one-pass sample)
         output = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
 
-    return ExtendedKalmanFilter(transition, output, _process_cov(params, setup),
-                                _measurement_cov(setup), n_inputs=1)
+    return ExtendedKalmanFilter(transition, output, _process_cov(params, setup, noise),
+                                _measurement_cov(setup, noise), n_inputs=1)
+
+
+class EKF(FilterEstimator):
+    """The robot's EKF (:func:`robot_ekf`) behind the estimator protocol: ``ekf``.
+
+    Settings: those of :class:`~testbed.estimators.noise_rule.FilterEstimator`;
+    ``P_{0|-1} = diag(initial_std)^2``.  :meth:`run` is the filter's own loop
+    (:meth:`observer.filters.ExtendedKalmanFilter.run`), equal to :meth:`reset` +
+    :meth:`step` bit for bit (both run the filter's one-pass sample).
+    """
+
+    name = "ekf"
+
+    def _build(self) -> None:
+        """The filter and ``P_{0|-1}`` from the settings."""
+        self.filter = robot_ekf(self.context.params, self.setup, self.noise)
+        n = self.setup.n_state
+        self.P_initial = np.diag(np.asarray(self.noise.initial_std[:n]) ** 2)
+        self._P = self.P_initial.copy()
+
+    def reset(self) -> np.ndarray:
+        """``x_{0|-1}`` (the context's initial estimate) and ``P_{0|-1}``."""
+        self._x, self._P = self.x_initial.copy(), self.P_initial.copy()
+        return self._x.copy()
+
+    def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
+        """Update with ``y_k`` (NaN channels skipped), predict with ``u_k``: one sample of
+        the filter's loop (:meth:`observer.filters.ExtendedKalmanFilter.step`)."""
+        self._x, self._P = self.filter.step(self._x, self._P, u_k, y_k)
+        return self._x.copy()
+
+    def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows ``x_{k|k-1}`` over the record (the filter's loop)."""
+        return self.filter.run(u, y, self.x_initial, self.P_initial).x_pred
