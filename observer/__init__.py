@@ -16,32 +16,75 @@ see :mod:`observer.exceptions`) whose message starts with the argument's name; n
 returned silently.
 """
 
-from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
-from observer.bias import steady_state_bias
-from observer.certify import Certificate, certified_decay, largest_certified_region
-from observer.decomposition import (
-    AugmentedModel,
-    ReducedModel,
-    augment,
-    augmented_model,
-    decompose,
-)
-from observer.estimator import FuzzyObserver, ObserverTrajectory, PremiseFunction
-from observer.exceptions import (
-    ArgumentTypeError,
-    AssumptionError,
-    DimensionError,
-    DivergenceError,
-    ModelError,
-    ModelFileError,
-    ObserverError,
-    ParameterError,
-    SignalError,
-    SynthesisError,
-)
-from observer.io import load_mean_value_vertices, load_model, save_model_npz
-from observer.model import DescriptorTSModel
-from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as the tools see them; at run time: __getattr__
+    from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
+    from observer.bias import steady_state_bias
+    from observer.certify import Certificate, certified_decay, largest_certified_region
+    from observer.decomposition import (
+        AugmentedModel,
+        ReducedModel,
+        augment,
+        augmented_model,
+        decompose,
+    )
+    from observer.estimator import FuzzyObserver, ObserverTrajectory, PremiseFunction
+    from observer.exceptions import (
+        ArgumentTypeError,
+        AssumptionError,
+        DimensionError,
+        DivergenceError,
+        ModelError,
+        ModelFileError,
+        ObserverError,
+        ParameterError,
+        SignalError,
+        SynthesisError,
+    )
+    from observer.io import load_mean_value_vertices, load_model, save_model_npz
+    from observer.model import DescriptorTSModel
+    from observer.synthesis import METHODS, SynthesisResult, lmi_blocks, synthesize
+
+#: Where each public name lives: imported on first use (PEP 562), so that importing
+#: ``observer.vocabulary`` or ``observer.exceptions`` alone (the CLI's ``--help``)
+#: does not import numpy, scipy and every LMI family.
+_LAZY = {
+    "AssumptionReport": "observer.assumptions",
+    "RuleCheck": "observer.assumptions",
+    "check_assumptions": "observer.assumptions",
+    "steady_state_bias": "observer.bias",
+    "Certificate": "observer.certify",
+    "certified_decay": "observer.certify",
+    "largest_certified_region": "observer.certify",
+    "AugmentedModel": "observer.decomposition",
+    "ReducedModel": "observer.decomposition",
+    "augment": "observer.decomposition",
+    "augmented_model": "observer.decomposition",
+    "decompose": "observer.decomposition",
+    "FuzzyObserver": "observer.estimator",
+    "ObserverTrajectory": "observer.estimator",
+    "PremiseFunction": "observer.estimator",
+    "ArgumentTypeError": "observer.exceptions",
+    "AssumptionError": "observer.exceptions",
+    "DimensionError": "observer.exceptions",
+    "DivergenceError": "observer.exceptions",
+    "ModelError": "observer.exceptions",
+    "ModelFileError": "observer.exceptions",
+    "ObserverError": "observer.exceptions",
+    "ParameterError": "observer.exceptions",
+    "SignalError": "observer.exceptions",
+    "SynthesisError": "observer.exceptions",
+    "load_mean_value_vertices": "observer.io",
+    "load_model": "observer.io",
+    "save_model_npz": "observer.io",
+    "DescriptorTSModel": "observer.model",
+    "METHODS": "observer.synthesis",
+    "SynthesisResult": "observer.synthesis",
+    "lmi_blocks": "observer.synthesis",
+    "synthesize": "observer.synthesis",
+}
 
 __all__ = [
     "METHODS",
@@ -78,3 +121,17 @@ __all__ = [
     "steady_state_bias",
     "synthesize",
 ]
+
+
+def __getattr__(name: str):
+    """The public name ``name``, imported from its module on first use."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'observer' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

@@ -78,16 +78,15 @@ def main(argv: list[str] | None = None) -> int:
 def _quiet_libraries() -> None:
     """Keep stderr to the one line a command owes: what the libraries would print there is
     reported in the summary instead (MuJoCo's warnings in ``mujoco_warnings``, a run that
-    blew up in ``failure``), and nothing is written to the working directory (MuJoCo's
-    default warning handler appends to ``MUJOCO_LOG.TXT``)."""
+    blew up in ``failure``).  MuJoCo's own handler (which would append to
+    ``MUJOCO_LOG.TXT`` in the working directory) is replaced wherever the testbed compiles
+    or steps a model (:func:`testbed.robot.elements.keep_mujoco_warnings_in_the_counters`),
+    so a command that needs no MuJoCo (``--help``, ``list``) does not import it."""
     import logging
     import warnings
 
-    from testbed.plant import keep_mujoco_warnings_in_the_counters
-
     warnings.filterwarnings("ignore", category=RuntimeWarning)
     logging.getLogger("cvxpy").setLevel(logging.ERROR)
-    keep_mujoco_warnings_in_the_counters()
 
 
 def _classify(exc: BaseException) -> tuple[int | None, str]:

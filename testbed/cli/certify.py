@@ -6,13 +6,15 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from testbed.cli.common import load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import BadInputError as BadInput
 from testbed.errors import RunFailedError as RunFailed
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "add_parser",
@@ -35,6 +37,8 @@ def add_parser(sub) -> None:
 
 
 def _read_gains(path: Path, shape: tuple[int, ...]) -> np.ndarray:
+    import numpy as np  # here: `testbed --help` does not import numpy
+
     try:
         raw = np.load(path) if path.suffix == ".npy" else json.loads(path.read_text())["gains"]
         gains = np.asarray(raw, dtype=float)

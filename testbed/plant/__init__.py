@@ -6,12 +6,7 @@
 are re-exported here.
 """
 
-from testbed.plant.mujoco_plant import (
-    DEFAULT_MJCF,
-    INTEGRATORS,
-    FlexibleJointPlant,
-    keep_mujoco_warnings_in_the_counters,
-)
+from testbed.plant.mujoco_plant import DEFAULT_MJCF, INTEGRATORS, FlexibleJointPlant
 from testbed.plant.perturb import apply_perturbation, plant_parameters, relative_mismatch
 from testbed.plant.signals import (
     FaultChannel,
@@ -31,7 +26,6 @@ __all__ = [
     "InputSignal",
     "SensorSampler",
     "apply_perturbation",
-    "keep_mujoco_warnings_in_the_counters",
     "plant_parameters",
     "relative_mismatch",
 ]

@@ -29,7 +29,7 @@ import numpy as np
 
 from testbed.errors import BadInputError, PlantModelError
 from testbed.plant.perturb import apply_perturbation
-from testbed.robot.elements import element_id
+from testbed.robot.elements import element_id, keep_mujoco_warnings_in_the_counters
 from testbed.scenario import ROBOT_MJCF
 
 if TYPE_CHECKING:
@@ -39,7 +39,6 @@ __all__ = [
     "DEFAULT_MJCF",
     "INTEGRATORS",
     "FlexibleJointPlant",
-    "keep_mujoco_warnings_in_the_counters",
 ]
 
 #: The robot file, ``<repo>/mjcf/flexible_joint_robot.xml``.
@@ -55,19 +54,6 @@ INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {
 
 _JOINTS = ("motor", "link")
 _SENSORS = ("motor_angle", "link_angle", "motor_velocity", "link_velocity", "spring_deflection")
-
-
-def keep_mujoco_warnings_in_the_counters() -> None:
-    """MuJoCo's default warning handler prints and appends to ``MUJOCO_LOG.TXT`` in the
-    working directory. A plant's warnings are read from ``data.warning`` instead
-    (:meth:`FlexibleJointPlant.check_warnings`, the summary's ``mujoco_warnings``), so a
-    handler that does nothing is installed, unless the caller has installed one."""
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_ignore)
-
-
-def _ignore(message: str) -> None:
-    """A MuJoCo warning: counted in ``data.warning`` by MuJoCo itself; nothing to do here."""
 
 
 class FlexibleJointPlant:

@@ -12,6 +12,7 @@ from testbed.recording.paths import (
     ROBOT_PATH,
     entity_path,
 )
+from testbed.robot.elements import keep_mujoco_warnings_in_the_counters
 from testbed.run.record import RunRecord
 
 __all__: list[str] = []
@@ -71,6 +72,14 @@ def _geom_colour(model, g: int) -> list[int]:
     return [int(round(255 * float(np.clip(c, 0.0, 1.0)))) for c in rgba]
 
 
+def _compiled(mjcf_path: Path):
+    """The MJCF compiled, MuJoCo's warnings kept out of ``MUJOCO_LOG.TXT``."""
+    import mujoco
+
+    keep_mujoco_warnings_in_the_counters()
+    return mujoco.MjModel.from_xml_path(str(mjcf_path))
+
+
 def _log_robot(
     rec: rr.RecordingStream,
     record: RunRecord,
@@ -84,7 +93,7 @@ def _log_robot(
     """
     import mujoco
 
-    model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+    model = _compiled(mjcf_path)
     data = mujoco.MjData(model)
     qpos = np.asarray(record.qpos, dtype=float)
     if qpos.ndim != 2 or qpos.shape != (record.n_samples, model.nq):

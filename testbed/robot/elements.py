@@ -20,8 +20,25 @@ __all__ = [
     "RobotElements",
     "UnmodelledEffects",
     "element_id",
+    "keep_mujoco_warnings_in_the_counters",
     "read_unmodelled_effects",
 ]
+
+
+def keep_mujoco_warnings_in_the_counters() -> None:
+    """MuJoCo's default warning handler prints and appends to ``MUJOCO_LOG.TXT`` in the
+    working directory. A plant's warnings are read from ``data.warning`` instead
+    (:meth:`testbed.plant.FlexibleJointPlant.check_warnings`, the summary's
+    ``mujoco_warnings``), so a handler that does nothing is installed, unless the caller
+    has installed one.  Called before every compile and simulation of the testbed (the
+    plant, :meth:`~testbed.robot.parameters.RobotParameters.from_mjcf`, the recording's
+    geometry), so that no command needs to install it up front (and import MuJoCo)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_ignore)
+
+
+def _ignore(message: str) -> None:
+    """A MuJoCo warning: counted in ``data.warning`` by MuJoCo itself; nothing to do here."""
 
 
 def element_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:

@@ -34,8 +34,10 @@ from testbed.robot.elements import (
     UnmodelledEffects,
     _hinge_geometries,
     _spring_coefficients,
+    keep_mujoco_warnings_in_the_counters,
     read_unmodelled_effects,
 )
+from testbed.robot.names import SCALED_FIELD, STATE_NAMES, STATE_UNITS
 
 __all__ = [
     "SCALED_FIELD",
@@ -47,34 +49,9 @@ __all__ = [
 ]
 
 
-#: Descriptor state ``z`` of eq. (43): four differential, then two algebraic variables.
-STATE_NAMES = (
-    "motor_angle",
-    "link_angle",
-    "motor_velocity",
-    "link_velocity",
-    "motor_acceleration",
-    "link_acceleration",
-)
-STATE_UNITS = ("rad", "rad", "rad/s", "rad/s", "rad/s^2", "rad/s^2")
-
-
 #: Relative tolerance for the form checks of :func:`check_model_form` (values read back
 #: from a compiled model agree with each other to rounding, ~1e-16).
 _STRUCT_RTOL = 1e-9
-
-
-#: ``[plant.perturb].scale`` keys and the :class:`RobotParameters` field each one scales.
-#: Each factor changes that parameter alone, the others held.
-SCALED_FIELD = {
-    "link_mass": "mass",                   # m, the link's mass (J_l and h held)
-    "link_inertia": "link_inertia",        # J_l, the link's inertia about the axis
-    "com_distance": "com_distance",        # h, the link's centre of mass from the axis
-    "spring_stiffness": "stiffness",       # k
-    "motor_inertia": "motor_inertia",      # J_m
-    "motor_damping": "damping",            # B_v, the motor's viscous damping
-    "torque_constant": "gear",             # K_tau, the actuator's gear (N m/V)
-}
 
 
 @dataclass(frozen=True)
@@ -158,6 +135,7 @@ class RobotParameters:
         testbed.errors.PlantModelError
             MuJoCo cannot compile the file (its message, one line), or the model is refused.
         """
+        keep_mujoco_warnings_in_the_counters()
         try:
             model = mujoco.MjModel.from_xml_path(str(path))
         except ValueError as exc:  # MuJoCo's parser and compiler errors

@@ -1,7 +1,7 @@
 """The field types every section of a scenario file shares.
 
 :class:`Strict` refuses unknown keys, NaN and infinity; :data:`StateName` is the robot's
-state names (:data:`testbed.robot.parameters.STATE_NAMES`, checked on import).
+state names (:data:`testbed.robot.names.STATE_NAMES`, checked on import).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from testbed.robot.parameters import STATE_NAMES
+from testbed.robot.names import STATE_NAMES
 
 __all__ = ["NonNegative", "Positive", "StateName", "Strict"]
 

@@ -10,7 +10,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from testbed.robot.parameters import SCALED_FIELD
+from testbed.robot.names import SCALED_FIELD
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 
 __all__ = [

@@ -1,0 +1,52 @@
+"""What ``testbed --help`` and ``testbed list`` import: none of the heavy libraries.
+
+A behaviour test, not a timing test: in a fresh interpreter, after the command has run,
+none of the libraries only other commands need is in ``sys.modules`` (cvxpy and its atom
+set, Rerun, pyarrow, matplotlib, Dask, Ray, Optuna; for ``--help`` also numpy, scipy,
+MuJoCo and pydantic: a parser needs none of them).
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+#: Imported by no command that only parses its arguments or lists the scenarios.
+HEAVY = ("cvxpy", "rerun", "pyarrow", "matplotlib", "dask", "distributed", "ray", "optuna")
+#: Not needed to build the parser either.
+NUMERIC = ("numpy", "scipy", "mujoco", "pydantic")
+
+PROBE = """
+import contextlib, io, json, sys
+import testbed.cli
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    try:
+        code = testbed.cli.main(sys.argv[1:])
+    except SystemExit as exc:
+        code = exc.code
+print(json.dumps({"code": code, "printed": len(out.getvalue()),
+                  "modules": sorted({m.split(".")[0] for m in sys.modules})}))
+"""
+
+
+def _imported(*argv: str) -> dict:
+    done = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True,
+                          text=True, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["sweep", "--help"],
+                                  ["synth", "--help"], ["certify", "--help"]],
+                         ids=" ".join)
+def test_help_imports_no_heavy_library(argv):
+    got = _imported(*argv)
+    assert got["code"] == 0 and got["printed"] > 0
+    assert not set(got["modules"]) & {*HEAVY, *NUMERIC}
+
+
+def test_list_imports_no_heavy_library():
+    got = _imported("list")
+    assert got["code"] == 0 and got["printed"] > 0  # one line per scenario
+    assert not set(got["modules"]) & {*HEAVY, "numpy", "scipy", "mujoco"}
