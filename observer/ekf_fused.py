@@ -55,14 +55,16 @@ def small_inverse(S: np.ndarray) -> np.ndarray:
             (a, b), (c, d) = S.tolist()
             r = 1.0 / (a * d - b * c)
             return np.array([[d * r, -b * r], [-c * r, a * r]])
-        (a, b, c), (d, e, f), (g, h, i) = S.tolist()
-        co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
+        a, b, c, d, e, f, g, h, i = S.ravel().tolist()
+        co0 = e * i - f * h
+        co1 = f * g - d * i
+        co2 = d * h - e * g
         r = 1.0 / (a * co0 + b * co1 + c * co2)
     except ZeroDivisionError:
         raise _singular() from None
-    return np.array([[co0 * r, (c * h - b * i) * r, (b * f - c * e) * r],
-                     [co1 * r, (a * i - c * g) * r, (c * d - a * f) * r],
-                     [co2 * r, (b * g - a * h) * r, (a * e - b * d) * r]])
+    return np.array((co0 * r, (c * h - b * i) * r, (b * f - c * e) * r,
+                     co1 * r, (a * i - c * g) * r, (c * d - a * f) * r,
+                     co2 * r, (b * g - a * h) * r, (a * e - b * d) * r)).reshape(3, 3)
 
 
 class FusedLinearStep:
@@ -121,7 +123,9 @@ class FusedLinearStep:
         B[: self.n, : self.n] = P
         P_next = M.dot(B).dot(M.T)
         P_next += self.Q
-        return x_next, 0.5 * (P_next + P_next.T)
+        P_sym = P_next + P_next.T
+        P_sym *= 0.5  # 0.5 (P + P') as predict() does, without one more array
+        return x_next, P_sym
 
     def step(self, x: np.ndarray, P: np.ndarray, u: np.ndarray, y: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:

@@ -144,7 +144,8 @@ class RobotTransition:
         self.h = sample_time / substeps
         self.substeps = int(substeps)
         self.n = int(n_state)
-        self._c0, self._cg = substep_jacobian_coefficients(p, self.h, self.n)
+        c0, cg = substep_jacobian_coefficients(p, self.h, self.n)
+        self._coefficients = np.concatenate([c0.ravel()[None], cg])  # rows: 1, MONOMIALS
         self._shape = (self.substeps, self.n, self.n)
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,8 +156,8 @@ class RobotTransition:
         except (ValueError, OverflowError):  # math.sin(inf): a diverged estimate
             nan = np.full(self.n, np.nan)
             return nan, np.full((self.n, self.n), np.nan)
-        jacobians = (np.array(monomials).reshape(self.substeps, -1).dot(self._cg)
-                     .reshape(self._shape) + self._c0)
+        jacobians = (np.array(monomials).reshape(self.substeps, -1).dot(self._coefficients)
+                     .reshape(self._shape))
         F = jacobians[-1]
         for j in jacobians[-2::-1]:
             F = F.dot(j)
@@ -166,38 +167,54 @@ class RobotTransition:
              ) -> tuple[list[float], list[float]]:
         """RK4 in scalars: ``rk4_step``'s operations in its order (``_rhs`` per stage:
         ``(-k d - B_v wm + K_tau v) / J_m`` and ``(k d - B_l wl - m g h sin thl) / J_l``
-        with ``d = thm - thl``; ``total = k1 + 2 k2 + 2 k3 + k4``) and each substep's
-        monomials of :data:`MONOMIALS`."""
+        with ``d = thm - thl``; ``total = k1 + 2 k2 + 2 k3 + k4``, summed in that order)
+        and each substep's monomials ``1`` and :data:`MONOMIALS`.  One statement per
+        number (no tuple packing: this is the EKF's inner loop)."""
         k, dm, gear, jm, dl, mgh, jl = self._rhs
-        gv = gear * v
-        h = self.h
+        gv, h = gear * v, self.h
         hh, h6 = 0.5 * h, h / 6.0
         sin, cos = math.sin, math.cos
         monomials: list[float] = []
         for _ in range(self.substeps):
-            sp = k * (s0 - s1)
-            a2 = (-sp - dm * s2 + gv) / jm
-            a3 = (sp - dl * s3 - mgh * sin(s1)) / jl
+            sp = k * (s0 - s1)  # stage 1 at s: its slopes [s2, s3, p2, p3]
+            p2 = (-sp - dm * s2 + gv) / jm
+            p3 = (sp - dl * s3 - mgh * sin(s1)) / jl
+            b0 = s0 + hh * s2  # stage 2 at b = s + h/2 k1
+            b1 = s1 + hh * s3
+            b2 = s2 + hh * p2
+            b3 = s3 + hh * p3
+            sp = k * (b0 - b1)
+            q2 = (-sp - dm * b2 + gv) / jm
+            q3 = (sp - dl * b3 - mgh * sin(b1)) / jl
+            t0 = s2 + 2.0 * b2  # total = k1 + 2 k2 ...
+            t1 = s3 + 2.0 * b3
+            t2 = p2 + 2.0 * q2
+            t3 = p3 + 2.0 * q3
+            c0 = s0 + hh * b2  # stage 3 at c = s + h/2 k2
+            c1 = s1 + hh * b3
+            c2 = s2 + hh * q2
+            c3 = s3 + hh * q3
+            sp = k * (c0 - c1)
+            r2 = (-sp - dm * c2 + gv) / jm
+            r3 = (sp - dl * c3 - mgh * sin(c1)) / jl
+            t0 = t0 + 2.0 * c2
+            t1 = t1 + 2.0 * c3
+            t2 = t2 + 2.0 * r2
+            t3 = t3 + 2.0 * r3
+            e0 = s0 + h * c2  # stage 4 at e = s + h k3
+            e1 = s1 + h * c3
+            e2 = s2 + h * r2
+            e3 = s3 + h * r3
+            sp = k * (e0 - e1)
+            w2 = (-sp - dm * e2 + gv) / jm
+            w3 = (sp - dl * e3 - mgh * sin(e1)) / jl
             g1 = cos(s1)
-            t0, t1, t2, t3 = s2, s3, a2, a3
-            b0, b1, b2, b3 = s0 + hh * s2, s1 + hh * s3, s2 + hh * a2, s3 + hh * a3
-            sp = k * (b0 - b1)
-            a2 = (-sp - dm * b2 + gv) / jm
-            a3 = (sp - dl * b3 - mgh * sin(b1)) / jl
             g2 = cos(b1)
-            t0, t1, t2, t3 = t0 + 2.0 * b2, t1 + 2.0 * b3, t2 + 2.0 * a2, t3 + 2.0 * a3
-            b0, b1, b2, b3 = s0 + hh * b2, s1 + hh * b3, s2 + hh * a2, s3 + hh * a3
-            sp = k * (b0 - b1)
-            a2 = (-sp - dm * b2 + gv) / jm
-            a3 = (sp - dl * b3 - mgh * sin(b1)) / jl
-            g3 = cos(b1)
-            t0, t1, t2, t3 = t0 + 2.0 * b2, t1 + 2.0 * b3, t2 + 2.0 * a2, t3 + 2.0 * a3
-            b0, b1, b2, b3 = s0 + h * b2, s1 + h * b3, s2 + h * a2, s3 + h * a3
-            sp = k * (b0 - b1)
-            a2 = (-sp - dm * b2 + gv) / jm
-            a3 = (sp - dl * b3 - mgh * sin(b1)) / jl
-            g4 = cos(b1)
-            t0, t1, t2, t3 = t0 + b2, t1 + b3, t2 + a2, t3 + a3
-            s0, s1, s2, s3 = s0 + h6 * t0, s1 + h6 * t1, s2 + h6 * t2, s3 + h6 * t3
-            monomials += (g1, g2, g3, g4, g1 * g3, g1 * g4, g2 * g4)
+            g3 = cos(c1)
+            g4 = cos(e1)
+            s0 = s0 + h6 * (t0 + e2)
+            s1 = s1 + h6 * (t1 + e3)
+            s2 = s2 + h6 * (t2 + w2)
+            s3 = s3 + h6 * (t3 + w3)
+            monomials += (1.0, g1, g2, g3, g4, g1 * g3, g1 * g4, g2 * g4)
         return [s0, s1, s2, s3], monomials
