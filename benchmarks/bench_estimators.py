@@ -18,6 +18,9 @@ import os
 import statistics
 import time
 
+# as the CLI does (testbed/cli/__init__.py): OpenBLAS on one thread, set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from testbed.estimators.registry import make
 from testbed.run.build import build, design_observer
 from testbed.run.simulate import simulate

@@ -1,21 +1,32 @@
 """Cost of one run of the default scenario against a bare MuJoCo loop (not a test).
 
-Targets: the whole default run at most about 3x a bare MuJoCo loop of the same physics
-steps (issue 3), and one sweep member (synthesis and certificate reused, the T-S observer
-alone) at most 1.5x (issue 7). Prints every figure and ratio, measured in one run, best of 3:
+Targets (issue 16): ``testbed run`` of the default scenario, the whole process (imports,
+synthesis, certificate, simulation, the T-S observer, the EKF and the Kalman filter,
+metrics, ``record.npz``, ``summary.json`` and the Rerun recording) at most 2x the bare-loop
+process (a process that imports MuJoCo and steps the same robot 80 000 times); a sweep
+member with baselines at most 1.5x the bare loop.  Prints every figure and ratio, both
+sides measured in one run, best of 3 (the processes alternate), the load average beside
+each figure:
 
-* the whole default run (``scenarios/paper.toml``: synthesis, its mean-value certificate,
-  the simulation, the T-S observer, the EKF and the Kalman filter, metrics);
-* the same without the baselines;
-* a sweep member: synthesis and certificate given, no baselines.
+* the two processes, ``testbed run`` and the bare loop;
+* in this process: the whole default run (``scenarios/paper.toml``), the same without the
+  baselines, and a sweep member (synthesis and certificate given), with and without the
+  baselines, against the bare loop in this process.
 
-    python benchmarks/bench_run.py
+    python benchmarks/bench_run.py [--no-processes]
 """
 
 from __future__ import annotations
 
+import argparse
 import os
+import subprocess
+import sys
+import tempfile
 import time
+
+# as the CLI does (testbed/cli/__init__.py): OpenBLAS on one thread, set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mujoco
 
@@ -39,6 +50,42 @@ def bare_loop(scenario) -> float:
     return best
 
 
+#: The bare-loop process: import MuJoCo, compile the robot, step it with a constant ctrl.
+BARE_PROCESS = """import sys, mujoco
+m = mujoco.MjModel.from_xml_path(sys.argv[1]); d = mujoco.MjData(m); d.ctrl[:] = 0.3
+for _ in range(int(sys.argv[2])):
+    mujoco.mj_step(m, d)
+"""
+
+
+def _load() -> str:
+    return "load " + "/".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def _seconds(argv: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def processes(scenario, repeats: int = 3) -> None:
+    """``testbed run`` (default scenario, recording on) against the bare-loop process."""
+    n_steps = scenario.n_samples * scenario.steps_per_sample
+    bare, run = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            bare.append((_seconds([sys.executable, "-c", BARE_PROCESS,
+                                   str(scenario.mjcf_path()), str(n_steps)]), _load()))
+            run.append((_seconds([sys.executable, "-m", "testbed", "run", "--quiet", "--out",
+                                  f"{tmp}/run{i}"]), _load()))
+    b, r = min(bare), min(run)
+    print(f"bare-loop process ({n_steps} steps), best of {repeats}: {b[0]:.3f} s  ({b[1]})")
+    print(f"testbed run process, best of {repeats}          : {r[0]:.3f} s  ({r[1]})  "
+          f"ratio {r[0] / b[0]:.2f} (target <= 2)")
+    print("  every process (s): bare " + ", ".join(f"{t:.2f}" for t, _ in bare)
+          + "; run " + ", ".join(f"{t:.2f}" for t, _ in run))
+
+
 def best_of_3(run) -> tuple[float, object]:
     best = (float("inf"), None)
     for _ in range(3):
@@ -49,32 +96,43 @@ def best_of_3(run) -> tuple[float, object]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-processes", action="store_true",
+                        help="only the in-process figures")
+    args = parser.parse_args()
     scenario = load_scenario("paper")
+    if not args.no_processes:
+        processes(scenario)
+    in_process(scenario)
+
+
+def in_process(scenario) -> None:
+    """The run's parts in this process against the bare loop in this process."""
     alone = load_scenario("paper", baselines=[])
     bare = bare_loop(scenario)
     first = run_scenario(alone)  # warm-up (imports, solver first call); its design is reused
     whole, result = best_of_3(lambda: run_scenario(scenario))
     no_baselines, _ = best_of_3(lambda: run_scenario(alone))
-    member, _ = best_of_3(lambda: run_scenario(alone, synthesis=first.synthesis,
-                                               certificate=first.certificate))
+    given = {"synthesis": first.synthesis, "certificate": first.certificate}
+    member, _ = best_of_3(lambda: run_scenario(alone, **given))
+    member_b, _ = best_of_3(lambda: run_scenario(scenario, **given))
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    est = result.summary.estimators
-    print(f"load average (1, 5, 15 min)          : "
-          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"bare MuJoCo loop, {n_steps} RK4 steps  : {bare:.3f} s")
-    print(f"default run (ts + ekf + kalman)      : {whole:.3f} s  ratio {whole / bare:.2f} "
-          "(target <= 3)")
-    print(f"  simulation loop                    : {result.summary.timing.simulate_s:.3f} s  "
+    print(f"bare MuJoCo loop in process, {n_steps} RK4 steps: {bare:.3f} s  ({_load()})")
+    print(f"default run (ts + ekf + kalman)      : {whole:.3f} s  ratio {whole / bare:.2f}  "
+          f"({_load()})")
+    print(f"  simulation                         : {result.summary.timing.simulate_s:.3f} s  "
           f"ratio {result.summary.timing.simulate_s / bare:.2f}")
     print(f"  synthesis (decay)                  : {result.summary.timing.synthesis_s:.3f} s")
-    for name, e in est.items():
+    for name, e in result.summary.estimators.items():
         cost = e.cost_per_sample_us * scenario.n_samples * 1e-6
         print(f"  estimator {name:6s}                   : {cost:.3f} s "
               f"({e.cost_per_sample_us:.1f} us/sample)")
     print(f"the same without baselines           : {no_baselines:.3f} s  ratio "
-          f"{no_baselines / bare:.2f}")
-    print(f"a sweep member (design reused, ts)   : {member:.3f} s  ratio {member / bare:.2f} "
-          "(target <= 1.5)")
+          f"{no_baselines / bare:.2f}  ({_load()})")
+    print(f"a sweep member (design reused, ts)   : {member:.3f} s  ratio {member / bare:.2f}  "
+          f"({_load()})")
+    print(f"a sweep member with baselines        : {member_b:.3f} s  ratio "
+          f"{member_b / bare:.2f} (target <= 1.5)  ({_load()})")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
+# as the CLI does (testbed/cli/__init__.py): OpenBLAS on one thread, set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from bench_run import bare_loop  # benchmarks/ is on the path when run as a script
 
 from testbed.scenario import load_scenario

@@ -9,6 +9,12 @@ are frozen dataclasses or treated as read-only).
 
 from __future__ import annotations
 
+import os
+
+# As the CLI does (testbed/cli/__init__.py): OpenBLAS on one thread for the small matrices
+# of the tests, set before anything loads numpy.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import mujoco
 import pytest
 

@@ -50,3 +50,18 @@ def test_list_imports_no_heavy_library():
     got = _imported("list")
     assert got["code"] == 0 and got["printed"] > 0  # one line per scenario
     assert not set(got["modules"]) & {*HEAVY, "numpy", "scipy", "mujoco"}
+
+
+@pytest.mark.parametrize(("given", "expected"), [(None, "1"), ("2", "2")])
+def test_the_cli_runs_openblas_on_one_thread_unless_told_otherwise(given, expected):
+    """Small matrices: BLAS threads only add latency (set before numpy loads OpenBLAS)."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    probe = ("import os, testbed.cli, numpy; "
+             "print(os.environ['OPENBLAS_NUM_THREADS'])")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          check=True, env=env)
+    assert done.stdout.split() == [expected]

@@ -14,6 +14,13 @@ import os
 import sys
 import tomllib
 
+# The testbed's matrices are small (a few rows): OpenBLAS's worker threads only add
+# latency, and on a shared machine a lot of it (a 6x6 triangular solve of scipy: ~30 ms with
+# its default threads under load, 20 us with one).  Set before numpy and scipy load their
+# OpenBLAS (no command module imports them at import time); a user's own setting wins, and
+# a sweep's worker processes inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from testbed.cli import certify, report, run, sweep, synth
 from testbed.cli import list as list_command
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
