@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -62,10 +63,14 @@ def _load() -> str:
     return "load " + "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def _seconds(argv: list[str]) -> float:
+def _seconds(argv: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system) of a child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def processes(scenario, repeats: int = 3) -> None:
@@ -74,16 +79,20 @@ def processes(scenario, repeats: int = 3) -> None:
     bare, run = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            bare.append((_seconds([sys.executable, "-c", BARE_PROCESS,
-                                   str(scenario.mjcf_path()), str(n_steps)]), _load()))
-            run.append((_seconds([sys.executable, "-m", "testbed", "run", "--quiet", "--out",
-                                  f"{tmp}/run{i}"]), _load()))
+            bare.append((*_seconds([sys.executable, "-c", BARE_PROCESS,
+                                    str(scenario.mjcf_path()), str(n_steps)]), _load()))
+            run.append((*_seconds([sys.executable, "-m", "testbed", "run", "--quiet",
+                                   "--out", f"{tmp}/run{i}"]), _load()))
     b, r = min(bare), min(run)
-    print(f"bare-loop process ({n_steps} steps), best of {repeats}: {b[0]:.3f} s  ({b[1]})")
-    print(f"testbed run process, best of {repeats}          : {r[0]:.3f} s  ({r[1]})  "
-          f"ratio {r[0] / b[0]:.2f} (target <= 2)")
-    print("  every process (s): bare " + ", ".join(f"{t:.2f}" for t, _ in bare)
-          + "; run " + ", ".join(f"{t:.2f}" for t, _ in run))
+    bc, rc = min(c for _, c, _ in bare), min(c for _, c, _ in run)
+    print(f"bare-loop process ({n_steps} steps), best of {repeats}: {b[0]:.3f} s wall, "
+          f"{bc:.3f} s CPU  ({b[2]})")
+    print(f"testbed run process, best of {repeats}          : {r[0]:.3f} s wall, {rc:.3f} s "
+          f"CPU  ({r[2]})")
+    print(f"  ratio: wall {r[0] / b[0]:.2f}, CPU {rc / bc:.2f} (target <= 2)")
+    print("  every process (wall/CPU s): bare "
+          + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in bare)
+          + "; run " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in run))
 
 
 def best_of_3(run) -> tuple[float, object]:

@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
+import threading
 from pathlib import Path
 
 from observer.vocabulary import METHODS  # no cvxpy: --help stays fast
@@ -135,10 +137,26 @@ def _print_estimators(summary, w) -> None:
           f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
 
 
+def _prefetch(module: str) -> None:
+    """Import ``module`` in a background thread: the recording's libraries (Rerun, pyarrow)
+    load while MuJoCo steps the plant without the GIL.  A failure is left to the command's
+    own import of the module, which raises it in its own words."""
+
+    def load() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # raised again, in its own words, by the command's import
+            pass
+
+    threading.Thread(target=load, name=f"import {module}", daemon=True).start()
+
+
 def command(args) -> int:
     from testbed.run.build import build, paper_theorem_check
     from testbed.run.pipeline import run_scenario
 
+    if not args.no_rrd:
+        _prefetch("testbed.recording.log")
     scenario = load_scenario_arg(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
     output = OutputDirectory(out_dir, "--out", is_previous_run_entry)

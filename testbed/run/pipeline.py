@@ -6,6 +6,9 @@ sensors delivered, :func:`evaluate` the metrics, :func:`verdict`, and summarise.
 
 The steps live in :mod:`testbed.run.build` and :mod:`testbed.run.simulate`; step 5 (every
 estimator, the T-S observer among them) goes through :mod:`testbed.estimators.registry`.
+The simulation runs in a thread of its own (:class:`~testbed.run.simulate.Simulation`)
+while the design and its certificate, which need only the observer's model, are solved:
+MuJoCo steps without the GIL, so the two overlap on a second core.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from testbed.robot.premise import (
 from testbed.run.build import Built, build, certify_design, design_observer
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
-from testbed.run.simulate import PlantTrace, simulate
+from testbed.run.simulate import PlantTrace, Simulation
 from testbed.run.summary import (
     CertificateSummary,
     EstimatorSummary,
@@ -241,18 +244,23 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     wall0 = time.perf_counter()
     if built is None:
         built = build(scenario)
+    simulation = Simulation(scenario, built.plant, progress=progress)  # beside the design
     aug = augmented_model(built.model)
-    if synthesis is None:
-        synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
-    synthesis_s = time.perf_counter() - wall0
-    trace = simulate(scenario, built.plant, progress=progress)
+    try:
+        if synthesis is None:
+            synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
+        synthesis_s = time.perf_counter() - wall0
+        if certificate is None:
+            certificate = certify_design(scenario, aug, synthesis)
+    except Exception:
+        simulation.wait()  # the plant is the caller's again before the error is
+        raise
+    trace = simulation.trace()
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
     metrics = judge(estimators[scenario.bounds.judge], scenario.bounds, record.state_names)
-    if certificate is None:
-        certificate = certify_design(scenario, aug, synthesis)
     plant = _plant_summary(scenario, built)
     model = _model_summary(scenario, built, plant.parameters)
     cert = _certificate_summary(scenario, certificate, record,

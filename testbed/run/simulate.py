@@ -25,6 +25,7 @@ steps, the zero-order hold), then samples the sensors on whole columns.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from testbed.scenario import Scenario
 
 __all__ = [
     "PlantTrace",
+    "Simulation",
     "simulate",
 ]
 
@@ -214,3 +216,44 @@ def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = 
                       simulate_s=time.perf_counter() - sim0,
                       noise_std=run.sensors.noise_std,
                       quantisation=run.sensors.quantisation, path=path)
+
+
+class Simulation:
+    """:func:`simulate` in a thread of its own, started at once; :meth:`trace` waits for it.
+
+    MuJoCo releases the GIL while it steps (``mujoco.rollout``, ``mj_step``), so whatever
+    the caller computes meanwhile that does not touch the plant (the synthesis and the
+    certificate of the observer's nominal model) runs beside the physics: on two cores the
+    run takes about the longer of the two instead of their sum.  The numbers are those of
+    :func:`simulate` called in line (it is the same call on the same objects).
+    """
+
+    def __init__(self, scenario: Scenario, plant: FlexibleJointPlant, *,
+                 progress: bool = False) -> None:
+        self._result: dict[str, object] = {}
+        self._thread = threading.Thread(target=self._run, args=(scenario, plant, progress),
+                                        name="testbed-simulate", daemon=True)
+        self._thread.start()
+
+    def _run(self, scenario: Scenario, plant: FlexibleJointPlant, progress: bool) -> None:
+        try:
+            self._result["trace"] = simulate(scenario, plant, progress=progress)
+        except Exception as exc:  # raised in the caller's thread by trace()
+            self._result["error"] = exc
+
+    def wait(self) -> None:
+        """Until the simulation has finished (the plant is the caller's again)."""
+        self._thread.join()
+
+    def trace(self) -> PlantTrace:
+        """The finished simulation's trace.
+
+        Raises
+        ------
+        Exception
+            Whatever :func:`simulate` raised, in the caller's thread.
+        """
+        self.wait()
+        if "error" in self._result:
+            raise self._result["error"]
+        return self._result["trace"]
