@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from observer.vocabulary import METHODS, RELAXATIONS  # no cvxpy: --help stays fast
-from testbed.cli.common import load_scenario_arg
+from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import BadInputError as BadInput
 
@@ -36,6 +36,7 @@ def add_parser(sub) -> None:
     syn.add_argument("--region-rad", type=float, default=None,
                      help="region |thl|, |thl_hat| <= R (rad) of the meanvalue design and the "
                      "certificate (default: the scenario's observer.region_rad)")
+    add_no_cache(syn)
 
 
 def _synth_own_model(args) -> int:
@@ -44,24 +45,28 @@ def _synth_own_model(args) -> int:
         check_assumptions,
         load_mean_value_vertices,
         load_model,
-        synthesize,
     )
+    from observer.cache import cached_synthesize
+    from observer.exceptions import ObserverError
     from testbed.run.pipeline import x1_names
 
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
     model = load_model(args.model)
     beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
-    aug = augmented_model(model)
+    try:
+        aug = augmented_model(model)
+    except ObserverError as exc:  # e.g. entries so large that eliminating Z2 overflows
+        raise BadInput(f"{args.model}: {str(exc).removeprefix('model: ')}") from None
     vertices = None
     if args.method == "meanvalue":
         vertices = load_mean_value_vertices(args.model, aug.n1)
         if vertices is None:
             raise BadInput(f"{args.model}: method 'meanvalue' needs the key "
                            "mean_value_vertices (see observer/io.py)")
-    result = synthesize(aug, method=args.method or "decay", beta=beta,
-                        relaxation=args.relaxation or "none",
-                        lipschitz_constant=args.lipschitz_constant, vertices=vertices)
+    result = cached_synthesize(aug, method=args.method or "decay", beta=beta,
+                               relaxation=args.relaxation or "none",
+                               lipschitz_constant=args.lipschitz_constant, vertices=vertices)
     d = result.to_dict()
     d["model"] = str(args.model)
     d["assumptions"] = check_assumptions(model).to_dict()
