@@ -116,3 +116,20 @@ def test_a_run_in_which_mujoco_warns_runs_the_loop():
     trace = sim.simulate(scenario, plant)
     assert trace.path == "loop" and trace.warnings
     _assert_same(trace, _loop_trace(scenario, plant))
+
+
+def test_the_simulation_thread_is_simulate_and_raises_its_error(monkeypatch):
+    """run_scenario steps the plant in a thread (Simulation) while it solves the design."""
+    scenario = load_scenario("paper", horizon_s=3.0, faults=FAULTS)
+    threaded = sim.Simulation(scenario, build(scenario).plant).trace()
+    inline = sim.simulate(scenario, build(scenario).plant)
+    _assert_same(threaded, {**{k: getattr(inline, k) for k in TRACE_ARRAYS},
+                            "warnings": inline.warnings})
+
+    def broken(*args, **kwargs):
+        raise ValueError("set_input: input and fault must be finite")
+
+    monkeypatch.setattr(sim, "simulate", broken)
+    simulation = sim.Simulation(scenario, build(scenario).plant)
+    with pytest.raises(ValueError, match="must be finite"):
+        simulation.trace()
