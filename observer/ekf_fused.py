@@ -28,6 +28,9 @@ from observer.filter_checks import _linearised
 
 __all__: list[str] = []  # used by observer.filters
 
+#: Priors whose diagonals :meth:`FusedLinearStep.run` copies out at once.
+_BLOCK = 1024
+
 
 def _singular() -> DivergenceError:
     return DivergenceError("update: the innovation covariance H P H' + R is singular (a "
@@ -113,7 +116,7 @@ class FusedLinearStep:
         try:
             x_next, F = result
             checked = (type(x_next) is np.ndarray and type(F) is np.ndarray
-                       and (x_next.shape, F.shape) == self._shapes)
+                       and x_next.shape == self._shapes[0] and F.shape == self._shapes[1])
         except (TypeError, ValueError):
             checked = False
         if not checked:  # not two float arrays of the right shapes: convert or refuse
@@ -144,10 +147,16 @@ class FusedLinearStep:
         XY[:N, n:] = np.where(sampled, y, 0.0)
         XY[0, :n] = x
         Pd = np.empty((N, n))
+        gain, advance, priors = self.gain, self.advance, []
         for k in range(N):
-            Pd[k] = P.diagonal()
-            Z = self.gain(P, None if full[k] else sampled[k])
-            x, P = self.advance(Z, XY[k], P, u[k])
+            priors.append(P)  # their diagonals in blocks, below: not one copy a sample
+            if len(priors) == _BLOCK:
+                Pd[k + 1 - _BLOCK : k + 1] = np.diagonal(np.array(priors), axis1=1, axis2=2)
+                priors = []
+            Z = gain(P, None if full[k] else sampled[k])
+            x, P = advance(Z, XY[k], P, u[k])
             XY[k + 1, :n] = x
+        if priors:
+            Pd[N - len(priors):] = np.diagonal(np.array(priors), axis1=1, axis2=2)
         X = XY[:N, :n].copy()
         return X, X.dot(self._Ht), Pd, x

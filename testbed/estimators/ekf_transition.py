@@ -150,9 +150,9 @@ class RobotTransition:
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The prediction ``(x_next, F)`` from ``x`` with the input ``u`` (``(1,)``)."""
-        values = x.tolist()
+        s0, s1, s2, s3, *faults = x.tolist()
         try:
-            mech, monomials = self._rk4(*values[:_N_MECH], float(u[0]) + values[_N_MECH])
+            mech, monomials = self._rk4(s0, s1, s2, s3, u.item() + faults[0])
         except (ValueError, OverflowError):  # math.sin(inf): a diverged estimate
             nan = np.full(self.n, np.nan)
             return nan, np.full((self.n, self.n), np.nan)
@@ -161,7 +161,8 @@ class RobotTransition:
         F = jacobians[-1]
         for j in jacobians[-2::-1]:
             F = F.dot(j)
-        return np.array(mech + values[_N_MECH:]), F
+        mech += faults
+        return np.array(mech), F
 
     def _rk4(self, s0: float, s1: float, s2: float, s3: float, v: float
              ) -> tuple[list[float], list[float]]:
