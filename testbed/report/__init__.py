@@ -65,11 +65,15 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     with the fault windows shaded (the analogues of the paper's Figs. 1-8), and
     ``zoomNN`` one per fault event listed in ``summary.json``, and ``estimators_<fault>``
     (every estimator overlaid, with a settling and a cross-coupling zoom) when the record
-    holds baseline estimates. ``main.png`` overlays the fault estimates and errors of the
-    runs with the first run's fault windows (:func:`~testbed.report.runs.overview_runs`).
-    The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
-    plant-vs-model sections those of :mod:`testbed.report.sections`.
+    holds baseline estimates, and ``controlNN`` one per fault window of a ``[control]``
+    run (every closed loop's tracking error and voltage, with and without accommodation:
+    :mod:`testbed.report.control`). ``main.png`` overlays the fault estimates and errors
+    of the runs with the first run's fault windows
+    (:func:`~testbed.report.runs.overview_runs`). The claims are those of
+    :mod:`testbed.report.claims`; the estimators, certificate, plant-vs-model and control
+    sections those of :mod:`testbed.report.sections`.
     """
+    from testbed.report.control import control_figures
     from testbed.report.estimator_figures import estimator_figures
     from testbed.report.figures import main_figure, run_figures
 
@@ -81,7 +85,8 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
         raise BadInputError(f"{out}: cannot create the report folder: "
                             f"{exc.strerror or exc}") from None
     for run in runs:
-        run.figures = estimator_figures(run, out) + run_figures(run, out)
+        run.figures = (estimator_figures(run, out) + run_figures(run, out)
+                       + control_figures(run, out))
     main_figure(overview_runs(runs), out / "main.png")
     report = out / "report.md"
     report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))

@@ -14,7 +14,7 @@ MuJoCo steps without the GIL, so the two overlap on a second core.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,20 +23,18 @@ from observer import SynthesisResult, augmented_model
 from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
-from testbed.estimators.base import EstimatorTrace
-from testbed.estimators.registry import make, run_estimator
-from testbed.estimators.setup import estimator_context
 from testbed.plant.perturb import plant_parameters, relative_mismatch
 from testbed.robot.certificates import (
     region_check,
 )
 from testbed.robot.parameters import STATE_NAMES, STATE_UNITS
 from testbed.robot.premise import (
-    premise_from_estimate,
     sector_ok,
     sector_weights,
 )
 from testbed.run.build import Built, build, certify_design, design_observer
+from testbed.run.control_run import ControlSummary, control_runs, with_control
+from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
 from testbed.run.simulate import PlantTrace, Simulation
@@ -76,55 +74,6 @@ class RunResult:
     summary: RunSummary
     synthesis: SynthesisResult
     certificate: Certificate | None = None
-
-
-@dataclass
-class Estimates:
-    """Step 5 over the record: what the T-S observer estimated, and the baselines.
-
-    Attributes
-    ----------
-    x1, x2, y_hat, weights : the estimate ``X1h_k`` used at sample k, ``X2h_k``, ``yh_k``
-        and the rule weights; NaN throughout when the synthesis found no gains.
-    cost_per_sample_us : the observer's measured cost (None without an observer).
-    baselines : name -> :class:`testbed.estimators.base.EstimatorTrace`, on the same samples.
-    """
-
-    x1: np.ndarray
-    x2: np.ndarray
-    y_hat: np.ndarray
-    weights: np.ndarray
-    cost_per_sample_us: float | None
-    baselines: dict[str, EstimatorTrace]
-
-
-def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
-             synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
-    """Step 5 over the record: every estimator through the registry on ``(u_k, y_k)``.
-
-    The T-S observer (``ts``, with the run's gains; measured premise: the weights of the
-    true link angle) and the baselines, each built from the observer's nominal model
-    (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
-    ``y``.
-    """
-    context = built.context or estimator_context(scenario, built.params, built.model)
-    baselines = {}
-    for spec in built.estimators:
-        est = make(spec.cls, context, spec.settings, field=spec.field)
-        baselines[spec.name] = run_estimator(est, trace.u, trace.y, context)
-    N = trace.t.size
-    if not synthesis.feasible:
-        nan = np.full
-        return Estimates(nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
-                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines)
-    # measured premise: weights from the true link angle, projected onto the convex set
-    # like the estimate's (outside the sector they are not convex)
-    weights = (premise_from_estimate(trace.z_true[:, :4])
-               if scenario.observer.premise == "measured" else None)
-    ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
-    cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
-    traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
-    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines)
 
 
 def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, y_hat, mu
@@ -244,7 +193,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     wall0 = time.perf_counter()
     if built is None:
         built = build(scenario)
-    simulation = Simulation(scenario, built.plant, progress=progress)  # beside the design
+    # open loop: the plant steps beside the design; a controller needs the gains first
+    simulation = (Simulation(scenario, built.plant, progress=progress)
+                  if scenario.control is None else None)
     aug = augmented_model(built.model)
     try:
         if synthesis is None:
@@ -253,27 +204,39 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         if certificate is None:
             certificate = certify_design(scenario, aug, synthesis)
     except Exception:
-        simulation.wait()  # the plant is the caller's again before the error is
+        if simulation is not None:
+            simulation.wait()  # the plant is the caller's again before the error is
         raise
-    trace = simulation.trace()
+    control = None if scenario.control is None else control_runs(scenario, built, synthesis)
+    trace = simulation.trace() if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
-    metrics = judge(estimators[scenario.bounds.judge], scenario.bounds, record.state_names)
+    judged = estimators.get(scenario.bounds.judge)  # None: the judged baseline broke
+    metrics = ({"faults": [], "signals": {}, "pass": False} if judged is None
+               else judge(judged, scenario.bounds, record.state_names))
     plant = _plant_summary(scenario, built)
     model = _model_summary(scenario, built, plant.parameters)
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
-    sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
-        name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
+    if est.failures:  # a broken baseline fails the run, after every other estimator ran
+        result = replace(result, passed=False,
+                         failure=result.failure or "; ".join(est.failures.values()))
+    result = with_control(result, control)
+    sections = _Sections(plant=plant, model=model, certificate=cert,
+                         control=None if control is None else control.summary, estimators={
+        name: EstimatorSummary.from_dict(m | estimator_settings(name, est, built),
+                                         source=f"estimators.{name}")
         for name, m in estimators.items()})
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
+    summary.estimator_failures = est.failures or None
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
+    record.control = {} if control is None else control.signals
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -296,6 +259,7 @@ class _Sections:
     model: ModelSummary
     certificate: CertificateSummary | None
     estimators: dict[str, EstimatorSummary]
+    control: ControlSummary | None = None
 
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
@@ -329,6 +293,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=sections.estimators,
         certificate=sections.certificate,
+        control=sections.control,
         judged_by=None if scenario.bounds.judge == "ts" else scenario.bounds.judge,
         timing=timing,
         failure=result.failure,

@@ -19,7 +19,12 @@ from testbed.errors import BadInputError
 from testbed.plant.signals import FaultChannel, FaultWindow
 from testbed.typed_json import OPTIONAL, JsonSection
 
-__all__ = ["ARRAY_NAMES", "RunRecord"]
+__all__ = ["ARRAY_NAMES", "CONTROL_SIGNALS", "RunRecord"]
+
+#: The signals of each closed loop a record keeps (``[control]``): the reference ``r``,
+#: the link angle delivered to the controller (with the sensor fault), the plant's true
+#: link angle, the voltage sent to the motor ``u`` (C5) and the command ``u_cmd`` (C4).
+CONTROL_SIGNALS = ("reference", "link_measured", "link_true", "u", "u_cmd")
 
 ARRAY_NAMES = ("t", "u", "z_true", "z_est", "f_true", "f_est", "y", "y_est", "mu_true",
                "mu_est", "qpos")
@@ -86,6 +91,10 @@ class RunRecord:
     #: Baseline estimators on the same samples: ``name -> (z_est, f_est)``, shaped like
     #: ``z_est`` and ``f_est`` (testbed.estimators).
     baselines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: ``[control]``: each closed loop's signals, ``accommodate value -> {signal: (N,)}``
+    #: (:data:`CONTROL_SIGNALS`), the accommodated loop first; stored as
+    #: ``control_<i>_<signal>`` with the loops' names in the labels.
+    control: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -106,10 +115,13 @@ class RunRecord:
             meta=self.meta,
             fault_channels=list(self.fault_channels) or None,
             baselines=list(self.baselines) or None,
+            control=list(self.control) or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
         for name, (z_est, f_est) in self.baselines.items():
             arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
+        for i, signals in enumerate(self.control.values()):
+            arrays.update({f"control_{i}_{key}": signals[key] for key in CONTROL_SIGNALS})
         np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
@@ -129,8 +141,9 @@ class RunRecord:
         except json.JSONDecodeError as exc:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
-        _check_no_other_arrays(path, files, labels.baselines or [])
+        _check_no_other_arrays(path, files, labels.baselines or [], labels.control or [])
         baselines = _read_baselines(path, labels.baselines or [])
+        control = _read_control(path, labels.control or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
         record = cls(
@@ -140,6 +153,7 @@ class RunRecord:
             meta=labels.meta,
             fault_channels=channels,
             baselines=baselines,
+            control=control,
         )
         _check_shapes(record, path)
         for name, (z_est, f_est) in baselines.items():
@@ -174,6 +188,7 @@ class _Labels(JsonSection):
     meta: dict[str, Any]
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
     baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
+    control: list[str] | None = field(default=None, metadata=OPTIONAL)
 
 
 def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -192,12 +207,34 @@ def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray,
     return out
 
 
-def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str]) -> None:
-    """A record holds :data:`ARRAY_NAMES`, ``labels`` and its baselines' arrays, nothing
-    else: an unknown array (of any dtype; an object array is never unpickled) is refused,
-    as ``summary.json`` refuses an unknown field."""
+def _read_control(path: Path, names: list[str]) -> dict[str, dict[str, np.ndarray]]:
+    """Each closed loop's signals a record's labels announce (one row per sample)."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        n = data["t"].shape[0]
+        for i, name in enumerate(names):
+            signals = {}
+            for key in CONTROL_SIGNALS:
+                array = f"control_{i}_{key}"
+                if array not in data.files:
+                    raise BadInputError(f"{path}: lacks the array {array!r}")
+                if data[array].dtype.kind != "f" or data[array].shape != (n,):
+                    raise BadInputError(f"{path}: {array}: expected a float array of shape "
+                                        f"({n},)")
+                signals[key] = data[array]
+            out[name] = signals
+    return out
+
+
+def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str],
+                           control: list[str]) -> None:
+    """A record holds :data:`ARRAY_NAMES`, ``labels``, its baselines' arrays and its closed
+    loops' (``control_<i>_<signal>``), nothing else: an unknown array (of any dtype; an
+    object array is never unpickled) is refused, as ``summary.json`` refuses an unknown
+    field."""
     known = {*ARRAY_NAMES, "labels",
-             *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est"))}
+             *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est")),
+             *(f"control_{i}_{key}" for i in range(len(control)) for key in CONTROL_SIGNALS)}
     unknown = [name for name in files if name not in known]
     if unknown:
         raise BadInputError(f"{path}: {unknown[0]}: unknown array (a record holds "

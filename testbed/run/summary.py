@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from testbed.control.summary import ControlSummary
 from testbed.errors import BadInputError
 from testbed.typed_json import OPTIONAL, JsonSection
 
@@ -220,6 +221,8 @@ class ObserverSettings(JsonSection):
     initial_estimate: list[float] | None
     #: Method "robust": the parameter box (factor ranges); absent when not given.
     robust_scale: dict[str, list[float]] | None = field(default=None, metadata=OPTIONAL)
+    #: The gains file (``observer.gains``); absent when the gains were synthesised.
+    gains: str | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
@@ -240,7 +243,10 @@ class EstimatorSummary(JsonSection):
     ``convergence``: time to converge from the initial estimate, per fault channel
     (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
     and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run (wall
-    clock, not deterministic: see :class:`Timing`).
+    clock, not deterministic: see :class:`Timing`); ``settings``: the settings it ran with
+    (the filters: every noise setting; a user's estimator: those the scenario gave),
+    ``settings_source``: where its defaults came from (``"rule"`` or a tuned settings
+    file, ``+ given`` with scenario settings).
     """
 
     events: list[EstimatorEvent]
@@ -249,6 +255,8 @@ class EstimatorSummary(JsonSection):
     convergence: dict[str, Any]
     signals: dict[str, dict[str, float | None]]
     cost_per_sample_us: float | None
+    settings: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+    settings_source: str | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
@@ -338,7 +346,12 @@ class RunSummary(JsonSection):
     #: T-S observer (``bounds.judge``); absent for the T-S observer.
     judged_by: str | None = field(metadata=OPTIONAL)
     timing: Timing
+    #: ``[control]``: the closed loops' tracking and effort (testbed.control.summary).
+    control: ControlSummary | None = field(default=None, metadata=OPTIONAL)
     failure: str | None = field(default=None, metadata=OPTIONAL)
+    #: Baselines that broke during the run (raised, wrong shape, no finite value): name ->
+    #: one line; they have no ``estimators`` entry and the run fails. Absent when none.
+    estimator_failures: dict[str, str] | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)
 
     def to_json(self) -> str:

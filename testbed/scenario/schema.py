@@ -13,10 +13,12 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
+from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
@@ -76,6 +78,9 @@ class ObserverConfig(Strict):
     discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
+    # Gains W_i (q, n1, p) from a file (key "gains", relative to the scenario) instead of
+    # the synthesis: a user's own design run on the plant, certified like any other.
+    gains: Annotated[str, Field(min_length=1)] | None = None
     # Method "robust": the box of plant parameters the gains must tolerate, as factors on
     # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
     # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
@@ -92,8 +97,8 @@ class ObserverConfig(Strict):
         return self
 
 
-class BoundsConfig(Strict):
-    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+class BoundsConfig(ControlBounds):
+    """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
@@ -101,7 +106,11 @@ class BoundsConfig(Strict):
     # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
     band_abs: NonNegative | dict[Literal["fa", "fs"], NonNegative] = 0.0
     check_fault_ends: bool = True
+    # The peak-error window after t = 0 and after each fault change (testbed.run.metrics).
     transient_s: NonNegative = 1.0
+    # Steady samples (the error after settling, for every estimator alike): at least this
+    # long after t = 0 and after every fault change at or before them.
+    steady_after_s: NonNegative = 5.0
     fault_error: dict[str, Positive] = {}
     state_error: dict[StateName, Positive] = {}
     require_sector: bool = True
@@ -154,6 +163,7 @@ class Scenario(Strict):
     # (checked against the estimator's settings when the run is built).
     estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
+    control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
     path: str = ""
 
     @model_validator(mode="after")
@@ -201,6 +211,7 @@ class Scenario(Strict):
         if (self.bounds.judge != "ts" and self.bounds.judge not in self.baselines
                 and not any(":" in b for b in self.baselines)):
             raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
+        self._steady_samples_exist()
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
         if ie is not None and len(ie) != n1:
@@ -208,7 +219,22 @@ class Scenario(Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
-        return self
+        return check_control(self)
+
+    def _steady_samples_exist(self) -> None:
+        """A bound on the error after settling needs a steady sample (testbed.run.metrics:
+        ``steady_after_s`` after t = 0 and after every fault change before it)."""
+        if not (self.bounds.fault_error or self.bounds.state_error):
+            return
+        t = np.arange(self.n_samples) * self.sampling.sample_time_s
+        wait = self.bounds.steady_after_s
+        steady = t >= t[0] + wait
+        for e in {f.start_s for f in self.faults} | {f.end_s for f in self.faults}:
+            steady &= ~((t >= e - 1e-12) & (t < e + wait))
+        if not steady.any():
+            raise ValueError(f"bounds.steady_after_s: {wait} s after t = 0 and after every "
+                             "fault change leaves no steady sample, but bounds.fault_error "
+                             "or bounds.state_error bounds the error after settling")
 
     # ---------------------------------------------------------------- helpers
     @property
@@ -231,6 +257,12 @@ class Scenario(Strict):
         if self.plant.mjcf is None:
             return ROBOT_MJCF.resolve()
         return self._relative_to_file(self.plant.mjcf)
+
+    def gains_path(self) -> Path | None:
+        """``observer.gains`` from the scenario file (None: the gains are synthesised)."""
+        if self.observer.gains is None:
+            return None
+        return self._relative_to_file(self.observer.gains)
 
     def model_mjcf_path(self) -> Path:
         """The MJCF the observer's nominal model is derived from (default: the plant's)."""
