@@ -3,7 +3,7 @@
 A behaviour test, not a timing test: in a fresh interpreter, after the command has run,
 none of the libraries only other commands need is in ``sys.modules`` (cvxpy and its atom
 set, Rerun, pyarrow, matplotlib, Dask, Ray, Optuna; for ``--help`` also numpy, scipy,
-MuJoCo and pydantic: a parser needs none of them).
+MuJoCo and pydantic: a parser needs none of them; for ``list`` also scipy and MuJoCo).
 """
 
 import json
@@ -49,7 +49,8 @@ def test_help_imports_no_heavy_library(argv):
 def test_list_imports_no_heavy_library():
     got = _imported("list")
     assert got["code"] == 0 and got["printed"] > 0  # one line per scenario
-    assert not set(got["modules"]) & {*HEAVY, "numpy", "scipy", "mujoco"}
+    # numpy is allowed: the schema's check that a bounded run has a steady sample uses it
+    assert not set(got["modules"]) & {*HEAVY, "scipy", "mujoco"}
 
 
 @pytest.mark.parametrize(("given", "expected"), [(None, "1"), ("2", "2")])

@@ -60,6 +60,9 @@ def test_rollout_is_the_loop_on_every_shipped_open_loop_scenario(name):
     _assert_same(trace, _loop_trace(scenario, plant))
 
 
+#: Short runs: the bounds' steady samples from 0.5 s after each change (they leave some).
+SHORT = {"steady_after_s": 0.5}
+
 #: Faults inside a 5 s run: an actuator and a sensor step that overlap.
 FAULTS = [{"channel": "actuator", "start_s": 1.0, "end_s": 3.0, "magnitude": 0.3},
           {"channel": "sensor", "start_s": 2.0, "end_s": 4.0, "magnitude": 0.05}]
@@ -84,7 +87,7 @@ EFFECTS = {
 @pytest.mark.parametrize("overrides", EFFECTS.values(), ids=EFFECTS.keys())
 def test_rollout_is_the_loop_on_the_other_inputs_and_plant_effects(overrides):
     base = "paper" if len(overrides["faults"]) == 2 else "actuator_only"
-    scenario = load_scenario(base, horizon_s=5.0, **overrides)
+    scenario = load_scenario(base, horizon_s=5.0, bounds=SHORT, **overrides)
     plant = build(scenario).plant
     trace = sim.simulate(scenario, plant)
     assert trace.path == "rollout"
@@ -95,7 +98,7 @@ def test_a_plant_with_constraints_runs_the_loop():
     # Coulomb friction: a constraint row whose solver starts from the last step's qacc, so
     # the accelerations that mj_forward gives at a sample depend on the steps before it
     # (the rollout's states are the loop's, its accelerations differ in the last bit)
-    scenario = load_scenario("paper", horizon_s=5.0, faults=FAULTS,
+    scenario = load_scenario("paper", horizon_s=5.0, faults=FAULTS, bounds=SHORT,
                              plant={"perturb": {"motor_frictionloss_nm": 0.01}})
     plant = build(scenario).plant
     assert not plant.constraint_free
@@ -107,7 +110,7 @@ def test_a_plant_with_constraints_runs_the_loop():
 def test_a_run_in_which_mujoco_warns_runs_the_loop():
     # 1e9 rad/s on the motor: qacc ~ -1.2e10 > mjMAXVAL, MuJoCo warns (BADQACC), resets the
     # state and goes on in the loop, whereas mujoco.rollout stops stepping at a warning
-    scenario = load_scenario("paper", horizon_s=2.0, faults=[],
+    scenario = load_scenario("paper", horizon_s=2.0, faults=[], bounds=SHORT,
                              plant={"initial": {"motor_velocity": 1e9}})
     plant = build(scenario).plant
     _, run = sim._prepare(scenario)
@@ -120,7 +123,7 @@ def test_a_run_in_which_mujoco_warns_runs_the_loop():
 
 def test_the_simulation_thread_is_simulate_and_raises_its_error(monkeypatch):
     """run_scenario steps the plant in a thread (Simulation) while it solves the design."""
-    scenario = load_scenario("paper", horizon_s=3.0, faults=FAULTS)
+    scenario = load_scenario("paper", horizon_s=3.0, faults=FAULTS, bounds=SHORT)
     threaded = sim.Simulation(scenario, build(scenario).plant).trace()
     inline = sim.simulate(scenario, build(scenario).plant)
     _assert_same(threaded, {**{k: getattr(inline, k) for k in TRACE_ARRAYS},

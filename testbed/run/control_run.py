@@ -126,7 +126,8 @@ def control_runs(scenario: Scenario, built: Built, synthesis: SynthesisResult
                                  windows, interleaved=loop.interleaved)
                for name, loop in loops.items()}
     main = loops[cfg.accommodate]
-    trace = PlantTrace(**{f.name: getattr(main, f.name) for f in fields(PlantTrace)})
+    trace = PlantTrace(**{f.name: getattr(main, f.name) for f in fields(PlantTrace)
+                          if f.name != "path"}, path="loop")  # the per-sample loop
     return ControlOutcome(
         trace=trace,
         summary=control_summary(cfg, scenario.sampling.sensor_fault_output, metrics,

@@ -163,6 +163,26 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
                    covered=covered, thl_max=thl_max, failure=failure)
 
 
+def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
+            synthesis: SynthesisResult | None, certificate: Certificate | None,
+            simulation: Simulation | None, wall0: float
+            ) -> tuple[SynthesisResult, Certificate | None, float]:
+    """The gains and their certificate (unless given), while ``simulation`` runs: also
+    the seconds from ``wall0`` to the gains.  On an error the plant is the caller's again
+    (the simulation finished) before the error is raised."""
+    try:
+        if synthesis is None:
+            synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
+        synthesis_s = time.perf_counter() - wall0
+        if certificate is None:
+            certificate = certify_design(scenario, aug, synthesis)
+    except Exception:
+        if simulation is not None:
+            simulation.wait()
+        raise
+    return synthesis, certificate, synthesis_s
+
+
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
@@ -197,16 +217,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     simulation = (Simulation(scenario, built.plant, progress=progress)
                   if scenario.control is None else None)
     aug = augmented_model(built.model)
-    try:
-        if synthesis is None:
-            synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
-        synthesis_s = time.perf_counter() - wall0
-        if certificate is None:
-            certificate = certify_design(scenario, aug, synthesis)
-    except Exception:
-        if simulation is not None:
-            simulation.wait()  # the plant is the caller's again before the error is
-        raise
+    synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
+                                                  simulation, wall0)
     control = None if scenario.control is None else control_runs(scenario, built, synthesis)
     trace = simulation.trace() if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
