@@ -8,7 +8,8 @@ are frozen dataclasses or treated as read-only).
 
 The synthesis cache (observer.cache) of the whole session, and of the processes its tests
 start, is a temporary directory, never the user's: ``TESTBED_CACHE_DIR`` is set before
-any test runs and the directory removed at the end.
+any test runs and the directory removed at the end (one directory for all the
+pytest-xdist workers of a session).
 """
 
 from __future__ import annotations
@@ -16,6 +17,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+
+# As the CLI does (testbed/cli/__init__.py): OpenBLAS on one thread for the small matrices
+# of the tests, set before anything loads numpy.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mujoco
 import pytest
@@ -25,14 +30,21 @@ from testbed.plant import DEFAULT_MJCF
 from testbed.robot.parameters import RobotParameters
 from testbed.robot.ts_model import robot_ts_model
 
-_SESSION_CACHE = tempfile.mkdtemp(prefix="ts-observer-test-cache-")
+# Under pytest-xdist the workers share the controller's directory (it is made before they
+# start and they inherit the variable): a design solved by one worker is read by the other.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER")
+_SESSION_CACHE = os.environ.get("TS_OBSERVER_TEST_SESSION_CACHE") if _WORKER else None
+if _SESSION_CACHE is None:
+    _SESSION_CACHE = tempfile.mkdtemp(prefix="ts-observer-test-cache-")
+    os.environ["TS_OBSERVER_TEST_SESSION_CACHE"] = _SESSION_CACHE
 os.environ["TESTBED_CACHE_DIR"] = _SESSION_CACHE
 os.environ.pop("TESTBED_NO_CACHE", None)
 
 
 def pytest_unconfigure(config):
-    """Remove the session's cache directory."""
-    shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
+    """Remove the session's cache directory (the process that made it)."""
+    if not _WORKER:
+        shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

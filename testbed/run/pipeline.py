@@ -6,6 +6,9 @@ sensors delivered, :func:`evaluate` the metrics, :func:`verdict`, and summarise.
 
 The steps live in :mod:`testbed.run.build` and :mod:`testbed.run.simulate`; step 5 (every
 estimator, the T-S observer among them) goes through :mod:`testbed.estimators.registry`.
+The simulation runs in a thread of its own (:class:`~testbed.run.simulate.Simulation`)
+while the design and its certificate, which need only the observer's model, are solved:
+MuJoCo steps without the GIL, so the two overlap on a second core.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from testbed.run.control_run import ControlSummary, control_runs, with_control
 from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
-from testbed.run.simulate import PlantTrace, simulate
+from testbed.run.simulate import PlantTrace, Simulation
 from testbed.run.summary import (
     CertificateSummary,
     EstimatorSummary,
@@ -160,6 +163,26 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
                    covered=covered, thl_max=thl_max, failure=failure)
 
 
+def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
+            synthesis: SynthesisResult | None, certificate: Certificate | None,
+            simulation: Simulation | None, wall0: float
+            ) -> tuple[SynthesisResult, Certificate | None, float]:
+    """The gains and their certificate (unless given), while ``simulation`` runs: also
+    the seconds from ``wall0`` to the gains.  On an error the plant is the caller's again
+    (the simulation finished) before the error is raised."""
+    try:
+        if synthesis is None:
+            synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
+        synthesis_s = time.perf_counter() - wall0
+        if certificate is None:
+            certificate = certify_design(scenario, aug, synthesis)
+    except Exception:
+        if simulation is not None:
+            simulation.wait()
+        raise
+    return synthesis, certificate, synthesis_s
+
+
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
@@ -190,12 +213,14 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     wall0 = time.perf_counter()
     if built is None:
         built = build(scenario)
+    # open loop: the plant steps beside the design; a controller needs the gains first
+    simulation = (Simulation(scenario, built.plant, progress=progress)
+                  if scenario.control is None else None)
     aug = augmented_model(built.model)
-    if synthesis is None:
-        synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
-    synthesis_s = time.perf_counter() - wall0
+    synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
+                                                  simulation, wall0)
     control = None if scenario.control is None else control_runs(scenario, built, synthesis)
-    trace = simulate(scenario, built.plant, progress=progress) if control is None else control.trace
+    trace = simulation.trace() if control is None else control.trace
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
@@ -203,8 +228,6 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     judged = estimators.get(scenario.bounds.judge)  # None: the judged baseline broke
     metrics = ({"faults": [], "signals": {}, "pass": False} if judged is None
                else judge(judged, scenario.bounds, record.state_names))
-    if certificate is None:
-        certificate = certify_design(scenario, aug, synthesis)
     plant = _plant_summary(scenario, built)
     model = _model_summary(scenario, built, plant.parameters)
     cert = _certificate_summary(scenario, certificate, record,
