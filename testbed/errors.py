@@ -17,6 +17,7 @@ __all__ = [
     "RunFailedError",
     "SweepError",
     "TestbedError",
+    "TuneError",
     "exit_code",
 ]
 
@@ -42,6 +43,10 @@ class PlantModelError(BadInputError):
 
 class SweepError(BadInputError):
     """A sweep file or one of its members is invalid (file and field named)."""
+
+
+class TuneError(BadInputError):
+    """A tune file, its sets or its estimators are invalid (file and field named)."""
 
 
 class RunFailedError(TestbedError, RuntimeError):

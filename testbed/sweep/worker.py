@@ -3,7 +3,8 @@
 A worker keeps the observer synthesis of each distinct nominal model and observer setting
 (:func:`synthesis_key`) and reuses it for the next member with the same key, so a sweep
 over perturbations, faults, noise or seeds solves the LMI once per worker, not once per
-member. The runner is called through :func:`_run` alone.
+member. The runner is called through :func:`run_cached` alone (``testbed tune`` uses it
+too).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from testbed.scenario import Scenario
 from testbed.sweep.spec import _file_digest
 from testbed.sweep.table import summary_row
 
-__all__ = ["run_member", "synthesis_key"]
+__all__ = ["run_cached", "run_member", "synthesis_key"]
 
 _SYNTHESES: dict[str, object] = {}
 
@@ -39,7 +40,7 @@ def synthesis_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
-def _run(scenario: Scenario):
+def run_cached(scenario: Scenario):
     """``run_scenario`` with the synthesis and its certificate cached per :func:`synthesis_key`.
 
     Both depend on the nominal model and the observer settings only, so they are computed
@@ -62,7 +63,7 @@ def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, obj
     numerical error) is a failed row with the reason, not an error of the sweep.
     """
     try:
-        result = _run(scenario)
+        result = run_cached(scenario)
     except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
         measured = {"pass": False, "failure": f"the run failed: {' '.join(str(exc).split())}"}
         return measured, None

@@ -1,0 +1,189 @@
+"""Each estimator's search space, its trials' settings, and a member run with them.
+
+The tunables come from the estimator's class (``tunables``, a mapping of names to
+:class:`testbed.estimators.base.Tunable`, the estimator contract). The T-S observer's
+settings are its scenario's ``[observer]`` fields; when its class declares no tunables
+they are :func:`ts_tunables`: the LMI ``method`` (``decay``, ``noise``, ``meanvalue``, and
+``separation`` where the observer has it), the decay rate ``beta`` and the
+``discretisation`` (``zoh`` only for the methods that allow it: the mean-value vertices
+need the Euler model). A tune file's ``[space.<estimator>]`` narrows a tunable (a range
+``{ low, high, log }`` or ``{ choices = [...] }``) or fixes it (a plain value).
+
+A trial's settings reach a member as the scenario fields the runner reads: the T-S
+observer's as ``observer.<setting>``; any other estimator runs as the member's only
+baseline with ``[estimator_settings.<name>]`` set to them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, get_args
+
+from testbed.errors import BadInputError, TuneError
+from testbed.scenario import Scenario, scenario_from_data
+
+if TYPE_CHECKING:
+    from testbed.tune.spec import TuneSpec
+
+__all__ = ["Space", "apply_settings", "search_space", "suggest",
+           "ts_methods", "ts_tunables"]
+
+#: Methods whose gains need the Euler model (the mean-value vertices, the Lipschitz ell).
+EULER_ONLY = ("meanvalue", "lipschitz")
+
+
+def ts_methods() -> tuple[str, ...]:
+    """The LMI methods the T-S observer is tuned over: those of the brief that exist."""
+    from observer.vocabulary import Method
+
+    return tuple(m for m in ("decay", "noise", "meanvalue", "separation")
+                 if m in get_args(Method))
+
+
+def ts_tunables() -> dict[str, Any]:
+    """The T-S observer's tunables when its class declares none (module docstring)."""
+    from testbed.estimators.base import Tunable
+
+    return {"method": Tunable(choices=ts_methods()),
+            "beta": Tunable(low=0.8, high=0.99),
+            "discretisation": Tunable(choices=("euler", "zoh"))}
+
+
+@dataclass(frozen=True)
+class Space:
+    """One estimator's search space: its name (``estimators.<name>`` in the summary), the
+    spec it was resolved from, the tuned tunables and the fixed settings."""
+
+    name: str
+    spec: str
+    tunables: dict[str, Any]
+    fixed: dict[str, Any]
+
+    def describe(self) -> dict[str, str]:
+        """Each setting's range or value as text (for tune.md and the provenance)."""
+        out = {}
+        for key, t in self.tunables.items():
+            if t.choices is not None:
+                out[key] = "one of " + ", ".join(map(str, t.choices))
+            else:
+                out[key] = f"[{t.low:g}, {t.high:g}]" + (" (log)" if t.log else "")
+        out.update({k: f"fixed at {v!r}" for k, v in self.fixed.items()})
+        return out
+
+
+def _resolve(spec: TuneSpec, est: str):
+    from testbed.estimators.registry import resolve
+
+    try:
+        return resolve(est, relative_to=spec.path.parent)
+    except BadInputError as exc:
+        raise TuneError(f"{spec.path}: estimators: {' '.join(str(exc).split())}") from None
+
+
+def _override(path: Path, est: str, key: str, declared: Any, value: Any):
+    """The tunable narrowed by ``[space.<est>].<key>``, or ``(None, value)`` if fixed."""
+    from testbed.estimators.base import Tunable
+
+    where = f"{path}: space.{est}.{key}"
+    if not isinstance(value, dict):
+        if declared.choices is not None and value not in declared.choices:
+            raise TuneError(f"{where}: {value!r} is not one of {list(declared.choices)}")
+        if declared.choices is None and not _number(value):
+            raise TuneError(f"{where}: needs a number, got {value!r}")
+        return None, value
+    if declared.choices is not None:
+        choices = value.get("choices")
+        if set(value) != {"choices"} or not isinstance(choices, list) or not choices:
+            raise TuneError(f"{where}: needs {{ choices = [...] }} (a non-empty list)")
+        bad = [c for c in choices if c not in declared.choices]
+        if bad:
+            raise TuneError(f"{where}: {bad[0]!r} is not one of {list(declared.choices)}")
+        return Tunable(choices=tuple(choices)), None
+    if not {"low", "high"} <= set(value) <= {"low", "high", "log"}:
+        raise TuneError(f"{where}: needs {{ low = .., high = .. }} (and optionally log)")
+    low, high, log = value["low"], value["high"], value.get("log", declared.log)
+    if not (_number(low) and _number(high) and low < high):
+        raise TuneError(f"{where}: needs numbers low < high, got {low!r}, {high!r}")
+    if log and low <= 0:
+        raise TuneError(f"{where}: log = true needs low > 0")
+    return Tunable(low=float(low), high=float(high), log=bool(log)), None
+
+
+def _number(value: Any) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def search_space(spec: TuneSpec, est: str) -> Space:
+    """The search space of estimator ``est`` (a spec of the tune file).
+
+    Raises
+    ------
+    TuneError
+        The estimator cannot be resolved, declares nothing to tune, or ``[space.<est>]``
+        names an unknown tunable or a bad range.
+    """
+    cls = _resolve(spec, est)
+    name = getattr(cls, "name", est)
+    declared = dict(getattr(cls, "tunables", {}) or {})
+    if name == "ts" and not declared:
+        declared = ts_tunables()
+    tunables, fixed = dict(declared), {}
+    for key, value in spec.space.get(est, {}).items():
+        if key not in declared:
+            raise TuneError(f"{spec.path}: space.{est}.{key}: unknown tunable (known: "
+                            f"{', '.join(declared) or 'none'})")
+        narrowed, value = _override(spec.path, est, key, declared[key], value)
+        if narrowed is None:
+            del tunables[key]
+            fixed[key] = value
+        else:
+            tunables[key] = narrowed
+    if not tunables:
+        raise TuneError(f"{spec.path}: estimators: {est} has no tunable setting left to tune")
+    return Space(name=name, spec=_absolute(spec.path.parent, est), tunables=tunables,
+                 fixed=fixed)
+
+
+def _absolute(folder: Path, est: str) -> str:
+    """``file.py:Class`` with the file made absolute (members live elsewhere)."""
+    module, sep, attr = est.rpartition(":")
+    if sep and module.endswith(".py") and not Path(module).is_absolute():
+        return f"{(folder / module).resolve()}:{attr}"
+    return est
+
+
+def suggest(trial, space: Space) -> dict[str, Any]:
+    """The settings of an Optuna trial: each tunable suggested in declaration order, the
+    fixed ones added; the T-S ``discretisation`` only for methods that allow ``zoh``."""
+    settings: dict[str, Any] = {}
+    for key, t in space.tunables.items():
+        if (space.name == "ts" and key == "discretisation"
+                and settings.get("method", space.fixed.get("method")) in EULER_ONLY):
+            settings[key] = "euler"
+            continue
+        if t.choices is not None:
+            settings[key] = trial.suggest_categorical(key, list(t.choices))
+        else:
+            settings[key] = trial.suggest_float(key, t.low, t.high, log=t.log)
+    return {**settings, **space.fixed}
+
+
+def apply_settings(scenario: Scenario, space: Space, settings: dict[str, Any]) -> Scenario:
+    """The member ``scenario`` run with ``settings`` for the estimator of ``space``.
+
+    The T-S observer: ``observer.<key> = value`` (its baselines removed: only its own
+    metrics are scored). Another estimator: the member's only baseline, with
+    ``[estimator_settings.<name>]`` = ``settings``; its spec made absolute when it is a
+    file (``file.py:Class`` was relative to the tune file).
+    """
+    data = scenario.model_dump(mode="json", exclude={"path"})
+    if space.name == "ts":
+        data["observer"] = {**data["observer"], **settings}
+        data["baselines"] = []
+    else:
+        data["baselines"] = [space.spec]
+        data["estimator_settings"] = {space.name: dict(settings)}
+    return scenario_from_data(data, scenario.path)
