@@ -13,7 +13,7 @@ from testbed.scenario import Scenario
 from testbed.sweep.worker import run_cached
 from testbed.tune.objective import member_metrics
 
-__all__ = ["evaluate_member"]
+__all__ = ["evaluate_all", "evaluate_member"]
 
 
 def evaluate_member(scenario: Scenario, name: str) -> dict:
@@ -28,3 +28,14 @@ def evaluate_member(scenario: Scenario, name: str) -> dict:
     except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
         return {"failure": f"the run failed: {' '.join(str(exc).split())}"}
     return member_metrics(result.summary.to_dict(), name)
+
+
+def evaluate_all(scenario: Scenario, names: list[str]) -> dict[str, dict]:
+    """Run ``scenario`` once and return the metrics of each estimator in ``names``."""
+    try:
+        result = run_cached(scenario)
+    except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
+        failure = {"failure": f"the run failed: {' '.join(str(exc).split())}"}
+        return {name: failure for name in names}
+    summary = result.summary.to_dict()
+    return {name: member_metrics(summary, name) for name in names}

@@ -1,0 +1,114 @@
+"""The held-out comparison: tuned estimators on every member of a test set, one table.
+
+Every member of the test set (a sweep file, ``scenarios/benchmark/test.toml``) runs once
+with every estimator at its tuned settings (the T-S observer's as ``[observer]`` fields,
+the others as ``[estimator_settings.<name>]``), on the sweep executors; per estimator the
+table gives the median and the worst over the members of the slowest settle time, the
+errors after settling of ``fa`` and ``fs``, the peak cross-coupling both ways (the peak
+``fa`` error within ``transient_s`` of an ``fs`` event, and the reverse), the objective
+of the tune (:mod:`testbed.tune.objective`) and the cost per sample.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from testbed.scenario import Scenario, scenario_from_data
+from testbed.sweep.executors import open_executor
+from testbed.sweep.spec import Sweep
+from testbed.tune.objective import Objective, member_objective
+from testbed.tune.worker import evaluate_all
+
+__all__ = ["COLUMNS", "compare", "markdown_table", "read_settings", "summarise", "with_settings"]
+
+#: (key, header, unit) of the table's columns.
+COLUMNS = (("settle", "slowest settle", "s"), ("steady_fa", "fa after settling", "V"),
+           ("steady_fs", "fs after settling", "rad"), ("cross_fa", "fa peak after fs event", "V"),
+           ("cross_fs", "fs peak after fa event", "rad"), ("objective", "objective", ""),
+           ("cost", "cost per sample", "us"))
+
+
+def read_settings(path: Path) -> dict[str, Any]:
+    """A settings file's settings (its top-level keys; ``[provenance]`` left out)."""
+    data = tomllib.loads(Path(path).read_text())
+    data.pop("provenance", None)
+    return data
+
+
+def with_settings(scenario: Scenario, settings: dict[str, dict]) -> Scenario:
+    """``scenario`` with every estimator of ``settings`` (name -> settings): ``ts`` into
+    ``[observer]``, the others as its baselines with ``[estimator_settings]``."""
+    data = scenario.model_dump(mode="json", exclude={"path"})
+    data["observer"] = {**data["observer"], **settings.get("ts", {})}
+    others = [n for n in settings if n != "ts"]
+    data["baselines"] = others
+    data["estimator_settings"] = {n: dict(settings[n]) for n in others if settings[n]}
+    return scenario_from_data(data, scenario.path)
+
+
+def compare(test: Sweep, settings: dict[str, dict], *, executor: str = "local",
+            workers: int | None = None, address: str | None = None) -> list[dict]:
+    """Run every test member with the tuned ``settings``; per member, name -> metrics
+    (:func:`testbed.tune.objective.member_metrics`), in member order."""
+    names = ["ts", *[n for n in settings if n != "ts"]]
+    scenarios = [with_settings(m.scenario, settings) for m in test.members]
+    with open_executor(executor, workers, address) as ex:
+        futures = [ex.submit(evaluate_all, s, names) for s in scenarios]
+        cf.wait(futures)
+        return [f.result() for f in futures]
+
+
+def _member_row(metrics: dict, obj: Objective) -> dict[str, float]:
+    """One member's figures for one estimator (inf: never settled or failed)."""
+    if metrics.get("failure") is not None:
+        return {key: math.inf for key, _, _ in COLUMNS}
+    settles = [e["settle_time_s"] for e in metrics["events"]]
+    cross = {c: max((e["peak_error"][c] for e in metrics["events"] if e["name"] != c
+                     and e["peak_error"].get(c) is not None), default=math.nan)
+             for c in ("fa", "fs")}
+    steady = {c: metrics["steady"].get(c) for c in ("fa", "fs")}
+    return {"settle": math.inf if None in settles else max(settles, default=0.0),
+            "steady_fa": math.inf if steady["fa"] is None else steady["fa"],
+            "steady_fs": math.inf if steady["fs"] is None else steady["fs"],
+            "cross_fa": cross["fa"], "cross_fs": cross["fs"],
+            "objective": member_objective(metrics, obj),
+            "cost": metrics.get("cost_per_sample_us") or math.nan}
+
+
+def _median(values: list[float]) -> float:
+    v = sorted(values)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+
+
+def summarise(results: list[dict], obj: Objective) -> dict[str, dict[str, tuple[float, float]]]:
+    """Per estimator and column: ``(median, worst)`` over the members (worst = largest)."""
+    out: dict[str, dict[str, tuple[float, float]]] = {}
+    for name in results[0]:
+        rows = [_member_row(r[name], obj) for r in results]
+        out[name] = {}
+        for key, _, _ in COLUMNS:
+            values = [row[key] for row in rows if not math.isnan(row[key])]
+            out[name][key] = ((_median(values), max(values)) if values
+                              else (math.nan, math.nan))
+    return out
+
+
+def _cell(v: float) -> str:
+    if math.isinf(v):
+        return "never" if v > 0 else "-"
+    return "-" if math.isnan(v) else f"{v:.3g}"
+
+
+def markdown_table(summary: dict[str, dict[str, tuple[float, float]]]) -> str:
+    """The table: one row per estimator, ``median / worst`` per column."""
+    head = "| estimator | " + " | ".join(f"{h} ({u})" if u else h for _, h, u in COLUMNS) + " |"
+    lines = [head, "|---" * (len(COLUMNS) + 1) + "|"]
+    for name, cols in summary.items():
+        cells = [f"{_cell(cols[k][0])} / {_cell(cols[k][1])}" for k, _, _ in COLUMNS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
