@@ -166,9 +166,9 @@ def load_tune(path: str | Path) -> TuneSpec:
     spec = TuneSpec(path=path, name=path.stem, description=str(raw.get("description", "")),
                     design=design, test=test, estimators=estimators, trials=trials,
                     seed=seed, objective=objective, space=space)
+    for est in estimators:
+        search_space(spec, est)  # resolves the estimator and checks [space.<est>]
     for name in space:
         if name not in estimators:
             raise TuneError(f"{path}: space.{name}: not one of the tune's estimators")
-    for est in estimators:
-        search_space(spec, est)  # resolves the estimator and checks [space.<est>]
     return spec
