@@ -32,7 +32,7 @@ from testbed.sweep.executors import check_executor, open_executor
 from testbed.sweep.spec import member_key
 from testbed.sweep.table import JOURNAL, append_row, open_journal, read_journal
 from testbed.tune.objective import member_objective, objective
-from testbed.tune.space import Space, apply_settings, search_space, suggest
+from testbed.tune.space import Space, apply_settings, suggest
 from testbed.tune.spec import TuneSpec
 from testbed.tune.worker import evaluate_member
 
@@ -215,7 +215,7 @@ def run_tune(spec: TuneSpec, out_dir: Path, *, trials: int | None = None,
         raise TuneError(f"--trials: needs at least 1, got {n_trials}")
     check_executor(executor, workers, address)
     check_out_dir(out_dir)
-    spaces = [search_space(spec, e) for e in spec.estimators]
+    spaces = spec.spaces()
     if (out_dir / STUDY_JOURNAL).is_file():
         _studies(spec, spaces, out_dir)  # the fingerprint checked before anything is written
     with ExitStack() as stack:

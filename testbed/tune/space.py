@@ -19,13 +19,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, get_args
+from typing import Any, get_args
 
 from testbed.errors import BadInputError, TuneError
 from testbed.scenario import Scenario, scenario_from_data
-
-if TYPE_CHECKING:
-    from testbed.tune.spec import TuneSpec
 
 __all__ = ["Space", "apply_settings", "search_space", "suggest",
            "ts_methods", "ts_tunables"]
@@ -73,13 +70,13 @@ class Space:
         return out
 
 
-def _resolve(spec: TuneSpec, est: str):
+def _resolve(path: Path, est: str):
     from testbed.estimators.registry import resolve
 
     try:
-        return resolve(est, relative_to=spec.path.parent)
+        return resolve(est, relative_to=path.parent)
     except BadInputError as exc:
-        raise TuneError(f"{spec.path}: estimators: {' '.join(str(exc).split())}") from None
+        raise TuneError(f"{path}: estimators: {' '.join(str(exc).split())}") from None
 
 
 def _override(path: Path, est: str, key: str, declared: Any, value: Any):
@@ -116,8 +113,9 @@ def _number(value: Any) -> bool:
             and math.isfinite(value))
 
 
-def search_space(spec: TuneSpec, est: str) -> Space:
-    """The search space of estimator ``est`` (a spec of the tune file).
+def search_space(path: Path, est: str, overrides: dict[str, Any]) -> Space:
+    """The search space of estimator ``est`` (a spec of the tune file ``path``), narrowed
+    by its ``[space.<est>]`` table ``overrides``.
 
     Raises
     ------
@@ -125,25 +123,25 @@ def search_space(spec: TuneSpec, est: str) -> Space:
         The estimator cannot be resolved, declares nothing to tune, or ``[space.<est>]``
         names an unknown tunable or a bad range.
     """
-    cls = _resolve(spec, est)
+    cls = _resolve(path, est)
     name = getattr(cls, "name", est)
     declared = dict(getattr(cls, "tunables", {}) or {})
     if name == "ts" and not declared:
         declared = ts_tunables()
     tunables, fixed = dict(declared), {}
-    for key, value in spec.space.get(est, {}).items():
+    for key, value in overrides.items():
         if key not in declared:
-            raise TuneError(f"{spec.path}: space.{est}.{key}: unknown tunable (known: "
+            raise TuneError(f"{path}: space.{est}.{key}: unknown tunable (known: "
                             f"{', '.join(declared) or 'none'})")
-        narrowed, value = _override(spec.path, est, key, declared[key], value)
+        narrowed, value = _override(path, est, key, declared[key], value)
         if narrowed is None:
             del tunables[key]
             fixed[key] = value
         else:
             tunables[key] = narrowed
     if not tunables:
-        raise TuneError(f"{spec.path}: estimators: {est} has no tunable setting left to tune")
-    return Space(name=name, spec=_absolute(spec.path.parent, est), tunables=tunables,
+        raise TuneError(f"{path}: estimators: {est} has no tunable setting left to tune")
+    return Space(name=name, spec=_absolute(path.parent, est), tunables=tunables,
                  fixed=fixed)
 
 

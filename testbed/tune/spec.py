@@ -34,6 +34,7 @@ from testbed.errors import BadInputError, TuneError
 from testbed.scenario import Scenario, read_scenario_data
 from testbed.sweep.spec import Sweep, load_sweep
 from testbed.tune.objective import Objective
+from testbed.tune.space import Space, search_space
 
 __all__ = ["TOP_LEVEL_KEYS", "TuneSpec", "load_tune", "member_identity", "shared_members"]
 
@@ -66,6 +67,10 @@ class TuneSpec:
                    "objective": self.objective.as_dict(), "space": self.space}
         text = json.dumps(content, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def spaces(self) -> list[Space]:
+        """Each estimator's search space, in the tune file's order."""
+        return [search_space(self.path, e, self.space.get(e, {})) for e in self.estimators]
 
 
 def member_identity(scenario: Scenario) -> str:
@@ -137,8 +142,6 @@ def load_tune(path: str | Path) -> TuneSpec:
     TuneError
         One line naming the tune file and the field.
     """
-    from testbed.tune.space import search_space
-
     path = Path(path)
     raw = read_scenario_data(path, TuneError)
     unknown = sorted(set(raw) - set(TOP_LEVEL_KEYS))
@@ -167,7 +170,7 @@ def load_tune(path: str | Path) -> TuneSpec:
                     design=design, test=test, estimators=estimators, trials=trials,
                     seed=seed, objective=objective, space=space)
     for est in estimators:
-        search_space(spec, est)  # resolves the estimator and checks [space.<est>]
+        search_space(path, est, space.get(est, {}))  # resolved, [space.<est>] checked
     for name in space:
         if name not in estimators:
             raise TuneError(f"{path}: space.{name}: not one of the tune's estimators")
