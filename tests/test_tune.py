@@ -193,3 +193,20 @@ def test_a_bad_tune_file_is_exit_2_with_one_line_and_nothing_written(
     assert all(n in err[0] for n in needles), err[0]
     assert "Traceback" not in err[0]
     assert _digest(tmp_path) == before  # runs/ not even created
+
+
+def test_a_member_scored_on_the_worker_s_cached_trace_equals_a_fresh_run():
+    from testbed.sweep.worker import run_cached
+    from testbed.tune import worker
+    from testbed.tune.objective import member_metrics
+    from testbed.tune.space import apply_settings, search_space
+
+    member = load_sweep(DATA / "design.toml").members[0]
+    space = search_space(DATA / "tune.toml", "kalman", {})
+    for walk in (1e-2, 3e-2):  # the second run reuses the first one's trace
+        scenario = apply_settings(member.scenario, space, {"fa_walk_std": walk})
+        fresh = member_metrics(run_cached(scenario).summary.to_dict(), "kalman")
+        cached = worker.evaluate_member(scenario, "kalman")
+        assert worker.plant_key(scenario) in worker._TRACES
+        fresh.pop("cost_per_sample_us"), cached.pop("cost_per_sample_us")
+        assert cached == fresh

@@ -205,7 +205,8 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
-                 paper_theorem: SynthesisResult | None = None) -> RunResult:
+                 paper_theorem: SynthesisResult | None = None,
+                 trace: PlantTrace | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -222,6 +223,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         :func:`certify_design` of ``synthesis``, when the caller already has it.
     paper_theorem : SynthesisResult, optional
         :func:`paper_theorem_check`, reported in the summary when given.
+    trace : PlantTrace, optional
+        :func:`simulate` of this scenario already done (``testbed tune`` scores many
+        estimator settings on one simulated member); default: simulated here.
 
     Returns
     -------
@@ -236,7 +240,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if synthesis is None:
         synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
     synthesis_s = time.perf_counter() - wall0
-    trace = simulate(scenario, built.plant, progress=progress)
+    if trace is None:
+        trace = simulate(scenario, built.plant, progress=progress)
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,

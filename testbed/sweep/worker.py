@@ -40,20 +40,21 @@ def synthesis_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
-def run_cached(scenario: Scenario):
+def run_cached(scenario: Scenario, **done):
     """``run_scenario`` with the synthesis and its certificate cached per :func:`synthesis_key`.
 
     Both depend on the nominal model and the observer settings only, so they are computed
-    for the first member with a key and reused, bit for bit, by the next ones.
+    for the first member with a key and reused, bit for bit, by the next ones. ``done``:
+    other steps the caller already has (``built``, ``trace``: see ``run_scenario``).
     """
     key = synthesis_key(scenario)
     cached = _SYNTHESES.get(key)
     if cached is None:
-        result = run_scenario(scenario)
+        result = run_scenario(scenario, **done)
         _SYNTHESES[key] = (result.synthesis, result.certificate)
         return result
     synthesis, certificate = cached
-    return run_scenario(scenario, synthesis=synthesis, certificate=certificate)
+    return run_scenario(scenario, synthesis=synthesis, certificate=certificate, **done)
 
 
 def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, object]:
