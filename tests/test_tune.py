@@ -208,5 +208,6 @@ def test_a_member_scored_on_the_worker_s_cached_trace_equals_a_fresh_run():
         fresh = member_metrics(run_cached(scenario).summary.to_dict(), "kalman")
         cached = worker.evaluate_member(scenario, "kalman")
         assert worker.plant_key(scenario) in worker._TRACES
-        fresh.pop("cost_per_sample_us"), cached.pop("cost_per_sample_us")
+        for wall_clock in ("cost_per_sample_us", "cpu_s"):
+            fresh.pop(wall_clock, None), cached.pop(wall_clock)
         assert cached == fresh

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 
 from observer.exceptions import SynthesisError
 from testbed.errors import RunFailedError
@@ -76,11 +77,17 @@ def evaluate_member(scenario: Scenario, name: str) -> dict:
 
 
 def evaluate_all(scenario: Scenario, names: list[str]) -> dict[str, dict]:
-    """Run ``scenario`` once and return the metrics of each estimator in ``names``."""
+    """Run ``scenario`` once and return the metrics of each estimator in ``names``, each
+    with ``cpu_s``: the CPU time of the run in this worker (for the cost figures; never in
+    the objective)."""
+    cpu0 = time.process_time()
     try:
         result = _run(scenario)
     except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
-        failure = {"failure": f"the run failed: {' '.join(str(exc).split())}"}
-        return {name: failure for name in names}
-    summary = result.summary.to_dict()
-    return {name: member_metrics(summary, name) for name in names}
+        out = {name: {"failure": f"the run failed: {' '.join(str(exc).split())}"}
+               for name in names}
+    else:
+        summary = result.summary.to_dict()
+        out = {name: member_metrics(summary, name) for name in names}
+    cpu_s = time.process_time() - cpu0
+    return {name: {**metrics, "cpu_s": cpu_s} for name, metrics in out.items()}
