@@ -2,11 +2,10 @@
 
 The tunables come from the estimator's class (``tunables``, a mapping of names to
 :class:`testbed.estimators.base.Tunable`, the estimator contract). The T-S observer's
-settings are its scenario's ``[observer]`` fields; when its class declares no tunables
-they are :func:`ts_tunables`: the LMI ``method`` (``decay``, ``noise``, ``meanvalue``, and
-``separation`` where the observer has it), the decay rate ``beta`` and the
-``discretisation`` (``zoh`` only for the methods that allow it: the mean-value vertices
-need the Euler model). A tune file's ``[space.<estimator>]`` narrows a tunable (a range
+(:class:`testbed.estimators.ts.TSObserver`) are its scenario's ``[observer]`` fields
+``method``, ``beta`` and ``discretisation``; ``zoh`` is tried only with the methods that
+allow it (:data:`EULER_ONLY`: the mean-value vertices and the Lipschitz constant need the
+Euler model). A tune file's ``[space.<estimator>]`` narrows a tunable (a range
 ``{ low, high, log }`` or ``{ choices = [...] }``) or fixes it (a plain value).
 
 A trial's settings reach a member as the scenario fields the runner reads: the T-S
@@ -19,33 +18,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any
 
 from testbed.errors import BadInputError, TuneError
 from testbed.scenario import Scenario, scenario_from_data
 
-__all__ = ["Space", "apply_settings", "search_space", "suggest",
-           "ts_methods", "ts_tunables"]
+__all__ = ["EULER_ONLY", "Space", "apply_settings", "search_space", "suggest"]
 
 #: Methods whose gains need the Euler model (the mean-value vertices, the Lipschitz ell).
 EULER_ONLY = ("meanvalue", "lipschitz")
-
-
-def ts_methods() -> tuple[str, ...]:
-    """The LMI methods the T-S observer is tuned over: those of the brief that exist."""
-    from observer.vocabulary import Method
-
-    return tuple(m for m in ("decay", "noise", "meanvalue", "separation")
-                 if m in get_args(Method))
-
-
-def ts_tunables() -> dict[str, Any]:
-    """The T-S observer's tunables when its class declares none (module docstring)."""
-    from testbed.estimators.base import Tunable
-
-    return {"method": Tunable(choices=ts_methods()),
-            "beta": Tunable(low=0.8, high=0.99),
-            "discretisation": Tunable(choices=("euler", "zoh"))}
 
 
 @dataclass(frozen=True)
@@ -126,8 +107,6 @@ def search_space(path: Path, est: str, overrides: dict[str, Any]) -> Space:
     cls = _resolve(path, est)
     name = getattr(cls, "name", est)
     declared = dict(getattr(cls, "tunables", {}) or {})
-    if name == "ts" and not declared:
-        declared = ts_tunables()
     tunables, fixed = dict(declared), {}
     for key, value in overrides.items():
         if key not in declared:
