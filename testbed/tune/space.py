@@ -55,7 +55,7 @@ def _resolve(path: Path, est: str):
     from testbed.estimators.registry import resolve
 
     try:
-        return resolve(est, relative_to=path.parent)
+        return resolve(est, relative_to=path)
     except BadInputError as exc:
         raise TuneError(f"{path}: estimators: {' '.join(str(exc).split())}") from None
 
@@ -104,8 +104,10 @@ def search_space(path: Path, est: str, overrides: dict[str, Any]) -> Space:
         The estimator cannot be resolved, declares nothing to tune, or ``[space.<est>]``
         names an unknown tunable or a bad range.
     """
+    from testbed.estimators.registry import estimator_name
+
     cls = _resolve(path, est)
-    name = getattr(cls, "name", est)
+    name = estimator_name(cls)
     declared = dict(getattr(cls, "tunables", {}) or {})
     tunables, fixed = dict(declared), {}
     for key, value in overrides.items():
