@@ -94,12 +94,13 @@ def test_a_tune_writes_settings_with_provenance_and_the_report(tmp_path):
     assert _run([str(tune), "--out", str(out)]) == 0
     for name in ("kalman", "ts"):
         data = tomllib.loads((out / "settings" / f"{name}.toml").read_text())
-        prov = data.pop("provenance")
+        assert set(data) == {"settings", "provenance"}
+        prov = data["provenance"]
         assert prov["design_members"] == 2 and prov["trials"] == 2
         assert prov["best_trial"] in (0, 1) and prov["tune_file"].endswith("tune.toml")
         for key in ("design_set", "budget", "objective", "optuna_version", "date"):
             assert prov[key]
-        assert data  # the settings themselves
+        assert data["settings"]  # the settings themselves
     assert (out / "tune.md").read_text().startswith("# Tune `tune`")
     assert (out / "objective.png").read_bytes()[:4] == b"\x89PNG"
 

@@ -33,10 +33,8 @@ COLUMNS = (("settle", "slowest settle", "s"), ("steady_fa", "fa after settling",
 
 
 def read_settings(path: Path) -> dict[str, Any]:
-    """A settings file's settings (its top-level keys; ``[provenance]`` left out)."""
-    data = tomllib.loads(Path(path).read_text())
-    data.pop("provenance", None)
-    return data
+    """A settings file's ``[settings]`` table (``[provenance]`` left out)."""
+    return dict(tomllib.loads(Path(path).read_text()).get("settings", {}))
 
 
 def with_settings(scenario: Scenario, settings: dict[str, dict]) -> Scenario:

@@ -1,6 +1,6 @@
 """A finished tune's outputs: a settings file per estimator, ``tune.md`` and a plot.
 
-``settings/<name>.toml``: the best trial's settings as top-level keys and a
+``settings/<name>.toml``: the best trial's settings as a ``[settings]`` table and a
 ``[provenance]`` table (tune file, design set, budget, objective, best trial number and
 value, Optuna version, date): the form of ``testbed/estimators/tuned/<name>.toml``, where
 a shipped tuned file is copied. ``tune.md``: per estimator the best settings, the search
@@ -160,7 +160,8 @@ def write_outputs(spec: TuneSpec, studies: dict[str, StudyResult], out_dir: Path
     for name, s in studies.items():
         header = (f"Tuned settings of {name}, written by `testbed tune {_relative(spec.path)}`"
                   "\n(testbed/tune/); the [provenance] table says where they come from.")
-        text = toml_text(s.best["settings"], {"provenance": provenance(spec, s, date)}, header)
+        text = toml_text({}, {"settings": s.best["settings"],
+                              "provenance": provenance(spec, s, date)}, header)
         written[name] = folder / f"{name}.toml"
         _write(written[name], text)
     _write(out_dir / "tune.md", _markdown(spec, studies))
