@@ -212,3 +212,16 @@ def test_a_member_scored_on_the_worker_s_cached_trace_equals_a_fresh_run():
         for wall_clock in ("cost_per_sample_us", "cpu_s"):
             fresh.pop(wall_clock, None), cached.pop(wall_clock)
         assert cached == fresh
+
+
+def test_the_comparison_table_gives_median_and_worst_and_counts_failures():
+    from testbed.tune.compare import markdown_table, summarise
+
+    members = [{"x": {**_metrics(settle=(0.1, s)), "cost_per_sample_us": 10.0}}
+               for s in (0.2, 0.4, 0.3)] + [{"x": {"failure": "diverged"}}]
+    summary = summarise(members, Objective())["x"]
+    assert summary["settle"] == (0.35, math.inf)  # median of 0.2, 0.3, 0.4, inf
+    assert summary["cost"] == (10.0, 10.0)        # a failed run has no cost
+    assert summary["cross_fa"][0] == pytest.approx(0.06)
+    assert summary["failed"] == (1, 4)
+    assert "| x | 0.35 / never |" in markdown_table({"x": summary})

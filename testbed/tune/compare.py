@@ -62,8 +62,8 @@ def compare(test: Sweep, settings: dict[str, dict], *, executor: str = "local",
 
 def _member_row(metrics: dict, obj: Objective) -> dict[str, float]:
     """One member's figures for one estimator (inf: never settled or failed)."""
-    if metrics.get("failure") is not None:
-        return {key: math.inf for key, _, _ in COLUMNS}
+    if metrics.get("failure") is not None:  # the worst on every figure but the cost
+        return {**{key: math.inf for key, _, _ in COLUMNS}, "cost": math.nan, "failed": 1}
     settles = [e["settle_time_s"] for e in metrics["events"]]
     cross = {c: max((e["peak_error"][c] for e in metrics["events"] if e["name"] != c
                      and e["peak_error"].get(c) is not None), default=math.nan)
@@ -74,7 +74,7 @@ def _member_row(metrics: dict, obj: Objective) -> dict[str, float]:
             "steady_fs": math.inf if steady["fs"] is None else steady["fs"],
             "cross_fa": cross["fa"], "cross_fs": cross["fs"],
             "objective": member_objective(metrics, obj),
-            "cost": metrics.get("cost_per_sample_us") or math.nan}
+            "cost": metrics.get("cost_per_sample_us") or math.nan, "failed": 0}
 
 
 def _median(values: list[float]) -> float:
@@ -84,11 +84,12 @@ def _median(values: list[float]) -> float:
 
 
 def summarise(results: list[dict], obj: Objective) -> dict[str, dict[str, tuple[float, float]]]:
-    """Per estimator and column: ``(median, worst)`` over the members (worst = largest)."""
+    """Per estimator and column: ``(median, worst)`` over the members (worst = largest; a
+    failed member counts as the worst but for the cost); ``failed``: ``(failed, members)``."""
     out: dict[str, dict[str, tuple[float, float]]] = {}
     for name in results[0]:
         rows = [_member_row(r[name], obj) for r in results]
-        out[name] = {}
+        out[name] = {"failed": (sum(row["failed"] for row in rows), len(rows))}
         for key, _, _ in COLUMNS:
             values = [row[key] for row in rows if not math.isnan(row[key])]
             out[name][key] = ((_median(values), max(values)) if values
@@ -103,10 +104,12 @@ def _cell(v: float) -> str:
 
 
 def markdown_table(summary: dict[str, dict[str, tuple[float, float]]]) -> str:
-    """The table: one row per estimator, ``median / worst`` per column."""
-    head = "| estimator | " + " | ".join(f"{h} ({u})" if u else h for _, h, u in COLUMNS) + " |"
-    lines = [head, "|---" * (len(COLUMNS) + 1) + "|"]
+    """The table: one row per estimator, ``median / worst`` per column, failed runs."""
+    head = ("| estimator | " + " | ".join(f"{h} ({u})" if u else h for _, h, u in COLUMNS)
+            + " | failed runs |")
+    lines = [head, "|---" * (len(COLUMNS) + 2) + "|"]
     for name, cols in summary.items():
         cells = [f"{_cell(cols[k][0])} / {_cell(cols[k][1])}" for k, _, _ in COLUMNS]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        failed, members = cols["failed"]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {failed} of {members} |")
     return "\n".join(lines) + "\n"
