@@ -23,12 +23,13 @@ BENCHMARK = REPO / "scenarios" / "benchmark"
 
 # ------------------------------------------------------------------------ the objective
 def _metrics(settle=(0.1, 0.2), steady=(0.003, 0.001), cross=(0.06, 0.002)):
-    """Two events (fa onset, fs onset) of a member with steps fa 0.3 V, fs 0.05 rad."""
-    return {"failure": None, "steady": {"fa": steady[0], "fs": steady[1]},
+    """Two events (fa onset at 1 s, fs onset at 3 s) of a 10 s member with steps fa 0.3 V,
+    fs 0.05 rad."""
+    return {"failure": None, "steady": {"fa": steady[0], "fs": steady[1]}, "horizon_s": 10.0,
             "events": [
-                {"name": "fa", "event": "onset", "magnitude": 0.3, "settle_time_s": settle[0],
-                 "peak_error": {"fa": 0.3, "fs": cross[1]}},
-                {"name": "fs", "event": "onset", "magnitude": -0.05,
+                {"name": "fa", "event": "onset", "onset_s": 1.0, "magnitude": 0.3,
+                 "settle_time_s": settle[0], "peak_error": {"fa": 0.3, "fs": cross[1]}},
+                {"name": "fs", "event": "onset", "onset_s": 3.0, "magnitude": -0.05,
                  "settle_time_s": settle[1], "peak_error": {"fa": cross[0], "fs": 0.05}}]}
 
 
@@ -46,8 +47,12 @@ def test_the_objective_is_the_documented_formula():
 
 
 def test_an_unsettled_event_or_a_failed_member_is_charged():
-    obj = Objective(unsettled_s=5.0)
-    assert member_terms(_metrics(settle=(None, 0.1)), obj)["settle"] == 5.0
+    obj = Objective()
+    # Never settled: charged the time to the next event (fa at 1 s, fs at 3 s: 2 s), or
+    # to the end of the run (fs at 3 s, horizon 10 s: 7 s), more than any settle time.
+    assert member_terms(_metrics(settle=(None, 0.1)), obj)["settle"] == 2.0
+    assert member_terms(_metrics(settle=(0.1, None)), obj)["settle"] == 7.0
+    assert member_terms(_metrics(settle=(1.9, 0.1)), obj)["settle"] < 2.0
     assert member_objective({"failure": "diverged"}, obj) == obj.failed
     assert member_objective(_metrics(steady=(None, 0.001)), obj) == obj.failed
     assert member_objective(_metrics(steady=(math.nan, 0.001)), obj) == obj.failed

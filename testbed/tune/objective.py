@@ -4,7 +4,9 @@ For one estimator on one design member ``m`` (its ``estimators.<name>`` entry of
 ``summary.json``, :func:`member_metrics`), with ``s_c`` the largest ``|magnitude|`` of the
 fault windows of channel ``c`` in the member (:attr:`Objective.scale` when ``c`` has none)::
 
-    settle_m = max over checked fault events of settle_time_s   (unsettled_s if never)
+    settle_m = max over checked fault events of settle_time_s
+               (an event that never settles: the time from it to the next event or the
+               end of the run, the longest settle time it could have had)
     steady_m = mean over fault channels c of max_abs_error_after_settling_c / s_c
     cross_m  = max over events on a channel a, and channels b != a, of peak_error_b / s_b
     J_m      = settle * settle_m / settle_ref_s + steady * steady_m + cross * cross_m
@@ -35,7 +37,6 @@ class Objective:
     steady: float = 20.0         # weight of steady_m (1 / band_rel: one band = 1)
     cross: float = 1.0           # weight of cross_m
     settle_ref_s: float = 0.3    # s: the paper's settle claim
-    unsettled_s: float = 5.0     # s: the settle time charged to an event that never settles
     failed: float = 1000.0       # J_m of a member whose run or metric failed
     scale: dict[str, float] = field(default_factory=lambda: {"fa": 0.3, "fs": 0.05})
 
@@ -63,7 +64,7 @@ class Objective:
         """One line: the formula with these weights."""
         return (f"mean over design members of {self.settle:g} * settle / {self.settle_ref_s:g} s"
                 f" + {self.steady:g} * steady / step + {self.cross:g} * cross / step "
-                f"(unsettled = {self.unsettled_s:g} s, failed member = {self.failed:g})")
+                f"(never settled = until the next event, failed member = {self.failed:g})")
 
 
 def _positive(value: Any) -> bool:
@@ -74,9 +75,10 @@ def _positive(value: Any) -> bool:
 def member_metrics(summary: dict, name: str) -> dict[str, Any]:
     """What the objective reads of one estimator in one run's summary (JSON-able).
 
-    ``events``: per checked fault event its channel, kind, magnitude, settle time and peak
-    error per channel; ``steady``: per fault its error after settling; ``cost_per_sample_us``
-    (reported, never in the objective); ``failure``: why there is nothing to score, or None.
+    ``events``: per checked fault event its channel, kind, time, magnitude, settle time and
+    peak error per channel; ``horizon_s``: the run's last sample time; ``steady``: per fault
+    its error after settling; ``cost_per_sample_us`` (reported, never in the objective);
+    ``failure``: why there is nothing to score, or None.
     """
     est = (summary.get("estimators") or {}).get(name)
     failure = None
@@ -91,9 +93,10 @@ def member_metrics(summary: dict, name: str) -> dict[str, Any]:
     faults = [f for f in ("fa", "fs") if f in est["peak_transient_error"]]
     return {
         "failure": None,
-        "events": [{"name": e["name"], "event": e["event"], "magnitude": e["magnitude"],
-                    "settle_time_s": e["settle_time_s"], "peak_error": e["peak_error"]}
-                   for e in est["events"]],
+        "events": [{"name": e["name"], "event": e["event"], "onset_s": e["onset_s"],
+                    "magnitude": e["magnitude"], "settle_time_s": e["settle_time_s"],
+                    "peak_error": e["peak_error"]} for e in est["events"]],
+        "horizon_s": (summary["samples"] - 1) * summary["sample_time_s"],
         "steady": {f: est["signals"][f]["max_abs_error_after_settling"] for f in faults},
         "cost_per_sample_us": est.get("cost_per_sample_us"),
     }
@@ -108,14 +111,23 @@ def _steps(metrics: dict, obj: Objective) -> dict[str, float]:
     return steps
 
 
+def _settle(event: dict, times: list[float]) -> float:
+    """The event's settle time, or if it never settled the time to the next event (or
+    the end of the run): the longest it could have taken."""
+    if event["settle_time_s"] is not None:
+        return event["settle_time_s"]
+    later = [t for t in times if t > event["onset_s"] + 1e-12]
+    return (later[0] if later else event["onset_s"]) - event["onset_s"]
+
+
 def member_terms(metrics: dict, obj: Objective) -> dict[str, float] | None:
     """``settle_m`` (s), ``steady_m`` and ``cross_m`` of one member (module docstring);
     None when the member failed or a metric is missing or not finite."""
     if metrics.get("failure") is not None:
         return None
     steps = _steps(metrics, obj)
-    settles = [obj.unsettled_s if e["settle_time_s"] is None else e["settle_time_s"]
-               for e in metrics["events"]]
+    times = sorted({e["onset_s"] for e in metrics["events"]} | {metrics["horizon_s"]})
+    settles = [_settle(e, times) for e in metrics["events"]]
     steady = [None if v is None else v / steps[f] for f, v in metrics["steady"].items()]
     cross = [v / steps[b] for e in metrics["events"] for b, v in e["peak_error"].items()
              if b != e["name"] and v is not None]
