@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from testbed.cli.common import add_no_cache
+
 __all__ = [
     "add_parser",
     "command",
@@ -24,10 +26,8 @@ def add_parser(sub) -> None:
                      help="where member runs go (default: a local process pool)")
     tun.add_argument("--address", default=None,
                      help="dask scheduler (tcp://...) or ray cluster (auto); default: local")
-    tun.add_argument("--no-cache", action="store_true",
-                     help="run every member of every unfinished trial again, even if --out "
-                     "holds its result")
     tun.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
+    add_no_cache(tun)
 
 
 def command(args) -> int:
@@ -39,8 +39,7 @@ def command(args) -> int:
     spec = load_tune(args.tune)  # every field, set and estimator checked: exit 2 here
     out = args.out if args.out is not None else Path("runs") / "tune" / spec.name
     studies = run_tune(spec, out, trials=args.trials, executor=args.executor,
-                       workers=args.workers, address=args.address, cache=not args.no_cache,
-                       progress=not args.quiet)
+                       workers=args.workers, address=args.address, progress=not args.quiet)
     written = write_outputs(spec, studies, out)
     if not args.quiet:
         for name, s in studies.items():

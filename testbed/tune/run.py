@@ -186,7 +186,7 @@ def _results(spec: TuneSpec, spaces: list[Space], studies: dict, n_trials: int,
 
 def run_tune(spec: TuneSpec, out_dir: Path, *, trials: int | None = None,
              executor: str = "local", workers: int | None = None, address: str | None = None,
-             cache: bool = True, progress: bool = True) -> dict[str, StudyResult]:
+             progress: bool = True) -> dict[str, StudyResult]:
     """Tune every estimator of ``spec`` (resuming ``out_dir``), and return the studies.
 
     Parameters
@@ -199,9 +199,6 @@ def run_tune(spec: TuneSpec, out_dir: Path, *, trials: int | None = None,
         Trials per estimator (default: the tune file's).
     executor, workers, address
         See :func:`testbed.sweep.executors.open_executor`.
-    cache : bool
-        Reuse the member evaluations already in ``out_dir/rows.jsonl``; ``False`` runs
-        every member of every trial not yet complete again.
     progress : bool
         A progress bar on stderr (member runs).
 
@@ -222,11 +219,10 @@ def run_tune(spec: TuneSpec, out_dir: Path, *, trials: int | None = None,
         ex = stack.enter_context(open_executor(executor, workers, address))
         out_dir.mkdir(parents=True, exist_ok=True)
         studies = _studies(spec, spaces, out_dir)
-        cached = read_journal(out_dir) if cache else {}
+        cached = read_journal(out_dir)
         journal = stack.enter_context(open_journal(out_dir))
         total = n_trials * len(spaces) * len(spec.design.members)
         bar = stack.enter_context(_progress_bar(total, progress))
         for number in range(n_trials):
             _round(spec, spaces, studies, number, ex, cached, journal, bar)
-    everything = read_journal(out_dir)
-    return _results(spec, spaces, studies, n_trials, {**everything, **cached})
+    return _results(spec, spaces, studies, n_trials, {**read_journal(out_dir), **cached})
