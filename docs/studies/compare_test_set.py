@@ -17,6 +17,11 @@ import os
 import time
 from pathlib import Path
 
+from testbed.estimators.noise_rule import (
+    FAULT_WALK_STD,
+    MEASUREMENT_FLOOR_STD,
+    TORQUE_NOISE_STD_NM,
+)
 from testbed.sweep.spec import load_sweep
 from testbed.tune.compare import compare, markdown_table, read_settings, summarise
 from testbed.tune.objective import Objective
@@ -24,9 +29,13 @@ from testbed.tune.objective import Objective
 ROOT = Path(__file__).resolve().parents[2]
 TEST = ROOT / "scenarios" / "benchmark" / "test.toml"
 TUNED = ROOT / "testbed" / "estimators" / "tuned"
-#: The untuned reference: the paper's T-S settings and the filters' old noise rule.
+#: The untuned rule of testbed/estimators/noise_rule.py, spelled out (whatever the defaults).
+RULE = {"motor_torque_std": TORQUE_NOISE_STD_NM, "link_torque_std": TORQUE_NOISE_STD_NM,
+        "fa_walk_std": FAULT_WALK_STD["fa"], "fs_walk_std": FAULT_WALK_STD["fs"],
+        "measurement_floor_std": MEASUREMENT_FLOOR_STD}
+#: The untuned reference: the paper's T-S settings and the filters' noise rule.
 REFERENCE = {"ts": {"method": "decay", "beta": 0.9, "discretisation": "euler"},
-             "ekf_rule": {}, "kalman_rule": {}}
+             "ekf": RULE, "kalman": RULE}
 
 
 def main() -> None:
