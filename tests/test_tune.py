@@ -230,3 +230,18 @@ def test_the_comparison_table_gives_median_and_worst_and_counts_failures():
     assert summary["cross_fa"][0] == pytest.approx(0.06)
     assert summary["failed"] == (1, 4)
     assert "| x | 0.35 / never |" in markdown_table({"x": summary})
+
+
+@pytest.mark.parametrize("name", ["ekf", "kalman", "ts"])
+def test_the_shipped_tuned_settings_say_where_they_come_from(name):
+    from testbed.estimators.registry import resolve
+
+    data = tomllib.loads((REPO / "testbed" / "estimators" / "tuned" / f"{name}.toml")
+                        .read_text())
+    prov, settings = data["provenance"], data["settings"]
+    for key in ("tune_file", "design_set", "budget", "objective", "best_trial", "best_value",
+                "optuna_version", "date"):
+        assert key in prov, key
+    assert (REPO / prov["tune_file"]).is_file() and (REPO / prov["design_set"]).is_file()
+    assert prov["tune_file"] == "scenarios/tune/default.toml"
+    assert set(settings) <= set(resolve(name).tunables)
