@@ -228,8 +228,10 @@ def test_the_comparison_table_gives_median_and_worst_and_counts_failures():
     assert summary["settle"] == (0.35, math.inf)  # median of 0.2, 0.3, 0.4, inf
     assert summary["cost"] == (10.0, 10.0)        # a failed run has no cost
     assert summary["cross_fa"][0] == pytest.approx(0.06)
-    assert summary["failed"] == (1, 4)
-    assert "| x | 0.35 / never |" in markdown_table({"x": summary})
+    assert summary["failed"] == (1, 4) and summary["settled"] == (6, 6)
+    assert summary["settle_fa"] == (0.1, math.inf)
+    table = markdown_table({"x": summary})
+    assert "| x | 0.35 / never | 0.1 / never |" in table and "| 6 of 6 | 1 of 4 |" in table
 
 
 @pytest.mark.parametrize("name", ["ekf", "kalman", "ts"])

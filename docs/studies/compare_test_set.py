@@ -68,11 +68,16 @@ def _document(test, tuned, tables, wall: float, load: float, workers: int) -> st
         "tuning; its members all differ from the design set's, tests/test_tune.py) run "
         "once per row's settings. Each cell is *median / worst* over the members; "
         "`never`: some event never settled (or the run failed) in at least that member.",
-        "Columns: the slowest settle time over the fault events (within 5 % of the step); "
-        "the errors after settling (`max_abs_error_after_settling`); the peak error of "
-        "one fault's estimate within `transient_s` of an event of the other "
-        "(cross-coupling); the tune's objective (testbed/tune/objective.py, lower is "
-        "better); the measured cost per sample.",
+        "Columns: the slowest settle time over all fault events, over the `fa` events "
+        "and over the `fs` events (to within 5 % of the step, docs/metrics.md); the "
+        "errors after settling (`max_abs_error_after_settling`: at least "
+        "`steady_after_s` = 5 s after every change); the peak error of one fault's "
+        "estimate within `transient_s` of an event of the other (cross-coupling); the "
+        "tune's objective (testbed/tune/objective.py, lower is better); the measured "
+        "cost per sample; how many fault events settled at all.",
+        "Every test member has a plant that differs from the model (link mass, "
+        "stiffness, damping or inertia off by 5 to 10 %): a steady bias larger than the "
+        "5 % band keeps many events from ever settling, for every estimator.",
         "",
         "## Tuned (the shipped settings of `testbed tune scenarios/tune/default.toml`)",
         "",

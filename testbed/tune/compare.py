@@ -26,7 +26,8 @@ from testbed.tune.worker import evaluate_all
 __all__ = ["COLUMNS", "compare", "markdown_table", "read_settings", "summarise", "with_settings"]
 
 #: (key, header, unit) of the table's columns.
-COLUMNS = (("settle", "slowest settle", "s"), ("steady_fa", "fa after settling", "V"),
+COLUMNS = (("settle", "slowest settle", "s"), ("settle_fa", "slowest fa-event settle", "s"),
+           ("settle_fs", "slowest fs-event settle", "s"), ("steady_fa", "fa after settling", "V"),
            ("steady_fs", "fs after settling", "rad"), ("cross_fa", "fa peak after fs event", "V"),
            ("cross_fs", "fs peak after fa event", "rad"), ("objective", "objective", ""),
            ("cost", "cost per sample", "us"))
@@ -63,18 +64,30 @@ def compare(test: Sweep, settings: dict[str, dict], *, executor: str = "local",
 def _member_row(metrics: dict, obj: Objective) -> dict[str, float]:
     """One member's figures for one estimator (inf: never settled or failed)."""
     if metrics.get("failure") is not None:  # the worst on every figure but the cost
-        return {**{key: math.inf for key, _, _ in COLUMNS}, "cost": math.nan, "failed": 1}
+        return {**{key: math.inf for key, _, _ in COLUMNS}, "cost": math.nan, "failed": 1,
+                "settled": (0, 0)}
     settles = [e["settle_time_s"] for e in metrics["events"]]
+    by = {c: [e["settle_time_s"] for e in metrics["events"] if e["name"] == c]
+          for c in ("fa", "fs")}
     cross = {c: max((e["peak_error"][c] for e in metrics["events"] if e["name"] != c
                      and e["peak_error"].get(c) is not None), default=math.nan)
              for c in ("fa", "fs")}
     steady = {c: metrics["steady"].get(c) for c in ("fa", "fs")}
-    return {"settle": math.inf if None in settles else max(settles, default=0.0),
+    return {"settle": _slowest(settles), "settle_fa": _slowest(by["fa"]),
+            "settle_fs": _slowest(by["fs"]),
+            "settled": (sum(v is not None for v in settles), len(settles)),
             "steady_fa": math.inf if steady["fa"] is None else steady["fa"],
             "steady_fs": math.inf if steady["fs"] is None else steady["fs"],
             "cross_fa": cross["fa"], "cross_fs": cross["fs"],
             "objective": member_objective(metrics, obj),
             "cost": metrics.get("cost_per_sample_us") or math.nan, "failed": 0}
+
+
+def _slowest(settles: list[float | None]) -> float:
+    """The largest settle time (inf if one never settled; nan without events)."""
+    if not settles:
+        return math.nan
+    return math.inf if None in settles else max(settles)
 
 
 def _median(values: list[float]) -> float:
@@ -85,11 +98,14 @@ def _median(values: list[float]) -> float:
 
 def summarise(results: list[dict], obj: Objective) -> dict[str, dict[str, tuple[float, float]]]:
     """Per estimator and column: ``(median, worst)`` over the members (worst = largest; a
-    failed member counts as the worst but for the cost); ``failed``: ``(failed, members)``."""
+    failed member counts as the worst but for the cost); ``failed``: ``(failed, members)``;
+    ``settled``: ``(events that settled, events)`` over all members."""
     out: dict[str, dict[str, tuple[float, float]]] = {}
     for name in results[0]:
         rows = [_member_row(r[name], obj) for r in results]
-        out[name] = {"failed": (sum(row["failed"] for row in rows), len(rows))}
+        out[name] = {"failed": (sum(row["failed"] for row in rows), len(rows)),
+                     "settled": (sum(row["settled"][0] for row in rows),
+                                 sum(row["settled"][1] for row in rows))}
         for key, _, _ in COLUMNS:
             values = [row[key] for row in rows if not math.isnan(row[key])]
             out[name][key] = ((_median(values), max(values)) if values
@@ -106,10 +122,12 @@ def _cell(v: float) -> str:
 def markdown_table(summary: dict[str, dict[str, tuple[float, float]]]) -> str:
     """The table: one row per estimator, ``median / worst`` per column, failed runs."""
     head = ("| estimator | " + " | ".join(f"{h} ({u})" if u else h for _, h, u in COLUMNS)
-            + " | failed runs |")
-    lines = [head, "|---" * (len(COLUMNS) + 2) + "|"]
+            + " | events settled | failed runs |")
+    lines = [head, "|---" * (len(COLUMNS) + 3) + "|"]
     for name, cols in summary.items():
         cells = [f"{_cell(cols[k][0])} / {_cell(cols[k][1])}" for k, _, _ in COLUMNS]
         failed, members = cols["failed"]
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {failed} of {members} |")
+        settled, events = cols["settled"]
+        lines.append(f"| {name} | " + " | ".join(cells)
+                     + f" | {settled} of {events} | {failed} of {members} |")
     return "\n".join(lines) + "\n"
