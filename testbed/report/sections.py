@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from testbed.report.certificate import SCOPE, certificate_finding
+from testbed.report.control import control_lines
 from testbed.report.estimators import (
     EstimatorRow,
     best_of,
@@ -128,10 +129,11 @@ def fault_units(record: RunRecord) -> dict[str, str]:
 
 
 def summary_lines(summary: RunSummary, units: dict[str, str]) -> list[str]:
-    """The estimators compared, the certificate and the plant against the observer's model.
+    """The estimators compared, the certificate, the plant against the observer's model
+    and the closed loops of a ``[control]`` run.
 
     The report's sections of one run, written once: the report's run section and the
     metadata document of the run's Rerun recording (``testbed run``) both show them.
     """
     return estimator_lines(summary, units) + certificate_lines(summary) + \
-        plant_model_lines(summary)
+        plant_model_lines(summary) + control_lines(summary)

@@ -18,6 +18,7 @@ from pydantic import Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
+from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
@@ -77,6 +78,9 @@ class ObserverConfig(Strict):
     discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
+    # Gains W_i (q, n1, p) from a file (key "gains", relative to the scenario) instead of
+    # the synthesis: a user's own design run on the plant, certified like any other.
+    gains: Annotated[str, Field(min_length=1)] | None = None
     # Method "robust": the box of plant parameters the gains must tolerate, as factors on
     # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
     # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
@@ -93,8 +97,8 @@ class ObserverConfig(Strict):
         return self
 
 
-class BoundsConfig(Strict):
-    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+class BoundsConfig(ControlBounds):
+    """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
@@ -159,6 +163,7 @@ class Scenario(Strict):
     # (checked against the estimator's settings when the run is built).
     estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
+    control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
     path: str = ""
 
     @model_validator(mode="after")
@@ -214,7 +219,7 @@ class Scenario(Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
-        return self
+        return check_control(self)
 
     def _steady_samples_exist(self) -> None:
         """A bound on the error after settling needs a steady sample (testbed.run.metrics:
@@ -252,6 +257,12 @@ class Scenario(Strict):
         if self.plant.mjcf is None:
             return ROBOT_MJCF.resolve()
         return self._relative_to_file(self.plant.mjcf)
+
+    def gains_path(self) -> Path | None:
+        """``observer.gains`` from the scenario file (None: the gains are synthesised)."""
+        if self.observer.gains is None:
+            return None
+        return self._relative_to_file(self.observer.gains)
 
     def model_mjcf_path(self) -> Path:
         """The MJCF the observer's nominal model is derived from (default: the plant's)."""

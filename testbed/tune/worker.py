@@ -9,10 +9,10 @@ never act on the plant (they run on the sampled ``u`` and ``y`` after the loop),
 worker also keeps each member's simulated plant trace (:func:`plant_key`: the scenario
 without the fields that only concern the estimators) and reuses it: trial ``n`` of every
 estimator sees exactly the samples of trial 0, bit for bit (the run is still built anew:
-its estimators and their settings are part of what it builds). A scenario whose plant
-would depend on an estimate (a closed loop on the estimates) must not be keyed this way:
-extend :data:`ESTIMATOR_FIELDS` only with fields that leave the plant's trajectory
-unchanged.
+its estimators and their settings are part of what it builds). A scenario with
+``[control]`` (a closed loop on the estimates: its plant depends on them) is simulated
+for every run. Extend :data:`ESTIMATOR_FIELDS` only with fields that leave the plant's
+trajectory unchanged.
 """
 
 from __future__ import annotations
@@ -61,6 +61,8 @@ def _run(scenario: Scenario):
     from testbed.run.build import build
     from testbed.run.simulate import simulate
 
+    if scenario.control is not None:  # a closed loop on the estimates: no shared trace
+        return run_cached(scenario)
     built, key = build(scenario), plant_key(scenario)
     trace = _TRACES.get(key) or _remember(_TRACES, key, simulate(scenario, built.plant))
     return run_cached(scenario, built=built, trace=trace)
