@@ -87,7 +87,7 @@ def _run(name, t, u, y, noise=(0.0, 0.0, 0.0)):
 
 def test_ekf_on_its_own_model_converges_to_the_true_faults():
     t, u, y, f_true = _simulate_own_model()
-    trace = _run("ekf", t, u, y)
+    trace = _run("ekf_rule", t, u, y)  # the noise rule by name (the defaults are tuned)
     err = np.abs(trace.f_est - f_true)
     # no noise and the exact model: the error decays exponentially to zero (time constant
     # ~1.2 s, set by the fault random walk against the torque noise of the noise rule);
@@ -103,7 +103,7 @@ def test_ekf_on_its_own_model_converges_to_the_true_faults():
 def test_ekf_with_dropped_samples_still_converges():
     t, u, y, f_true = _simulate_own_model()
     y[np.random.default_rng(5).random(t.size) < 0.2] = np.nan  # 20 % of samples dropped
-    trace = _run("ekf", t, u, y)
+    trace = _run("ekf_rule", t, u, y)
     assert np.all(np.isfinite(trace.z_est)) and np.all(np.isfinite(trace.f_est))
     # the same exponential decay as without drops (time-varying covariance): below 1e-6
     # 15 s after the last change
