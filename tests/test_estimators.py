@@ -101,9 +101,9 @@ def test_shipped_names_and_protocol():
 
 
 def test_noise_settings_reach_q_and_r():
-    base = make("kalman", _context())
-    other = make("kalman", _context(), {"fa_walk_std": 0.06, "link_torque_std": 2e-3,
-                                        "measurement_floor_std": 1e-4})
+    base = make("kalman_rule", _context())  # the rule by name (the defaults are tuned)
+    other = make("kalman_rule", _context(), {"fa_walk_std": 0.06, "link_torque_std": 2e-3,
+                                             "measurement_floor_std": 1e-4})
     assert other.filter.Q[4, 4] == pytest.approx(0.06**2)
     assert base.filter.Q[4, 4] == pytest.approx(1e-2**2)
     assert not np.allclose(other.filter.Q[:4, :4], base.filter.Q[:4, :4])

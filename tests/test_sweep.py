@@ -344,7 +344,7 @@ def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
     for scenario in (load_scenario("paper"), load_scenario("paper", seed=1),
                      load_scenario("paper", observer={"beta": 0.95}),
                      load_scenario("paper", observer={"beta": 0.95}, seed=2)):
-        sweep_worker._run(scenario)
+        sweep_worker.run_cached(scenario)
     assert calls == [(None, None), (("gains for", 0.9), ("proof for", 0.9)),
                      (None, None), (("gains for", 0.95), ("proof for", 0.95))]
 
@@ -362,8 +362,8 @@ def test_a_cached_synthesis_gives_the_uncached_run_bit_for_bit(monkeypatch):
     first = load_scenario("paper", **short)
     second = load_scenario("paper", **short, seed=4,
                            plant={"perturb": {"scale": {"spring_stiffness": 0.95}}})
-    sweep_worker._run(first)
-    cached = sweep_worker._run(second).summary.to_dict()
+    sweep_worker.run_cached(first)
+    cached = sweep_worker.run_cached(second).summary.to_dict()
     fresh = run_scenario(second).summary.to_dict()
     for d in (cached, fresh):
         d.pop("timing")
