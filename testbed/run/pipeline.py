@@ -186,7 +186,8 @@ def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
-                 paper_theorem: SynthesisResult | None = None) -> RunResult:
+                 paper_theorem: SynthesisResult | None = None,
+                 trace: PlantTrace | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -203,6 +204,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         :func:`certify_design` of ``synthesis``, when the caller already has it.
     paper_theorem : SynthesisResult, optional
         :func:`paper_theorem_check`, reported in the summary when given.
+    trace : PlantTrace, optional
+        :func:`simulate` of this scenario already done (``testbed tune`` scores many
+        estimator settings on one simulated member); default: simulated here. Not used
+        with ``[control]``: the closed loop on the estimates simulates the plant itself.
 
     Returns
     -------
@@ -215,12 +220,15 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         built = build(scenario)
     # open loop: the plant steps beside the design; a controller needs the gains first
     simulation = (Simulation(scenario, built.plant, progress=progress)
-                  if scenario.control is None else None)
+                  if scenario.control is None and trace is None else None)
     aug = augmented_model(built.model)
     synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
                                                   simulation, wall0)
     control = None if scenario.control is None else control_runs(scenario, built, synthesis)
-    trace = simulation.trace() if control is None else control.trace
+    if control is not None:  # the closed loop on the estimates simulates the plant itself
+        trace = control.trace
+    elif simulation is not None:  # else the caller's trace
+        trace = simulation.trace()
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,

@@ -6,7 +6,7 @@ Behind it is the on-disk cache of :mod:`observer.cache` (the run's design and ce
 go through it), shared by every worker and process on the machine: a sweep over
 perturbations, faults, noise or seeds solves each LMI once, not once per worker or per
 sweep, unless ``--no-cache`` (``TESTBED_NO_CACHE=1``, inherited by the local workers).
-The runner is called through :func:`_run` alone.
+The runner is called through :func:`run_cached` alone (``testbed tune`` uses it too).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from testbed.scenario import Scenario
 from testbed.sweep.spec import _file_digest
 from testbed.sweep.table import summary_row
 
-__all__ = ["run_member", "synthesis_key"]
+__all__ = ["run_cached", "run_member", "synthesis_key"]
 
 _SYNTHESES: dict[str, object] = {}
 
@@ -42,21 +42,22 @@ def synthesis_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
-def _run(scenario: Scenario):
+def run_cached(scenario: Scenario, **done):
     """``run_scenario`` with the synthesis and its certificate cached per :func:`synthesis_key`.
 
     Both depend on the nominal model and the observer settings only, so they are computed
     (or read from the disk cache) for the first member with a key and reused, bit for bit,
-    by the next ones.
+    by the next ones. ``done``: other steps the caller already has (``built``, ``trace``:
+    see ``run_scenario``).
     """
     key = synthesis_key(scenario)
     cached = _SYNTHESES.get(key)
     if cached is None:
-        result = run_scenario(scenario)
+        result = run_scenario(scenario, **done)
         _SYNTHESES[key] = (result.synthesis, result.certificate)
         return result
     synthesis, certificate = cached
-    return run_scenario(scenario, synthesis=synthesis, certificate=certificate)
+    return run_scenario(scenario, synthesis=synthesis, certificate=certificate, **done)
 
 
 def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, object]:
@@ -66,7 +67,7 @@ def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, obj
     numerical error) is a failed row with the reason, not an error of the sweep.
     """
     try:
-        result = _run(scenario)
+        result = run_cached(scenario)
     except (RunFailedError, SynthesisError, ValueError, ArithmeticError) as exc:
         measured = {"pass": False, "failure": f"the run failed: {' '.join(str(exc).split())}"}
         return measured, None
