@@ -26,7 +26,6 @@ from observer.lmi import (
     separation,
 )
 from observer.lmi.core import LmiFamily, assemble, index_grid
-from observer.lmi.drivers import DRIVERS
 from observer.validation import real_array
 from observer.vocabulary import METHODS
 
@@ -133,3 +132,13 @@ def _checked_values(values) -> dict[str, np.ndarray]:
         raise ArgumentTypeError(f"values: expected a mapping of decision matrices, got "
                                 f"{type(values).__name__}")
     return {name: real_array(f"values[{name!r}]", v) for name, v in values.items()}
+
+
+def __getattr__(name: str):
+    """``DRIVERS`` on first use: its solvers import :mod:`observer.certificate`, which
+    imports this package (a cycle if it were imported here)."""
+    if name == "DRIVERS":
+        from observer.lmi.drivers import DRIVERS
+
+        return DRIVERS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
