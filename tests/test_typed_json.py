@@ -140,7 +140,10 @@ def test_any_json_gives_a_summary_or_one_bad_input(valid, data):
         assert message.startswith("s.json: ") and "\n" not in message
     else:
         # An optional section set to null is read as absent and left out when written.
-        assert summary.to_dict() == _without_null(broken, path) or _has_nan(value)  # NaN != NaN
+        # (A key name may be optional in one section and required in another, e.g.
+        # observer.gains and synthesis.gains: a required field set to null stays null.)
+        out = summary.to_dict()
+        assert out in (broken, _without_null(broken, path)) or _has_nan(value)  # NaN != NaN
 
 
 def _without_null(data: dict, path: tuple) -> dict:
