@@ -328,15 +328,17 @@ def cached_synthesize(aug: AugmentedModel, method: str = "decay", beta: float = 
                       lipschitz_constant: float | None = None,
                       vertices: np.ndarray | None = None,
                       plant: Mapping[str, np.ndarray] | None = None,
-                      residual: bool = False) -> SynthesisResult:
+                      residual: bool = False, options: Mapping | None = None
+                      ) -> SynthesisResult:
     """:func:`observer.synthesize` through the cache: an entry with the same key is read
     (no LMI is solved), otherwise the synthesis runs and is stored.
 
     Parameters
     ----------
     aug, method, beta, margin, relaxation, solver, lipschitz_constant, vertices, plant,
-    residual
-        As for :func:`observer.synthesize` (checked the same way, before the look-up).
+    residual, options
+        As for :func:`observer.synthesize` (checked the same way, before the look-up;
+        ``options``, of ``separation`` and ``kalman_gains``, enter the key value by value).
     cache : SynthesisCache or bool, optional
         The cache to use; None or True: :func:`default_cache`; False: none (a plain
         :func:`observer.synthesize`).
@@ -356,11 +358,23 @@ def cached_synthesize(aug: AugmentedModel, method: str = "decay", beta: float = 
                 "r": aug.r, "n_f": aug.n_f, "plant": args.plant is not None,
                 **{f"version.{k}": v for k, v in solver_versions(solver).items()}}
     key = key_of("synthesis", {**_model_arrays(aug), "vertices": args.vertices,
-                               **plant_arrays}, settings)
+                               **plant_arrays, **_option_arrays(options)}, settings)
     return _memo(_resolve(cache), "synthesis", key, SynthesisResult, lambda: synthesize(
         aug, args.method, args.beta, margin=margin, relaxation=args.relaxation,
         solver=solver, lipschitz_constant=args.lipschitz_constant, vertices=args.vertices,
-        plant=args.plant, residual=residual))
+        plant=args.plant, residual=residual, options=options))
+
+
+def _option_arrays(options: Mapping | None) -> dict[str, np.ndarray | None]:
+    """Each option as an array of floats (its exact bytes enter the key); the presence of
+    options at all is a key of its own."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):  # a SeparationWeights or KalmanNoise
+        options = {k: getattr(options, k) for k in options.__dataclass_fields__}
+    return {"options": np.zeros(0), **{f"options.{k}": None if v is None else
+                                       np.asarray(v, dtype=float)
+                                       for k, v in options.items()}}
 
 
 def cached_certified_decay(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray, *,

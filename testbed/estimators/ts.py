@@ -93,14 +93,17 @@ def given_gains(aug: AugmentedModel, gains: np.ndarray, *, source: str, beta: fl
 def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.9,
                  margin: float = 1e-4, relaxation: str = "none",
                  region_rad: float = math.pi / 2, link_angle_bound_rad: float = 0.02,
-                 plant: Mapping | None = None) -> SynthesisResult:
+                 plant: Mapping | None = None, extra: Mapping | None = None
+                 ) -> SynthesisResult:
     """The LMI synthesis of the observer's gains on the robot (``observer.synthesize``,
     through the on-disk cache :func:`observer.cache.cached_synthesize`: a design already
     solved for the same matrices and settings is read, not solved).
 
     ``lipschitz``: the premise mismatch's constant on ``|thl| <= link_angle_bound_rad``;
     ``meanvalue``: the mean-value vertices on ``region_rad``; ``robust``: ``plant``, the
-    parameter box's plant vertices (required).
+    parameter box's plant vertices (required); ``separation``, ``kalman_gains``:
+    ``extra``, their ``options`` (and ``vertices``) from the scenario
+    (:func:`testbed.run.observer_options.method_options`).
 
     Raises
     ------
@@ -110,7 +113,7 @@ def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.
     ell = None
     if method == "lipschitz":
         ell = premise_mismatch_lipschitz(aug, link_angle_bound_rad)
-    extra = method_data(aug, method, region_rad)
+    extra = {**method_data(aug, method, region_rad), **(extra or {})}
     if method == "robust":
         if plant is None:
             raise BadInputError("method 'robust' needs the parameter box's plant vertices")

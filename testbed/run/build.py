@@ -28,6 +28,7 @@ from testbed.robot.certificates import (
 )
 from testbed.robot.parameters import SCALED_FIELD, RobotParameters
 from testbed.robot.ts_model import robot_ts_model
+from testbed.run.observer_options import method_options
 from testbed.scenario import Scenario
 
 __all__ = [
@@ -153,7 +154,8 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         return design_gains(aug, method=method, beta=obs.beta if beta is None else beta,
                             margin=obs.margin, relaxation=obs.relaxation,
                             region_rad=obs.region_rad,
-                            link_angle_bound_rad=obs.link_angle_bound_rad, plant=plant)
+                            link_angle_bound_rad=obs.link_angle_bound_rad, plant=plant,
+                            extra=method_options(scenario, aug, method, params))
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
 

@@ -223,6 +223,9 @@ class ObserverSettings(JsonSection):
     robust_scale: dict[str, list[float]] | None = field(default=None, metadata=OPTIONAL)
     #: The gains file (``observer.gains``); absent when the gains were synthesised.
     gains: str | None = field(default=None, metadata=OPTIONAL)
+    #: Methods "separation", "kalman_gains": their table; absent for the other methods.
+    separation: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
+    kalman_gains: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
