@@ -1,5 +1,5 @@
-"""Command line: ``testbed run | sweep | synth | certify | list | report`` (also ``python -m
-testbed``).
+"""Command line: ``testbed run | sweep | synth | certify | list | report | calibrate |
+benchmark`` (also ``python -m testbed``).
 
 Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
 LMI is infeasible, 2 bad input (one line on stderr, nothing written).
@@ -14,7 +14,7 @@ import os
 import sys
 import tomllib
 
-from testbed.cli import certify, report, run, sweep, synth
+from testbed.cli import benchmark, calibrate, certify, report, run, sweep, synth
 from testbed.cli import list as list_command
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
 from testbed.errors import RunFailedError as RunFailed
@@ -26,7 +26,7 @@ __all__ = [
 #: The commands, in the order of ``testbed --help``: each module has ``add_parser(sub)``
 #: and ``command(args) -> exit code`` and imports what it runs inside ``command``.
 _COMMANDS = {"run": run, "synth": synth, "certify": certify, "list": list_command, "sweep": sweep,
-             "report": report}
+             "report": report, "calibrate": calibrate, "benchmark": benchmark}
 
 
 class _OneLineParser(argparse.ArgumentParser):

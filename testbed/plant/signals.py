@@ -27,11 +27,13 @@ class FaultWindow:
     name : str
         Name of the estimated fault it shows in, e.g. ``"fa"`` or ``"fs"``.
     kind : str
-        ``"step"``, ``"ramp"`` or ``"stuck"``.
+        ``"step"``, ``"ramp"``, ``"stuck"``, ``"gain"``, ``"noise"`` or ``"intermittent"``
+        (one window per on-pulse); see :mod:`testbed.scenario.faults`.
     onset_s, end_s : float
         Start and end of the episode, seconds of simulation time.
     magnitude : float
-        Step height (step), final value (ramp) or 0 (stuck: value frozen at onset).
+        Step height (step, intermittent), final value (ramp), lost fraction or gain error
+        (gain), noise std (noise) or 0 (stuck: value frozen at onset).
     channel : {"actuator", "sensor"} or None
         Where the fault enters the plant; None when whoever built the window did not say.
     """
@@ -93,6 +95,13 @@ class FaultSchedule:
     stuck : (N,) bool, the faulty output is frozen at ``stuck_value``.
     stuck_onset : (N,) int, the sample whose reading is frozen (-1 where not stuck).
     windows : list of FaultWindow
+        One per episode; an intermittent fault gives one window per on-pulse.
+    actuator_gain : (N,) lost fraction ``a`` of the input (kind ``"gain"``), 0 elsewhere:
+        the motor receives ``(1 - a) u``, i.e. the additive fault ``-a u``
+        (:meth:`actuator_fault`).
+    sensor_gain : (N,) gain error ``e`` of the faulty output (kind ``"gain"``), 0 elsewhere:
+        the reading is ``(1 + e) y``.
+    sensor_noise_std : (N,) std of a noise burst on the faulty output (kind ``"noise"``).
     """
 
     actuator: np.ndarray
@@ -100,50 +109,93 @@ class FaultSchedule:
     stuck: np.ndarray
     stuck_onset: np.ndarray
     windows: list[FaultWindow]
+    actuator_gain: np.ndarray | None = None
+    sensor_gain: np.ndarray | None = None
+    sensor_noise_std: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.actuator.shape
+        for name in ("actuator_gain", "sensor_gain", "sensor_noise_std"):
+            if getattr(self, name) is None:
+                setattr(self, name, np.zeros(n))
+
+    @property
+    def has_actuator_gain(self) -> bool:
+        """Some sample has a loss of actuator effectiveness."""
+        return bool(np.any(self.actuator_gain))
+
+    def actuator_fault(self, k: int, applied: float) -> float:
+        """The additive actuator fault of sample ``k`` given the input the motor is sent:
+        ``fa_k - a_k u`` (loss of effectiveness ``a_k``: the motor receives ``(1 - a_k) u``)."""
+        if self.actuator_gain[k]:
+            return float(self.actuator[k] - self.actuator_gain[k] * applied)
+        return float(self.actuator[k])
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, t: np.ndarray) -> FaultSchedule:
         """Build the schedule of ``scenario.faults`` on the sample times ``t``."""
         n = t.size
-        fa = np.zeros(n)
-        fs = np.zeros(n)
+        arrays = {name: np.zeros(n) for name in ("actuator", "sensor", "actuator_gain",
+                                                  "sensor_gain", "sensor_noise_std")}
         stuck = np.zeros(n, dtype=bool)
         onset_idx = np.full(n, -1)
         windows = []
         for f in scenario.faults:
-            mask = (t >= f.start_s - 1e-12) & (t < f.end_s - 1e-12)
-            values = _profile(f, t)
             name = "fa" if f.channel == "actuator" else "fs"
-            if f.kind == "stuck":
-                stuck |= mask
-                first = np.flatnonzero(mask)
-                if first.size:
-                    onset_idx[mask] = first[0]
-            elif f.channel == "actuator":
-                fa[mask] = values[mask]
-            else:
-                fs[mask] = values[mask]
-            windows.append(FaultWindow(name, f.kind, float(f.start_s), float(f.end_s),
-                                       float(f.magnitude), channel=f.channel))
-        return cls(actuator=fa, sensor=fs, stuck=stuck, stuck_onset=onset_idx, windows=windows)
+            for onset, end in _episodes(f):
+                mask = (t >= onset - 1e-12) & (t < end - 1e-12)
+                if f.kind == "stuck":
+                    stuck |= mask
+                    first = np.flatnonzero(mask)
+                    if first.size:
+                        onset_idx[mask] = first[0]
+                else:
+                    target = _TARGET[f.kind].get(f.channel, f.channel)
+                    arrays[target][mask] = _profile(f, t)[mask]
+                windows.append(FaultWindow(name, f.kind, float(onset), float(end),
+                                           float(f.magnitude), channel=f.channel))
+        return cls(stuck=stuck, stuck_onset=onset_idx, windows=windows, **arrays)
+
+
+#: Which array of :class:`FaultSchedule` a kind writes, per channel (default: the
+#: channel's additive array).
+_TARGET: dict[str, dict[str, str]] = {
+    "step": {}, "ramp": {}, "intermittent": {},
+    "gain": {"actuator": "actuator_gain", "sensor": "sensor_gain"},
+    "noise": {"sensor": "sensor_noise_std"},
+}
+
+
+def _episodes(f: FaultConfig) -> list[tuple[float, float]]:
+    """``(onset, end)`` of each episode of ``f``: its window, or each on-pulse of an
+    intermittent fault (on for ``duty * period_s`` at the start of every period)."""
+    if f.kind != "intermittent":
+        return [(f.start_s, f.end_s)]
+    out, start = [], f.start_s
+    while start < f.end_s - 1e-12:
+        out.append((start, min(start + f.duty * f.period_s, f.end_s)))
+        start += f.period_s
+    return out
 
 
 def _profile(f: FaultConfig, t: np.ndarray) -> np.ndarray:
-    if f.kind == "step":
-        return np.full(t.shape, f.magnitude)
+    """The value of ``f`` on its own array at the times ``t`` (used on its window only)."""
     if f.kind == "ramp":
         return f.magnitude * np.clip((t - f.start_s) / (f.end_s - f.start_s), 0.0, 1.0)
-    return np.zeros(t.shape)
+    if f.kind == "stuck":
+        return np.zeros(t.shape)
+    return np.full(t.shape, f.magnitude)
 
 
 class SensorSampler:
     """What the sensors deliver at each sample: ``y_k = C z_k + Fs fs_k + noise``, shaped.
 
-    Sensor effects in the order they act: the additive sensor fault, noise, a stuck reading
-    (frozen at its value at the onset, before any drop of that sample), quantisation, and a
-    dropped sample (NaN in every channel). The noise and the drops are drawn once, up
-    front, from the scenario's seeded generator: ``standard_normal((N, p))`` then
-    ``random(N)``, in that order.
+    Sensor effects in the order they act: the sensor fault (additive, a gain error
+    ``e y`` or a noise burst), noise, a stuck reading (frozen at its value at the onset,
+    before any drop of that sample), quantisation, and a dropped sample (NaN in every
+    channel). The noise and the drops are drawn once, up front, from the scenario's seeded
+    generator: ``standard_normal((N, p))`` then ``random(N)``, in that order, then (only
+    when the scenario has a noise burst) ``standard_normal(N)`` for the burst.
 
     Parameters
     ----------
@@ -175,6 +227,10 @@ class SensorSampler:
         self.noise_std, self.quantisation = noise_std, quant
         self.noise = rng.standard_normal((n, len(outputs))) * noise_std
         self.dropped = rng.random(n) < sampling.drop_probability
+        # Drawn after the others, so that a scenario without a burst draws what it always did.
+        self.burst = (rng.standard_normal(n) * faults.sensor_noise_std
+                      if np.any(faults.sensor_noise_std) else None)
+        self._gain_or_burst = self.burst is not None or bool(np.any(faults.sensor_gain))
         self._quant_mask = quant > 0
         self._quant = quant[self._quant_mask]
         self._stuck_value = np.nan
@@ -199,7 +255,9 @@ class SensorSampler:
         """``(y_k, f_k)``: the reading of sample ``k`` and the faults it should reveal.
 
         ``f_k = [fa_k, fs_k]``; for a stuck sensor ``fs_k`` is the whole deviation
-        ``y - C z`` of the frozen channel.
+        ``y - C z`` of the frozen channel, for a gain error ``e_k (C z)``, for a noise burst
+        the burst's sample (``fa_k`` is the additive actuator fault; a loss of
+        effectiveness is the caller's, :meth:`FaultSchedule.actuator_fault`).
         """
         f = self.faults
         y = z[self.output_index] + self.noise[k]
@@ -207,8 +265,12 @@ class SensorSampler:
         fk = np.zeros(1 if col is None else 2)
         fk[0] = f.actuator[k]
         if col is not None:
-            y[col] += f.sensor[k]
-            fk[1] = f.sensor[k]
+            fs_k = f.sensor[k]
+            if self._gain_or_burst:
+                fs_k = (fs_k + f.sensor_gain[k] * z[self.output_index[col]]
+                        + (self.burst[k] if self.burst is not None else 0.0))
+            y[col] += fs_k
+            fk[1] = fs_k
             if f.stuck[k]:
                 if f.stuck_onset[k] == k:
                     self._stuck_value = y[col]

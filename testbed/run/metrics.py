@@ -6,7 +6,8 @@ event
     The onset or the end of a fault window, on any channel.
 band
     ``max(band_rel * |step|, band_abs)`` where ``step`` is the window's magnitude
-    (step or ramp faults) and 0 for a stuck sensor (so only ``band_abs`` applies).
+    (step, ramp or intermittent faults) and 0 for a stuck sensor, a gain fault or a noise
+    burst (whose magnitude is no value of the fault; only ``band_abs`` applies).
 settle time (of an event on channel c; ramp onsets have none: a ramp starts from 0)
     The first time after the event from which ``|fh_c - f_c|`` stays within the band until
     the next event on any channel (or the end of the run).  ``None`` when the error is
@@ -37,6 +38,7 @@ import numpy as np
 
 from testbed.run.record import RunRecord
 from testbed.scenario import BoundsConfig
+from testbed.scenario.faults import ADDITIVE_KINDS
 
 __all__ = [
     "estimator_metrics",
@@ -97,7 +99,7 @@ def _fault_events(t: np.ndarray, f_err: np.ndarray, windows, fault_names,
     for w in windows:
         c = fault_names.index(w.name)
         err = f_err[:, c]
-        step = 0.0 if w.kind == "stuck" else abs(w.magnitude)
+        step = abs(w.magnitude) if w.kind in ADDITIVE_KINDS else 0.0
         band = max(bounds.band_rel * step, bounds.band_abs_for(w.name))
         # A ramp starts from zero: its onset is no step, so there is nothing to settle
         # (its tracking shows in the error after settling); its end is a step.
@@ -164,7 +166,8 @@ def _channel_bands(windows, fault_names, bounds: BoundsConfig) -> dict[str, floa
     """Per fault channel: ``max(band_rel * largest |step| of its windows, band_abs)``."""
     bands = {}
     for name in fault_names:
-        steps = [abs(w.magnitude) for w in windows if w.name == name and w.kind != "stuck"]
+        steps = [abs(w.magnitude) for w in windows
+                 if w.name == name and w.kind in ADDITIVE_KINDS]
         bands[name] = max(bounds.band_rel * max(steps, default=0.0), bounds.band_abs_for(name))
     return bands
 

@@ -11,7 +11,7 @@ observer) in :mod:`testbed.estimators.ts`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,7 @@ from testbed.robot.premise import (
     sector_weights,
 )
 from testbed.run.build import Built, build, certify_design, design_observer
+from testbed.run.detect import detect_run
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
 from testbed.run.simulate import PlantTrace, simulate
@@ -249,6 +250,16 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
+    detection = None
+    if scenario.detection is not None:  # step 7: alarms (testbed.run.detect)
+        detection = detect_run(scenario, record, {"ts": record.f_est, **{
+            name: tr.f_est for name, tr in est.baselines.items()}})
+        estimators = {name: {**m, "detection": detection.scores[name]}
+                      for name, m in estimators.items()}
+        if detection.settings.passed is False:
+            result = replace(result, passed=False,
+                             failure=result.failure or detection.settings.failure)
+        record.alarms = detection.alarms
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
         name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
         for name, m in estimators.items()})
@@ -256,6 +267,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
+    summary.detection = None if detection is None else detection.settings
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.meta = {
         "scenario": scenario.name,

@@ -17,6 +17,7 @@ import numpy as np
 
 from testbed.errors import BadInputError
 from testbed.plant.signals import FaultChannel, FaultWindow
+from testbed.scenario.faults import FAULT_KINDS
 from testbed.typed_json import ABSENT_IS_NONE, OPTIONAL, JsonSection
 
 __all__ = ["ARRAY_NAMES", "LEGACY_FAULT_CHANNELS", "RunRecord"]
@@ -90,6 +91,9 @@ class RunRecord:
     #: Baseline estimators on the same samples: ``name -> (z_est, f_est)``, shaped like
     #: ``z_est`` and ``f_est`` (testbed.estimators).
     baselines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: Alarms of ``[detection]`` per estimator (``"ts"`` and the baselines): ``name ->``
+    #: (N, nf) bool, columns as ``fault_names``; empty without ``[detection]``.
+    alarms: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -114,10 +118,13 @@ class RunRecord:
             meta=self.meta,
             fault_channels=list(self.fault_channels) or None,
             baselines=list(self.baselines) or None,
+            alarms=list(self.alarms) or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
         for name, (z_est, f_est) in self.baselines.items():
             arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
+        for name, a in self.alarms.items():
+            arrays[f"{name}_alarms"] = np.asarray(a, dtype=bool)
         np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
@@ -138,6 +145,7 @@ class RunRecord:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
         baselines = _read_baselines(path, labels.baselines or [])
+        alarms = _read_alarms(path, labels.alarms or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
         if _legacy_labels(raw):  # written before windows stated their channel
@@ -151,8 +159,13 @@ class RunRecord:
             meta=labels.meta,
             fault_channels=channels,
             baselines=baselines,
+            alarms=alarms,
         )
         _check_shapes(record, path)
+        for name, a in alarms.items():
+            if a.shape != record.f_est.shape:
+                raise BadInputError(f"{path}: {name}_alarms: expected shape {record.f_est.shape}"
+                                    f", got {a.shape}")
         for name, (z_est, f_est) in baselines.items():
             if z_est.shape != record.z_est.shape or f_est.shape != record.f_est.shape:
                 raise BadInputError(f"{path}: {name}_z_est, {name}_f_est: expected shapes "
@@ -165,7 +178,7 @@ class _WindowLabel(JsonSection):
     """A :class:`FaultWindow` as stored in the labels (``channel`` absent in old records)."""
 
     name: str
-    kind: Literal["step", "ramp", "stuck"]
+    kind: Literal[FAULT_KINDS]
     onset_s: float
     end_s: float
     magnitude: float
@@ -186,6 +199,22 @@ class _Labels(JsonSection):
     meta: dict[str, Any]
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
     baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
+    alarms: list[str] | None = field(default=None, metadata=OPTIONAL)
+
+
+def _read_alarms(path: Path, names: list[str]) -> dict[str, np.ndarray]:
+    """The ``<name>_alarms`` arrays a record's labels announce (bool, one per estimator)."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        for name in names:
+            key = f"{name}_alarms"
+            if key not in data.files:
+                raise BadInputError(f"{path}: lacks the array {key!r}")
+            if data[key].dtype != bool:
+                raise BadInputError(f"{path}: {key}: expected a boolean array, got dtype "
+                                    f"{data[key].dtype}")
+            out[name] = data[key]
+    return out
 
 
 def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -4,7 +4,8 @@ One sample ``k`` (time ``t_k = k T``) of :func:`simulate` does, in this order:
 
 1. read the plant's angles and velocities at ``t_k`` and draw this sample's noise;
 2. compute ``u_k`` (open loop, or the PD law on the *measured* motor angle);
-3. apply ``u_k + fa_k`` to the motor (``Fa = B``) and read the descriptor state ``z_k``
+3. apply ``u_k + fa_k`` to the motor (``Fa = B``; a loss of effectiveness ``a`` is the
+   additive ``fa_k = -a u_k``) and read the descriptor state ``z_k``
    (the accelerations belong to ``u_k``, as in the algebraic rows of eq. 43);
 4. form ``y_k = C z_k + Fs fs_k + noise``, quantise, drop (NaN) with the scenario's
    probability, or freeze the faulty channel for a stuck sensor (:class:`SensorSampler`);
@@ -128,10 +129,12 @@ def simulate(scenario: Scenario, plant: FlexibleJointPlant, *, progress: bool = 
         u[k, 0] = _input_value(u_sig, sensors, plant, k, measured, y_delay)   # 1-2
         # 3: the motor receives the input commanded u_delay samples ago (0 before).
         applied = u[k - u_delay, 0] if k >= u_delay else 0.0
-        plant.set_input(applied, faults.actuator[k])
+        fa_k = faults.actuator_fault(k, applied)  # a loss of effectiveness: -a u
+        plant.set_input(applied, fa_k)
         z_true[k] = plant.descriptor_state()
         qpos[k] = plant.qpos()
         y[k], f_true[k] = sensors.sample(k, z_true[k])                        # 4
+        f_true[k, 0] = fa_k
         plant.advance(steps)                                                  # 6
         if show is not None and (k % 200 == 0 or k == N - 1):
             show((k + 1) / N)

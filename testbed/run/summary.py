@@ -31,6 +31,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from testbed.errors import BadInputError
+from testbed.run.summary_detection import DetectionSettings, DetectionSummary
+from testbed.scenario.faults import FAULT_KINDS
 from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
@@ -109,7 +111,7 @@ class FaultEvent(JsonSection):
     """
 
     name: str
-    kind: Literal["step", "ramp", "stuck"]
+    kind: Literal[FAULT_KINDS]
     event: Literal["onset", "end"]
     onset_s: float
     magnitude: float
@@ -222,7 +224,7 @@ class EstimatorEvent(JsonSection):
     """
 
     name: str
-    kind: Literal["step", "ramp", "stuck"]
+    kind: Literal[FAULT_KINDS]
     event: Literal["onset", "end"]
     onset_s: float
     magnitude: float
@@ -246,6 +248,8 @@ class EstimatorSummary(JsonSection):
     convergence: dict[str, Any]
     signals: dict[str, dict[str, float | None]]
     cost_per_sample_us: float | None
+    #: The alarms of ``[detection]`` scored (absent without ``[detection]``).
+    detection: DetectionSummary | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
@@ -330,6 +334,8 @@ class RunSummary(JsonSection):
     timing: Timing
     failure: str | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)
+    #: The scenario's ``[detection]`` as run and its verdict (absent without it).
+    detection: DetectionSettings | None = field(default=None, metadata=OPTIONAL)
 
     def to_json(self) -> str:
         """The text of ``summary.json`` (two-space indent, trailing newline)."""

@@ -6,6 +6,7 @@ the one loader (:func:`load_scenario`), :mod:`~testbed.scenario.paths` where the
 """
 
 from testbed.scenario.load import (
+    detection_thresholds,
     list_scenarios,
     load_scenario,
     read_scenario_data,
@@ -16,6 +17,7 @@ from testbed.scenario.paths import DEFAULT_SCENARIO, REPO_ROOT, ROBOT_MJCF, SCEN
 from testbed.scenario.schema import (
     PERTURBABLE_PARAMETERS,
     BoundsConfig,
+    DetectionConfig,
     FaultConfig,
     InputConfig,
     PerturbConfig,
@@ -30,11 +32,13 @@ __all__ = [
     "ROBOT_MJCF",
     "SCENARIO_DIR",
     "BoundsConfig",
+    "DetectionConfig",
     "FaultConfig",
     "InputConfig",
     "PerturbConfig",
     "Scenario",
     "ScenarioError",
+    "detection_thresholds",
     "list_scenarios",
     "load_scenario",
     "read_scenario_data",

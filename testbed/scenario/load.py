@@ -12,10 +12,12 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from testbed.errors import BadInputError
+from testbed.scenario.detection import resolve_thresholds
 from testbed.scenario.paths import DEFAULT_SCENARIO, SCENARIO_DIR
 from testbed.scenario.schema import Scenario, ScenarioError
 
 __all__ = [
+    "detection_thresholds",
     "list_scenarios",
     "load_scenario",
     "read_scenario_data",
@@ -113,7 +115,29 @@ def scenario_from_data(data: dict, path: Path) -> Scenario:
         raise ScenarioError(f"{path}: plant.mjcf: no such file {scenario.mjcf_path()}")
     if not scenario.model_mjcf_path().is_file():
         raise ScenarioError(f"{path}: model.mjcf: no such file {scenario.model_mjcf_path()}")
+    if scenario.detection is not None:
+        detection_thresholds(scenario)  # the thresholds file exists and fits the rule
     return scenario
+
+
+def detection_thresholds(scenario: Scenario) -> tuple[dict[str, dict[str, float]], Path | None]:
+    """Every estimator's detection thresholds (per fault) and the calibrated file they come
+    from (see :func:`testbed.scenario.detection.resolve_thresholds`).
+
+    Raises
+    ------
+    ScenarioError
+        ``[detection]`` is absent, or its thresholds cannot be resolved.
+    """
+    if scenario.detection is None:
+        raise ScenarioError(f"{scenario.path}: detection: the scenario has no [detection]")
+    try:
+        return resolve_thresholds(scenario.detection, estimators=["ts", *scenario.baselines],
+                                  fault_names=scenario.fault_names,
+                                  sample_time=scenario.sampling.sample_time_s,
+                                  scenario_path=scenario.path or None)
+    except BadInputError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def list_scenarios() -> list[Path]:

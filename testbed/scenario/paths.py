@@ -13,6 +13,7 @@ __all__ = [
     "REPO_ROOT",
     "ROBOT_MJCF",
     "SCENARIO_DIR",
+    "THRESHOLDS_DIR",
 ]
 
 
@@ -35,3 +36,6 @@ SCENARIO_DIR = REPO_ROOT / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper.toml"
 #: The robot shipped with the testbed: the plant of a scenario that names no ``plant.mjcf``.
 ROBOT_MJCF = REPO_ROOT / "mjcf" / "flexible_joint_robot.xml"
+#: The calibrated detection thresholds shipped with the testbed (``testbed calibrate`` writes
+#: them; ``[detection] thresholds = "<name>"`` reads ``<name>.toml`` from here).
+THRESHOLDS_DIR = Path(__file__).resolve().parents[1] / "diagnosis" / "thresholds"

@@ -18,6 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
 from testbed.robot.parameters import SCALED_FIELD, STATE_NAMES
+from testbed.scenario.detection import DetectionConfig, check_detection
+from testbed.scenario.faults import FaultConfig, check_intermittent_pulses
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 
 __all__ = [
@@ -26,6 +28,7 @@ __all__ = [
     "MAX_STEPS_PER_SAMPLE",
     "PERTURBABLE_PARAMETERS",
     "BoundsConfig",
+    "DetectionConfig",
     "FaultConfig",
     "InitialState",
     "InputConfig",
@@ -208,32 +211,6 @@ class InputConfig(_Strict):
         return self
 
 
-class FaultConfig(_Strict):
-    """One fault episode on ``[start_s, end_s)``.
-
-    ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (added to the
-    sampling's ``sensor_fault_output``). ``kind``: ``"step"`` (piecewise constant,
-    Assumption 2), ``"ramp"`` (drift from 0 to ``magnitude`` over the window, then gone),
-    ``"stuck"`` (sensor only: the reading freezes at its value at ``start_s``).
-    """
-
-    channel: Literal["actuator", "sensor"]
-    kind: Literal["step", "ramp", "stuck"] = "step"
-    start_s: NonNegative
-    end_s: Positive
-    magnitude: float = 0.0
-
-    @model_validator(mode="after")
-    def _window(self):
-        if self.end_s <= self.start_s:
-            raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
-        if self.kind == "stuck" and self.channel != "sensor":
-            raise ValueError("a stuck fault is a sensor fault (channel = 'sensor')")
-        if self.kind in ("step", "ramp") and self.magnitude == 0.0:
-            raise ValueError("magnitude must be non-zero for a step or ramp fault")
-        return self
-
-
 class ObserverConfig(_Strict):
     """Observer design: LMI method, decay rate, discretisation, premise, initial estimate."""
 
@@ -320,6 +297,8 @@ class Scenario(_Strict):
     # pass/fail stays the T-S observer's.
     baselines: list[Literal["ekf", "kalman"]] = []
     bounds: BoundsConfig = BoundsConfig()
+    # Alarms from every estimator's fault estimate (docs/diagnosis.md); off when absent.
+    detection: DetectionConfig | None = None
     path: str = ""
 
     @model_validator(mode="after")
@@ -372,6 +351,9 @@ class Scenario(_Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
+        check_intermittent_pulses(self.faults, T)
+        if self.detection is not None:
+            check_detection(self.detection, self.faults, self.fault_names, self.baselines)
         return self
 
     # ---------------------------------------------------------------- helpers

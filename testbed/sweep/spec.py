@@ -253,8 +253,17 @@ def _check_overlaps(path: Path, raw: dict, repetitions: int) -> None:
                          "use one or the other")
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, *, raw: dict | None = None,
+               base_drop: tuple[str, ...] = ()) -> Sweep:
     """Read a sweep file and validate every member (no simulation).
+
+    Parameters
+    ----------
+    path : the sweep file.
+    raw : dict, optional
+        Its table already read (a file that embeds a sweep, e.g. ``testbed calibrate``'s,
+        minus its own sections); default: read ``path``.
+    base_drop : top-level keys removed from the base scenario before the members are made.
 
     Raises
     ------
@@ -263,7 +272,7 @@ def load_sweep(path: str | Path) -> Sweep:
         rejects, the member.
     """
     path = Path(path)
-    raw = read_scenario_data(path, SweepError)
+    raw = read_scenario_data(path, SweepError) if raw is None else raw
     unknown = sorted(set(raw) - set(TOP_LEVEL_KEYS))
     if unknown:
         raise SweepError(f"{path}: {unknown[0]}: unknown key (known: "
@@ -275,6 +284,8 @@ def load_sweep(path: str | Path) -> Sweep:
     repetitions = _positive_int(path, "repetitions", raw.get("repetitions", 1), 1)
     _check_overlaps(path, raw, repetitions)
     base = read_scenario_data(base_path)
+    for key in base_drop:
+        base.pop(key, None)
     for key, value in fixed.items():
         _apply(path, base, f"set.{key}", key, value)
     base_seed = base.get("seed", 0)

@@ -19,7 +19,7 @@ from testbed.scenario import Scenario
 from testbed.sweep.spec import _file_digest
 from testbed.sweep.table import summary_row
 
-__all__ = ["run_member", "synthesis_key"]
+__all__ = ["run_cached", "run_member", "synthesis_key"]
 
 _SYNTHESES: dict[str, object] = {}
 
@@ -53,6 +53,12 @@ def _run(scenario: Scenario):
         return result
     synthesis, certificate = cached
     return run_scenario(scenario, synthesis=synthesis, certificate=certificate)
+
+
+def run_cached(scenario: Scenario):
+    """:func:`~testbed.run.pipeline.run_scenario` with this worker's synthesis cache (for
+    other member runners beside the sweep's, e.g. ``testbed calibrate``)."""
+    return _run(scenario)
 
 
 def run_member(scenario: Scenario, keep_record: bool = False) -> tuple[dict, object]:

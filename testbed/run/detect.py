@@ -1,0 +1,75 @@
+"""Step 7 of a run with ``[detection]``: every estimator's alarms, their scores, the verdict.
+
+The pipeline (:func:`testbed.run.pipeline.run_scenario`) calls :func:`detect_run` after the
+metrics; without ``[detection]`` it is never called and the run's outputs are unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from testbed.diagnosis import judge_detection, run_detection
+from testbed.run.record import RunRecord
+from testbed.run.summary_detection import DetectionSettings
+from testbed.scenario import REPO_ROOT, Scenario, detection_thresholds
+from testbed.scenario.detection import load_thresholds_file
+
+__all__ = ["CALIBRATION_KEYS", "DetectionOutcome", "detect_run"]
+
+#: The keys of a thresholds file's provenance that the summary repeats.
+CALIBRATION_KEYS = ("calibration_file", "method", "target_false_alarms_per_hour",
+                    "fault_free_hours", "windows", "window_s", "date")
+
+
+@dataclass(frozen=True)
+class DetectionOutcome:
+    """What detection adds to a run: per estimator its scores and alarms, and the settings."""
+
+    scores: dict[str, dict]
+    alarms: dict[str, np.ndarray]
+    settings: DetectionSettings
+
+
+def _display(path: Path | None) -> str | None:
+    if path is None:
+        return None
+    try:
+        return str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def detect_run(scenario: Scenario, record: RunRecord, estimates: Mapping[str, np.ndarray]
+               ) -> DetectionOutcome:
+    """Alarms of every estimator in ``estimates`` (name -> (N, nf) fault estimates) by the
+    scenario's ``[detection]`` with its calibrated thresholds, scored on the record's fault
+    windows, and the detection bounds judged.
+
+    Raises
+    ------
+    BadInputError
+        The thresholds cannot be resolved (checked when the scenario was loaded already).
+    """
+    cfg = scenario.detection
+    if cfg is None:
+        raise ValueError("detect_run: the scenario has no [detection]")
+    thresholds, path = detection_thresholds(scenario)
+    scores, alarm_arrays = run_detection(cfg, thresholds, record.t, estimates, record.windows,
+                                         record.fault_names)
+    judged = list(cfg.judge or [scenario.bounds.judge])
+    passed, failure = judge_detection(cfg, scores, scenario.bounds.judge)
+    provenance = load_thresholds_file(path).provenance if path is not None else None
+    settings = DetectionSettings(
+        statistic=cfg.statistic, persistence=cfg.persistence,
+        cusum_drift=dict(cfg.cusum_drift), arm_after_s=cfg.arm_after_s,
+        clear_allowance_s=cfg.clear_allowance_s, thresholds_file=_display(path),
+        calibration=None if provenance is None
+        else {k: provenance[k] for k in CALIBRATION_KEYS if k in provenance},
+        judged=judged, max_missed=cfg.max_missed, max_false_alarms=cfg.max_false_alarms,
+        max_delay_s=cfg.max_delay_s, passed=passed if cfg.bounded else None,
+        failure=failure)
+    return DetectionOutcome(scores=scores, alarms=alarm_arrays, settings=settings)
