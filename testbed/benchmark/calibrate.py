@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import datetime
 import hashlib
+import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,8 +39,13 @@ from testbed.scenario import REPO_ROOT, read_scenario_data
 from testbed.scenario.detection import DetectionRule, ThresholdsFile
 from testbed.sweep.spec import Sweep, load_sweep
 
-__all__ = ["Calibration", "CalibrateConfig", "calibrate", "calibration_member",
-           "load_calibration"]
+__all__ = [
+    "CalibrateConfig",
+    "Calibration",
+    "calibrate",
+    "calibration_member",
+    "load_calibration",
+]
 
 
 class CalibrateConfig(DetectionRule):
@@ -140,8 +146,7 @@ def _window_maxima(t: np.ndarray, level: np.ndarray, skip_s: float, window_s: fl
     T = float(t[1] - t[0])
     n_win = int(np.floor((t.size * T - skip_s) / window_s + 1e-9))
     starts = np.searchsorted(t, skip_s + window_s * np.arange(n_win + 1) - 1e-12)
-    return [float(level[a:b].max()) for a, b in zip(starts[:-1], starts[1:], strict=True)
-            if b > a]
+    return [float(level[a:b].max()) for a, b in itertools.pairwise(starts) if b > a]
 
 
 def calibration_member(scenario, rule: dict, skip_s: float, window_s: float) -> dict:

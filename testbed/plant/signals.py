@@ -34,8 +34,9 @@ class FaultWindow:
     magnitude : float
         Step height (step, intermittent), final value (ramp), lost fraction or gain error
         (gain), noise std (noise) or 0 (stuck: value frozen at onset).
-    channel : {"actuator", "sensor"} or None
-        Where the fault enters the plant; None when whoever built the window did not say.
+
+    Where the fault enters the plant is its column's channel
+    (:attr:`testbed.run.record.RunRecord.fault_channels`), stored there once.
     """
 
     name: str
@@ -43,7 +44,6 @@ class FaultWindow:
     onset_s: float
     end_s: float
     magnitude: float
-    channel: FaultChannel | None = None
 
 
 class InputSignal:
@@ -153,7 +153,7 @@ class FaultSchedule:
                     target = _TARGET[f.kind].get(f.channel, f.channel)
                     arrays[target][mask] = _profile(f, t)[mask]
                 windows.append(FaultWindow(name, f.kind, float(onset), float(end),
-                                           float(f.magnitude), channel=f.channel))
+                                           float(f.magnitude)))
         return cls(stuck=stuck, stuck_onset=onset_idx, windows=windows, **arrays)
 
 

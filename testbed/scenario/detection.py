@@ -24,10 +24,11 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from testbed.errors import BadInputError
 from testbed.scenario.faults import FaultConfig
+from testbed.scenario.fields import NonNegative, Positive, Strict
 from testbed.scenario.paths import THRESHOLDS_DIR
 
 __all__ = [
@@ -41,16 +42,10 @@ __all__ = [
 ]
 
 FaultName = Literal["fa", "fs"]
-NonNegative = Annotated[float, Field(ge=0)]
-Positive = Annotated[float, Field(gt=0)]
 Persistence = Annotated[int, Field(ge=1, le=1000)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class DetectionRule(_Strict):
+class DetectionRule(Strict):
     """The decision rule a threshold belongs to (``docs/diagnosis.md``, "Decision rule")."""
 
     statistic: Literal["band", "cusum"] = "band"
@@ -126,11 +121,11 @@ def check_detection(cfg: DetectionConfig, faults: list[FaultConfig],
 
 
 # ------------------------------------------------------------------ thresholds files
-class _Conditions(_Strict):
+class _Conditions(Strict):
     sample_time_s: Positive
 
 
-class ThresholdsFile(_Strict):
+class ThresholdsFile(Strict):
     """A calibrated thresholds file (written by ``testbed calibrate``).
 
     ``thresholds[estimator][fault]`` is the threshold of the rule ``rule`` at sample time

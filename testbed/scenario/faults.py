@@ -23,7 +23,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
+
+from testbed.scenario.fields import NonNegative, Positive, Strict
 
 __all__ = ["ADDITIVE_KINDS", "FAULT_KINDS", "FaultConfig", "check_intermittent_pulses"]
 
@@ -33,23 +35,21 @@ FAULT_KINDS = ("step", "ramp", "stuck", "gain", "noise", "intermittent")
 ADDITIVE_KINDS = ("step", "ramp", "intermittent")
 
 
-class FaultConfig(BaseModel):
+class FaultConfig(Strict):
     """One fault episode on ``[start_s, end_s)`` (the kinds: module docstring).
 
     ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (on the
     sampling's ``sensor_fault_output``).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
     channel: Literal["actuator", "sensor"]
     kind: Literal[FAULT_KINDS] = "step"
-    start_s: Annotated[float, Field(ge=0)]
-    end_s: Annotated[float, Field(gt=0)]
+    start_s: NonNegative
+    end_s: Positive
     magnitude: float = 0.0
     #: ``"intermittent"`` only: the period of the on/off pattern (s) and the fraction of
     #: each period the fault is on, ``0 < duty < 1``.
-    period_s: Annotated[float, Field(gt=0)] | None = None
+    period_s: Positive | None = None
     duty: Annotated[float, Field(gt=0, lt=1)] | None = None
 
     @model_validator(mode="after")
