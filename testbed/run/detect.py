@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from testbed.diagnosis import judge_detection, run_detection
+from testbed.errors import BadInputError
 from testbed.run.record import RunRecord
 from testbed.run.summary_detection import DetectionSettings
 from testbed.scenario import REPO_ROOT, Scenario, detection_thresholds
@@ -57,10 +58,14 @@ def detect_run(scenario: Scenario, record: RunRecord, estimates: Mapping[str, np
     cfg = scenario.detection
     if cfg is None:
         raise ValueError("detect_run: the scenario has no [detection]")
-    thresholds, path = detection_thresholds(scenario)
+    thresholds, path = detection_thresholds(scenario, list(estimates))
     scores, alarm_arrays = run_detection(cfg, thresholds, record.t, estimates, record.windows,
                                          record.fault_names)
     judged = list(cfg.judge or [scenario.bounds.judge])
+    unknown = [name for name in [*judged, *cfg.threshold] if name not in estimates]
+    if unknown:
+        raise BadInputError(f"{scenario.path}: detection: {unknown[0]!r} is not an estimator "
+                            f"of this run (one of {', '.join(estimates)})")
     passed, failure = judge_detection(cfg, scores, scenario.bounds.judge)
     provenance = load_thresholds_file(path).provenance if path is not None else None
     settings = DetectionSettings(

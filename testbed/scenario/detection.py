@@ -98,7 +98,9 @@ class DetectionConfig(DetectionRule):
 def check_detection(cfg: DetectionConfig, faults: list[FaultConfig],
                     fault_names: tuple[str, ...], baselines: list[str]) -> None:
     """Cross-checks of ``[detection]`` against the rest of the scenario (``ValueError``)."""
-    estimators = ["ts", *baselines]
+    # A "module:Class" spec's name is known once resolved: names are then checked when the
+    # run is built (testbed.run.build), here only when every baseline is a plain name.
+    estimators = None if any(":" in b for b in baselines) else ["ts", *baselines]
     for k, f in enumerate(faults):
         if f.start_s < cfg.arm_after_s:
             raise ValueError(f"detection.arm_after_s: faults[{k}] starts at {f.start_s:g} s, "
@@ -107,7 +109,7 @@ def check_detection(cfg: DetectionConfig, faults: list[FaultConfig],
         if name not in fault_names:
             raise ValueError(f"detection.cusum_drift.{name}: this scenario has no fault {name!r}")
     for est, table in cfg.threshold.items():
-        if est not in estimators:
+        if estimators is not None and est not in estimators:
             raise ValueError(f"detection.threshold.{est}: not an estimator of this scenario "
                              f"(one of {', '.join(estimators)})")
         for name in table:
@@ -115,7 +117,7 @@ def check_detection(cfg: DetectionConfig, faults: list[FaultConfig],
                 raise ValueError(f"detection.threshold.{est}.{name}: this scenario has no "
                                  f"fault {name!r}")
     for est in cfg.judge or []:
-        if est not in estimators:
+        if estimators is not None and est not in estimators:
             raise ValueError(f"detection.judge: {est!r} is not an estimator of this scenario "
                              f"(one of {', '.join(estimators)})")
 

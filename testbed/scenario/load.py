@@ -120,9 +120,16 @@ def scenario_from_data(data: dict, path: Path) -> Scenario:
     return scenario
 
 
-def detection_thresholds(scenario: Scenario) -> tuple[dict[str, dict[str, float]], Path | None]:
+def detection_thresholds(scenario: Scenario, estimators: list[str] | None = None
+                         ) -> tuple[dict[str, dict[str, float]], Path | None]:
     """Every estimator's detection thresholds (per fault) and the calibrated file they come
     from (see :func:`testbed.scenario.detection.resolve_thresholds`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    estimators : the run's estimator names; default ``"ts"`` and the baselines named by a
+        plain name (a ``module:Class`` spec's name is known once it is resolved).
 
     Raises
     ------
@@ -131,16 +138,12 @@ def detection_thresholds(scenario: Scenario) -> tuple[dict[str, dict[str, float]
     """
     if scenario.detection is None:
         raise ScenarioError(f"{scenario.path}: detection: the scenario has no [detection]")
+    if estimators is None:
+        estimators = ["ts", *(b for b in scenario.baselines if ":" not in b)]
     try:
-        return resolve_thresholds(scenario.detection, estimators=["ts", *scenario.baselines],
+        return resolve_thresholds(scenario.detection, estimators=estimators,
                                   fault_names=scenario.fault_names,
                                   sample_time=scenario.sampling.sample_time_s,
                                   scenario_path=scenario.path or None)
     except BadInputError as exc:
         raise ScenarioError(str(exc)) from None
-
-
-def list_scenarios() -> list[Path]:
-    """Every scenario file in ``scenarios/``, sorted by name."""
-    return sorted(SCENARIO_DIR.glob("*.toml"))
-
