@@ -147,3 +147,8 @@ def detection_thresholds(scenario: Scenario, estimators: list[str] | None = None
                                   scenario_path=scenario.path or None)
     except BadInputError as exc:
         raise ScenarioError(str(exc)) from None
+
+
+def list_scenarios() -> list[Path]:
+    """Every scenario file in ``scenarios/``, sorted by name."""
+    return sorted(SCENARIO_DIR.glob("*.toml"))
