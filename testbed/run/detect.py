@@ -7,7 +7,7 @@ metrics; without ``[detection]`` it is never called and the run's outputs are un
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,17 @@ class DetectionOutcome:
     alarms: dict[str, np.ndarray]
     settings: DetectionSettings
 
+    def apply(self, estimators: dict[str, dict], verdict, record: RunRecord):
+        """The run's estimator metrics with each one's ``detection``, the verdict with the
+        detection bounds (a failed bound fails the run, its reason unless one came first),
+        and the alarms put into ``record``; returns ``(estimators, verdict)``."""
+        merged = {name: {**m, "detection": self.scores[name]} for name, m in estimators.items()}
+        if self.settings.passed is False:
+            verdict = replace(verdict, passed=False,
+                              failure=verdict.failure or self.settings.failure)
+        record.alarms = self.alarms
+        return merged, verdict
+
 
 def _display(path: Path | None) -> str | None:
     if path is None:
@@ -44,11 +55,12 @@ def _display(path: Path | None) -> str | None:
         return str(path)
 
 
-def detect_run(scenario: Scenario, record: RunRecord, estimates: Mapping[str, np.ndarray]
+def detect_run(scenario: Scenario, record: RunRecord, baselines: Mapping[str, object]
                ) -> DetectionOutcome:
-    """Alarms of every estimator in ``estimates`` (name -> (N, nf) fault estimates) by the
-    scenario's ``[detection]`` with its calibrated thresholds, scored on the record's fault
-    windows, and the detection bounds judged.
+    """Alarms of the T-S observer (``record.f_est``) and every baseline (name -> its
+    :class:`~testbed.estimators.base.EstimatorTrace`) by the scenario's ``[detection]``
+    with its calibrated thresholds, scored on the record's fault windows, and the
+    detection bounds judged.
 
     Raises
     ------
@@ -58,6 +70,7 @@ def detect_run(scenario: Scenario, record: RunRecord, estimates: Mapping[str, np
     cfg = scenario.detection
     if cfg is None:
         raise ValueError("detect_run: the scenario has no [detection]")
+    estimates = {"ts": record.f_est, **{name: tr.f_est for name, tr in baselines.items()}}
     thresholds, path = detection_thresholds(scenario, list(estimates))
     scores, alarm_arrays = run_detection(cfg, thresholds, record.t, estimates, record.windows,
                                          record.fault_names)

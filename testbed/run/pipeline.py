@@ -11,7 +11,7 @@ estimator, the T-S observer among them) goes through :mod:`testbed.estimators.re
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -261,14 +261,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     detection = None
     if scenario.detection is not None:  # step 7: alarms (testbed.run.detect)
-        detection = detect_run(scenario, record, {"ts": record.f_est, **{
-            name: tr.f_est for name, tr in est.baselines.items()}})
-        estimators = {name: {**m, "detection": detection.scores[name]}
-                      for name, m in estimators.items()}
-        if detection.settings.passed is False:
-            result = replace(result, passed=False,
-                             failure=result.failure or detection.settings.failure)
-        record.alarms = detection.alarms
+        detection = detect_run(scenario, record, est.baselines)
+        estimators, result = detection.apply(estimators, result, record)
     sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
         name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
         for name, m in estimators.items()})
