@@ -9,7 +9,7 @@ A calibration file is a sweep file (``scenario``, ``[set]``, ``[vary]``, ``[samp
     target_false_alarms_per_hour = 1.0
     window_s = 10.0                        # the windows the maxima are taken over
     method = "gumbel"                      # or "empirical"
-    skip_s = 2.0                           # every member's start left out (convergence)
+    skip_s = 5.0                           # every member's start left out (convergence)
     statistic = "band"                     # the rule, as in [detection]
     persistence = 3
 
@@ -56,7 +56,7 @@ class CalibrateConfig(DetectionRule):
     target_false_alarms_per_hour: Annotated[float, Field(gt=0)] = 1.0
     window_s: Annotated[float, Field(gt=0)] = 10.0
     method: Literal["gumbel", "empirical"] = "gumbel"
-    skip_s: Annotated[float, Field(ge=0)] = 2.0
+    skip_s: Annotated[float, Field(ge=0)] = 5.0
 
     @property
     def rule(self) -> DetectionRule:
@@ -116,8 +116,12 @@ def _check_members(path: Path, sweep: Sweep, cfg: CalibrateConfig) -> float:
     return T
 
 
-def load_calibration(path: str | Path) -> Calibration:
+def load_calibration(path: str | Path, *, baselines: tuple[str, ...] | None = None
+                     ) -> Calibration:
     """Read a calibration file and check everything before anything runs.
+
+    ``baselines`` replaces every member's baselines (the estimators to calibrate besides
+    the T-S observer); default: the file's.
 
     Raises
     ------
@@ -129,6 +133,11 @@ def load_calibration(path: str | Path) -> Calibration:
     path = Path(path)
     raw = read_scenario_data(path, BadInputError)
     cfg = _config(path, raw.pop("calibrate", {}))
+    if baselines is not None:
+        fixed = raw.setdefault("set", {})
+        if not isinstance(fixed, dict):
+            raise BadInputError(f"{path}: set: must be a table")
+        fixed["baselines"] = list(baselines)
     sweep = load_sweep(path, raw=raw, base_drop=("detection",))
     T = _check_members(path, sweep, cfg)
     return Calibration(path=path, name=cfg.name or path.stem, config=cfg, sweep=sweep,

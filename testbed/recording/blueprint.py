@@ -21,6 +21,7 @@ from testbed.recording.paths import (
     META_PATH,
     ROBOT_PATH,
     SIM_TIMELINE,
+    alarm_path,
     error_path,
     estimate_path,
     estimators,
@@ -154,8 +155,9 @@ def _fault_tab(record: RunRecord, end: float | None) -> list[rrb.TimeSeriesView]
     names = estimators(record)
     return [
         _series_view(
-            f"{f}: injected vs estimate",
-            [true_path("fault", f)] + [estimate_path(e, "fault", f) for e in names],
+            f"{f}: injected vs estimate" + (" (bars: alarms)" if record.alarms else ""),
+            [true_path("fault", f)] + [estimate_path(e, "fault", f) for e in names]
+            + [alarm_path(e, f) for e in record.alarms],
             end,
         )
         for f in record.fault_names

@@ -30,6 +30,7 @@ import numpy as np
 import rerun as rr
 from rerun.error_utils import catch_and_log_exceptions
 
+from testbed.recording.alarms import alarm_series
 from testbed.recording.blueprint import default_blueprint
 from testbed.recording.geometry import _log_robot
 from testbed.recording.paths import (
@@ -191,6 +192,8 @@ def _series_specs(record: RunRecord) -> list[_Series]:
             f"mu_{i + 1}(estimate)", _colour(i))
     specs += [_Series(input_path(name), m["u"][:, i], _label(name, "V"), _colour(i),
                       _TRUE_WIDTH) for i, name in enumerate(record.input_names)]
+    specs += [_Series(path, values, label, colour, _TRUE_WIDTH)
+              for path, values, label, colour in alarm_series(record)]
     return specs
 
 

@@ -39,6 +39,7 @@ __all__ = [
     "SAMPLE_TIMELINE",
     "SIM_TIMELINE",
     "TS_ESTIMATOR",
+    "alarm_path",
     "entity_path",
     "error_path",
     "estimate_path",
@@ -161,6 +162,12 @@ def error_path(estimator: str, kind: str, name: str) -> str:
     return entity_path("error", estimator, kind, name)
 
 
+
+
+def alarm_path(estimator: str, fault: str) -> str:
+    """Entity path of one estimator's alarm on one fault channel (``alarm/<est>/<fault>``):
+    a bar at a fixed height while the alarm is on, a gap while it is off."""
+    return entity_path("alarm", estimator, fault)
 
 
 def true_path(kind: str, name: str) -> str:

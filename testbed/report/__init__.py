@@ -70,6 +70,7 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     The claims are those of :mod:`testbed.report.claims`; the estimators, certificate and
     plant-vs-model sections those of :mod:`testbed.report.sections`.
     """
+    from testbed.report.detection_figures import detection_figures
     from testbed.report.estimator_figures import estimator_figures
     from testbed.report.figures import main_figure, run_figures
 
@@ -81,7 +82,8 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
         raise BadInputError(f"{out}: cannot create the report folder: "
                             f"{exc.strerror or exc}") from None
     for run in runs:
-        run.figures = estimator_figures(run, out) + run_figures(run, out)
+        run.figures = (estimator_figures(run, out) + detection_figures(run, out)
+                       + run_figures(run, out))
     main_figure(overview_runs(runs), out / "main.png")
     report = out / "report.md"
     report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from testbed.report.certificate import SCOPE, certificate_finding
+from testbed.report.detection import detection_lines
 from testbed.report.estimators import (
     EstimatorRow,
     best_of,
@@ -133,5 +134,5 @@ def summary_lines(summary: RunSummary, units: dict[str, str]) -> list[str]:
     The report's sections of one run, written once: the report's run section and the
     metadata document of the run's Rerun recording (``testbed run``) both show them.
     """
-    return estimator_lines(summary, units) + certificate_lines(summary) + \
-        plant_model_lines(summary)
+    return estimator_lines(summary, units) + detection_lines(summary, units) + \
+        certificate_lines(summary) + plant_model_lines(summary)

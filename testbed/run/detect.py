@@ -43,6 +43,7 @@ class DetectionOutcome:
             verdict = replace(verdict, passed=False,
                               failure=verdict.failure or self.settings.failure)
         record.alarms = self.alarms
+        record.alarm_thresholds = {name: dict(s["thresholds"]) for name, s in self.scores.items()}
         return merged, verdict
 
 

@@ -8,7 +8,8 @@ band
     ``max(band_rel * |step|, band_abs)`` where ``step`` is the window's magnitude
     (step, ramp or intermittent faults) and 0 for a stuck sensor, a gain fault or a noise
     burst (whose magnitude is no value of the fault; only ``band_abs`` applies).
-settle time (of an event on channel c; ramp onsets have none: a ramp starts from 0)
+settle time (of an event on channel c; ramp onsets have none: a ramp starts from 0, nor
+    have noise-burst onsets: white noise cannot be followed)
     The first time after the event from which ``|fh_c - f_c|`` stays within the band until
     the next event on any channel (or the end of the run).  ``None`` when the error is
     still outside the band at the last sample before that next event: it never settled.
@@ -102,8 +103,9 @@ def _fault_events(t: np.ndarray, f_err: np.ndarray, windows, fault_names,
         step = abs(w.magnitude) if w.kind in ADDITIVE_KINDS else 0.0
         band = max(bounds.band_rel * step, bounds.band_abs_for(w.name))
         # A ramp starts from zero: its onset is no step, so there is nothing to settle
-        # (its tracking shows in the error after settling); its end is a step.
-        kinds = [] if w.kind == "ramp" else [("onset", w.onset_s)]
+        # (its tracking shows in the error after settling); its end is a step. A noise
+        # burst is white: nothing can settle on it, only its end is a step back to 0.
+        kinds = [] if w.kind in ("ramp", "noise") else [("onset", w.onset_s)]
         if bounds.check_fault_ends and w.end_s <= t[-1]:
             kinds.append(("end", w.end_s))
         for kind, te in kinds:

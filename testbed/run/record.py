@@ -90,6 +90,8 @@ class RunRecord:
     #: Alarms of ``[detection]`` per estimator (``"ts"`` and the baselines): ``name ->``
     #: (N, nf) bool, columns as ``fault_names``; empty without ``[detection]``.
     alarms: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The thresholds the alarms used: ``name -> fault -> threshold`` (with ``alarms``).
+    alarm_thresholds: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -111,6 +113,7 @@ class RunRecord:
             fault_channels=list(self.fault_channels) or None,
             baselines=list(self.baselines) or None,
             alarms=list(self.alarms) or None,
+            alarm_thresholds=self.alarm_thresholds or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
         for name, (z_est, f_est) in self.baselines.items():
@@ -148,6 +151,7 @@ class RunRecord:
             fault_channels=channels,
             baselines=baselines,
             alarms=alarms,
+            alarm_thresholds=labels.alarm_thresholds or {},
         )
         _check_shapes(record, path)
         for name, a in alarms.items():
@@ -187,6 +191,7 @@ class _Labels(JsonSection):
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
     baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
     alarms: list[str] | None = field(default=None, metadata=OPTIONAL)
+    alarm_thresholds: dict[str, dict[str, float]] | None = field(default=None, metadata=OPTIONAL)
 
 
 def _read_alarms(path: Path, names: list[str]) -> dict[str, np.ndarray]:

@@ -75,7 +75,7 @@ class DetectionConfig(DetectionRule):
 
     thresholds: str = "default"
     threshold: dict[str, dict[FaultName, NonNegative]] = {}
-    arm_after_s: NonNegative = 2.0
+    arm_after_s: NonNegative = 5.0
     clear_allowance_s: NonNegative = 1.0
     judge: list[str] | None = None
     max_missed: Annotated[int, Field(ge=0)] | None = None
@@ -202,6 +202,11 @@ def resolve_thresholds(cfg: DetectionConfig, *, estimators: list[str], fault_nam
             raise BadInputError(f"{where}: {path.name} was calibrated at sample time "
                                 f"{file.conditions.sample_time_s:g} s, the scenario samples "
                                 f"at {sample_time:g} s")
+        skip = file.provenance.get("skip_s")
+        if isinstance(skip, (int, float)) and cfg.arm_after_s < skip - 1e-9:
+            raise BadInputError(f"{scenario_path}: detection.arm_after_s: {cfg.arm_after_s:g} s "
+                                f"is before {path.name}'s calibration left out ({skip:g} s of "
+                                "convergence): the thresholds do not cover that transient")
         calibrated = {k: dict(v) for k, v in file.thresholds.items()}
     out = {}
     for est in estimators:

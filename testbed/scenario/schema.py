@@ -121,6 +121,13 @@ class BoundsConfig(Strict):
             return float(self.band_abs.get(fault, 0.0))
         return float(self.band_abs)
 
+    @field_validator("settle_time_s", mode="before")
+    @classmethod
+    def _no_settle_bound(cls, v):
+        # TOML has no null: "none" means no settle bound (e.g. a fault an estimate cannot
+        # settle on: a stuck sensor's moving offset, a gain fault's -a u).
+        return None if v == "none" else v
+
     @field_validator("fault_error")
     @classmethod
     def _fault_names(cls, v):
