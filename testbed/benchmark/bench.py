@@ -10,8 +10,8 @@
 3. **Rank**: ``leaderboard.md``, ``leaderboard.parquet`` and ``plots/``
    (:mod:`testbed.benchmark.leaderboard`).
 
-Both steps are resumable; a member's journal key is its sweep key and the thresholds
-file's digest, so a new calibration reruns the test members and nothing else.
+Both steps are resumable; a test member's journal key is its sweep key and the digest of
+the thresholds (rule, sample time, values), so new thresholds rerun the test members.
 """
 
 from __future__ import annotations
@@ -46,13 +46,15 @@ class Benchmark:
 def load_test_set(path: Path, *, thresholds: Path | None = None,
                   estimators: tuple[str, ...] | None = None) -> Sweep:
     """The test sweep with every member's ``detection.thresholds`` (and, when given,
-    ``baselines``) replaced; every member must have ``[detection]``."""
+    ``baselines``) replaced and its ``detection.threshold`` overrides removed (the
+    benchmark scores calibrated thresholds); every member must have ``[detection]``."""
     raw = read_scenario_data(path, BadInputError)
     fixed = raw.setdefault("set", {})
     if not isinstance(fixed, dict):
         raise BadInputError(f"{path}: set: must be a table")
-    if thresholds is not None:
+    if thresholds is not None:  # the calibrated file, and no scenario's own override
         fixed["detection.thresholds"] = str(thresholds)
+        fixed["detection.threshold"] = {}
     if estimators is not None:
         fixed["baselines"] = list(estimators)
     sweep = load_sweep(path, raw=raw)
@@ -122,8 +124,11 @@ def benchmark_member(scenario) -> dict:
     return out
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+def _digest(file) -> str:
+    """What the test members' scores depend on in a thresholds file: its rule, sample time
+    and thresholds (not its provenance, whose date changes with every calibration)."""
+    what = file.model_dump(include={"rule", "conditions", "thresholds"})
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def run_benchmark(bm: Benchmark, out: Path, *, executor: str = "local",
@@ -142,9 +147,9 @@ def run_benchmark(bm: Benchmark, out: Path, *, executor: str = "local",
     options = {"executor": executor, "workers": workers, "address": address,
                "progress": progress}
     thresholds = (out / "thresholds.toml").resolve()
-    calibrate(bm.calibration, thresholds, out / "calibration", **options)
+    file = calibrate(bm.calibration, thresholds, out / "calibration", **options)
     test = load_test_set(bm.test_path, thresholds=thresholds, estimators=bm.estimators)
-    digest = _digest(thresholds)
+    digest = _digest(file)
     keys = {m.index: hashlib.sha256(f"{m.key}:{digest}".encode()).hexdigest()[:16]
             for m in test.members}
     results = run_members(list(test.members), keys, benchmark_member, (), out / "test",

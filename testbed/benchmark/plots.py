@@ -47,7 +47,7 @@ def _delays_figure(classes: dict[int, str], results: dict[int, dict], path: Path
             patch.set_alpha(0.6)
         ax.plot([], [], "s", color=_colour(name, j), label=name)
     ax.set_xticks(np.arange(len(present)), present, rotation=30, ha="right")
-    ax.set_yscale("log")
+    ax.set_yscale("symlog", linthresh=10.0)  # ms; a delay of 0 (continuing) stays drawn
     ax.set_ylabel("detection delay [ms]")
     ax.set_title("Detection delay per fault class (test set, detected episodes)")
     ax.legend(loc="upper left", fontsize=8)
