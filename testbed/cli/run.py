@@ -77,6 +77,7 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
     _print_plant_vs_model(summary, w)
     _print_certificate(summary, w)
     _print_estimators(summary, w)
+    _print_detection(summary, w)
     t = summary.timing
     w(f"  wall {t.wall_s:.2f} s (synthesis {t.synthesis_s:.2f} s, "
       f"simulation {t.simulate_s:.2f} s) -> {out_dir}\n")
@@ -133,6 +134,26 @@ def _print_estimators(summary, w) -> None:
                          f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
         w(f"  {name:9s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
           f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
+
+
+def _print_detection(summary, w) -> None:
+    """Per estimator: detected episodes, false alarms, each onset's delay (docs/diagnosis.md)."""
+    det = summary.detection
+    if det is None:
+        return
+    verdict = "" if det.passed is None else (" (bounds held)" if det.passed
+                                              else f" FAIL {det.failure}")
+    w(f"  detection: {det.statistic}, persistence {det.persistence}, thresholds "
+      f"{det.thresholds_file or 'from the scenario'}{verdict}\n")
+    for name, e in (summary.estimators or {}).items():
+        d = e.detection
+        if d is None:
+            continue
+        delays = ", ".join("missed" if ev.delay_s is None else f"{1e3 * ev.delay_s:.0f}"
+                           for ev in d.events)
+        w(f"  {name:9s} detected {d.detected}/{len(d.events)}, isolated {d.isolated}, "
+          f"false alarms {d.false_alarms} in {d.fault_free_s:.0f} s"
+          + (f"; delays ms: {delays}" if delays else "") + "\n")
 
 
 def command(args) -> int:
