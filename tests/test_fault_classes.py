@@ -20,7 +20,8 @@ from testbed.scenario import FaultConfig, load_scenario
 
 def _scenario(faults, **over):
     return load_scenario("paper", faults=faults, horizon_s=over.pop("horizon_s", 4.0),
-                         baselines=[], detection=None, **over)
+                         baselines=[], detection=None,
+                         bounds={"fault_error": {}, "state_error": {}}, **over)
 
 
 def test_actuator_gain_is_minus_a_u_and_the_motor_receives_one_minus_a_u():

@@ -139,7 +139,7 @@ class RunRecord:
         except json.JSONDecodeError as exc:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
-        _check_no_other_arrays(path, files, labels.baselines or [])
+        _check_no_other_arrays(path, files, labels.baselines or [], labels.alarms or [])
         baselines = _read_baselines(path, labels.baselines or [])
         alarms = _read_alarms(path, labels.alarms or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
@@ -226,12 +226,14 @@ def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray,
     return out
 
 
-def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str]) -> None:
-    """A record holds :data:`ARRAY_NAMES`, ``labels`` and its baselines' arrays, nothing
-    else: an unknown array (of any dtype; an object array is never unpickled) is refused,
-    as ``summary.json`` refuses an unknown field."""
+def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str],
+                           alarms: list[str] = ()) -> None:
+    """A record holds :data:`ARRAY_NAMES`, ``labels``, its baselines' arrays and the alarms
+    its labels name, nothing else: an unknown array (of any dtype; an object array is never
+    unpickled) is refused, as ``summary.json`` refuses an unknown field."""
     known = {*ARRAY_NAMES, "labels",
-             *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est"))}
+             *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est")),
+             *(f"{name}_alarms" for name in alarms)}
     unknown = [name for name in files if name not in known]
     if unknown:
         raise BadInputError(f"{path}: {unknown[0]}: unknown array (a record holds "
