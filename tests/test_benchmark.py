@@ -76,8 +76,8 @@ faults = [[], [{ channel = "actuator", start_s = 3.0, end_s = 4.0, magnitude = 0
 faults = []
 horizon_s = 4.0
 baselines = ["kalman"]
-"bounds.fault_error" = {}
-"bounds.state_error" = {}
+"bounds.fault_error" = {{}}
+"bounds.state_error" = {{}}
 [vary]
 "input.phases" = [[0.0, 0.0], [1.0, 2.0]]
 [calibrate]

@@ -63,8 +63,8 @@ def _calibration_file(tmp_path):
 faults = []
 horizon_s = 3.0
 baselines = []
-"bounds.fault_error" = {}
-"bounds.state_error" = {}
+"bounds.fault_error" = {{}}
+"bounds.state_error" = {{}}
 [vary]
 "input.phases" = [[0.0, 0.0], [1.0, 2.0]]
 [calibrate]
