@@ -58,6 +58,22 @@ def test_cusum_matches_its_recursion_and_starts_at_arming():
     assert np.all(s[:k_arm] == 0)
 
 
+def test_capped_cusum_clears_within_its_bound_and_keeps_first_exceedances():
+    f = np.r_[np.zeros(100), 0.3 * np.ones(400), np.zeros(300)]
+    nu, tau, cap = 0.01, 0.2, 2.0
+    free = statistic(f, kind="cusum", k_arm=0, drift=nu)
+    capped = statistic(f, kind="cusum", k_arm=0, drift=nu, cap=cap * tau)
+    np.testing.assert_array_equal(np.argmax(free > tau), np.argmax(capped > tau))
+    assert capped.max() == pytest.approx(cap * tau)
+    # after the fault (k = 500) it falls by nu per sample: below tau within (cap - 1) tau / nu
+    below = np.flatnonzero(capped[500:] <= tau)[0]
+    assert below <= (cap - 1) * tau / nu + 1
+    assert np.all(free[500:560] > tau)  # uncapped, it is still far above
+    a = alarms(_t(800), f[:, None], ["fa"], {"fa": tau}, statistic_kind="cusum",
+               persistence=1, arm_after_s=0.0, cusum_drift={"fa": nu}, cusum_cap=cap)
+    assert not a[500 + below:, 0].any() and a[101:500, 0].all()
+
+
 def test_a_nan_estimate_is_an_exceedance():
     f = np.zeros(50)
     f[20:30] = np.nan

@@ -62,7 +62,7 @@ class CalibrateConfig(DetectionRule):
     def rule(self) -> DetectionRule:
         """The decision rule being calibrated."""
         return DetectionRule(statistic=self.statistic, persistence=self.persistence,
-                             cusum_drift=self.cusum_drift)
+                             cusum_drift=self.cusum_drift, cusum_cap=self.cusum_cap)
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ def run_detection(cfg: DetectionConfig, thresholds: Mapping[str, Mapping[str, fl
     for name, f_est in estimates.items():
         a = alarms(t, f_est, fault_names, thresholds[name], statistic_kind=cfg.statistic,
                    persistence=cfg.persistence, arm_after_s=cfg.arm_after_s,
-                   cusum_drift=cfg.cusum_drift)
+                   cusum_drift=cfg.cusum_drift, cusum_cap=cfg.cusum_cap)
         arrays[name] = a
         scores[name] = {"thresholds": {f: float(thresholds[name][f]) for f in fault_names},
                         **score_alarms(t, a, fault_names, windows,

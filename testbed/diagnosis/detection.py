@@ -5,9 +5,13 @@ the estimator contract) and threshold ``tau_c`` (``docs/diagnosis.md``, "Decisio
 
 statistic (zero before the arming sample ``k_arm``)
     ``"band"``: ``s_k = |fh_k|``.
-    ``"cusum"``: ``s_k = max(g+_k, g-_k)`` with ``g+_k = max(0, g+_{k-1} + fh_k - nu_c)``,
-    ``g-_k = max(0, g-_{k-1} - fh_k - nu_c)``, ``g+-_{k_arm - 1} = 0`` (Page's two-sided
-    CUSUM with reference value ``nu_c``, ``cusum_drift``), computed in closed form by
+    ``"cusum"``: ``s_k = max(g+_k, g-_k)`` with ``g+_k = min(c, max(0, g+_{k-1} + fh_k -
+    nu_c))``, ``g-_k = min(c, max(0, g-_{k-1} - fh_k - nu_c))``, ``g+-_{k_arm - 1} = 0``
+    (Page's two-sided CUSUM with reference value ``nu_c``, ``cusum_drift``, capped at
+    ``c = cusum_cap * tau_c`` so that an alarm clears within ``(c - tau_c) / nu_c``
+    samples once the fault is gone; uncapped, ``g`` would take as long to fall as it rose).
+    The cap changes no first exceedance (``c > tau_c``), so the calibration, which looks
+    at first exceedances only, uses the uncapped CUSUM, computed in closed form by
     Lindley's identity ``g_k = S_k - min(0, min_{j <= k} S_j)``, ``S`` the running sum of
     the increments.
 exceedance
@@ -36,8 +40,18 @@ def _cusum_side(x: np.ndarray) -> np.ndarray:
     return s - np.minimum(np.minimum.accumulate(s), 0.0)
 
 
-def statistic(f_est: np.ndarray, *, kind: str, k_arm: int, drift: float | None = None
-              ) -> np.ndarray:
+def _capped_side(x: np.ndarray, cap: float) -> np.ndarray:
+    """``g_k = min(cap, max(0, g_{k-1} + x_k))``, ``g_{-1} = 0`` (the recursion itself)."""
+    out = np.empty(x.size)
+    g = 0.0
+    for k, v in enumerate(x.tolist()):
+        g = min(cap, max(0.0, g + v))
+        out[k] = g
+    return out
+
+
+def statistic(f_est: np.ndarray, *, kind: str, k_arm: int, drift: float | None = None,
+              cap: float | None = None) -> np.ndarray:
     """The detection statistic ``s_k`` of one fault channel (module docstring).
 
     Parameters
@@ -48,6 +62,8 @@ def statistic(f_est: np.ndarray, *, kind: str, k_arm: int, drift: float | None =
         First sample the detector looks at; ``s_k = 0`` before it.
     drift : float, optional
         The CUSUM's reference value ``nu`` (> 0), required for ``"cusum"``.
+    cap : float, optional
+        The CUSUM's cap ``c`` (none: uncapped).
 
     Returns
     -------
@@ -63,7 +79,8 @@ def statistic(f_est: np.ndarray, *, kind: str, k_arm: int, drift: float | None =
             raise ValueError("statistic 'cusum' needs a reference value drift > 0")
         bad = ~np.isfinite(tail)
         x = np.where(bad, 0.0, tail)
-        out[k_arm:] = np.maximum(_cusum_side(x - drift), _cusum_side(-x - drift))
+        side = _cusum_side if cap is None else (lambda v: _capped_side(v, cap))
+        out[k_arm:] = np.maximum(side(x - drift), side(-x - drift))
         out[k_arm:][bad] = np.nan
     else:
         raise ValueError(f"unknown statistic {kind!r} (band or cusum)")
@@ -105,8 +122,8 @@ def persistent_level(s: np.ndarray, persistence: int) -> np.ndarray:
 
 def alarms(t: np.ndarray, f_est: np.ndarray, fault_names: Sequence[str],
            thresholds: Mapping[str, float], *, statistic_kind: str, persistence: int,
-           arm_after_s: float, cusum_drift: Mapping[str, float] | None = None
-           ) -> np.ndarray:
+           arm_after_s: float, cusum_drift: Mapping[str, float] | None = None,
+           cusum_cap: float = 2.0) -> np.ndarray:
     """The alarm of every fault channel, ``(N, nf)`` bool (columns in ``fault_names``).
 
     Parameters
@@ -115,17 +132,20 @@ def alarms(t: np.ndarray, f_est: np.ndarray, fault_names: Sequence[str],
     f_est : (N, nf) one estimator's fault estimates.
     fault_names : the columns' names (``"fa"``, ``"fs"``).
     thresholds : fault name -> ``tau`` (>= 0).
-    statistic_kind, persistence, arm_after_s, cusum_drift :
-        The rule (:class:`testbed.scenario.detection.DetectionRule`).
+    statistic_kind, persistence, arm_after_s, cusum_drift, cusum_cap :
+        The rule (:class:`testbed.scenario.detection.DetectionRule`); the CUSUM is capped
+        at ``cusum_cap`` times the channel's threshold.
     """
     t = np.asarray(t, dtype=float)
     f_est = np.asarray(f_est, dtype=float).reshape(t.size, -1)
     k_arm = int(np.searchsorted(t, arm_after_s - 1e-12))
     out = np.zeros(f_est.shape, dtype=bool)
     for j, name in enumerate(fault_names):
+        tau = thresholds[name]
         s = statistic(f_est[:, j], kind=statistic_kind, k_arm=k_arm,
-                      drift=(cusum_drift or {}).get(name))
-        e = exceedances(s, thresholds[name])
+                      drift=(cusum_drift or {}).get(name),
+                      cap=cusum_cap * tau if statistic_kind == "cusum" else None)
+        e = exceedances(s, tau)
         e[:k_arm] = False
         out[:, j] = latch(e, persistence)
     return out

@@ -84,7 +84,9 @@ def detect_run(scenario: Scenario, record: RunRecord, baselines: Mapping[str, ob
     provenance = load_thresholds_file(path).provenance if path is not None else None
     settings = DetectionSettings(
         statistic=cfg.statistic, persistence=cfg.persistence,
-        cusum_drift=dict(cfg.cusum_drift), arm_after_s=cfg.arm_after_s,
+        cusum_drift=dict(cfg.cusum_drift),
+        cusum_cap=cfg.cusum_cap if cfg.statistic == "cusum" else None,
+        arm_after_s=cfg.arm_after_s,
         clear_allowance_s=cfg.clear_allowance_s, thresholds_file=_display(path),
         calibration=None if provenance is None
         else {k: provenance[k] for k in CALIBRATION_KEYS if k in provenance},

@@ -74,6 +74,7 @@ class DetectionSettings(JsonSection):
     statistic: str
     persistence: int
     cusum_drift: dict[str, float]
+    cusum_cap: float | None
     arm_after_s: float
     clear_allowance_s: float
     thresholds_file: str | None

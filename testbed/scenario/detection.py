@@ -51,14 +51,18 @@ class DetectionRule(Strict):
     statistic: Literal["band", "cusum"] = "band"
     persistence: Persistence = 3
     cusum_drift: dict[FaultName, Positive] = {}
+    #: The CUSUM's cap, a multiple of the threshold (> 1): an alarm clears within
+    #: ``(cap - 1) tau / nu`` samples after the fault ends.
+    cusum_cap: Annotated[float, Field(gt=1, le=1000)] = 2.0
 
     @model_validator(mode="after")
     def _drift(self):
         if self.statistic == "cusum" and not self.cusum_drift:
             raise ValueError("cusum_drift: statistic 'cusum' needs a reference value per "
                              "fault channel, e.g. { fa = 0.05, fs = 0.005 }")
-        if self.statistic == "band" and self.cusum_drift:
-            raise ValueError("cusum_drift: only for statistic = 'cusum'")
+        for name in ("cusum_drift", "cusum_cap"):
+            if self.statistic == "band" and name in self.model_fields_set:
+                raise ValueError(f"{name}: only for statistic = 'cusum'")
         return self
 
 
@@ -86,7 +90,7 @@ class DetectionConfig(DetectionRule):
     def rule(self) -> DetectionRule:
         """The decision rule alone (what a thresholds file is calibrated for)."""
         return DetectionRule(statistic=self.statistic, persistence=self.persistence,
-                             cusum_drift=self.cusum_drift)
+                             cusum_drift=self.cusum_drift, cusum_cap=self.cusum_cap)
 
     @property
     def bounded(self) -> bool:
@@ -222,5 +226,6 @@ def resolve_thresholds(cfg: DetectionConfig, *, estimators: list[str], fault_nam
 
 
 def _rule_text(rule: DetectionRule) -> str:
-    drift = f", cusum_drift {dict(rule.cusum_drift)}" if rule.cusum_drift else ""
+    drift = (f", cusum_drift {dict(rule.cusum_drift)}, cusum_cap {rule.cusum_cap:g}"
+             if rule.cusum_drift else "")
     return f"statistic {rule.statistic!r}, persistence {rule.persistence}{drift}"
