@@ -18,10 +18,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from testbed.benchmark.calibrate import Calibration, calibrate, load_calibration
+from testbed.benchmark.calibrate import Calibration, calibrate, display_path, load_calibration
 from testbed.errors import BadInputError, RunFailedError
 from testbed.scenario import SCENARIO_DIR, read_scenario_data
 from testbed.sweep.spec import Sweep, load_sweep
@@ -100,12 +101,15 @@ def benchmark_member(scenario) -> dict:
     """Run one test member; its fault events and every estimator's scores (JSON)."""
     from testbed.sweep.worker import run_cached
 
+    cpu0 = time.process_time()
     try:
         summary = run_cached(scenario).summary.to_dict()
     except (RunFailedError, ValueError, ArithmeticError) as exc:
         return {"failure": f"the run failed: {' '.join(str(exc).split())}"}
     names = list(scenario.fault_names)
-    out: dict = {"failure": None, "estimators": {}, "wall_s": summary["timing"]["wall_s"]}
+    out: dict = {"failure": None, "estimators": {}, "wall_s": summary["timing"]["wall_s"],
+                 "cpu_s": time.process_time() - cpu0,
+                 "last_sample_s": (scenario.n_samples - 1) * scenario.sampling.sample_time_s}
     for name, e in summary["estimators"].items():
         d = e["detection"]
         out["events"] = [{k: ev[k] for k in ("name", "kind", "onset_s", "end_s")}
@@ -159,7 +163,8 @@ def run_benchmark(bm: Benchmark, out: Path, *, executor: str = "local",
         m = test.members[failed[0]]
         raise RunFailedError(f"{bm.test_path}: member {m.index} ({m.label()}): "
                              f"{results[failed[0]]['failure']}")
-    meta = {"test_set": str(bm.test_path), "calibration": str(bm.calibration.path),
-            "members": len(test.members), "thresholds": json.loads(json.dumps(
-                bm.calibration.config.rule.model_dump()))}
+    meta = {"test_set": display_path(bm.test_path),
+            "calibration": display_path(bm.calibration.path), "members": len(test.members),
+            "cpu_s": {"calibration": file.provenance.get("cpu_s"),
+                      "test": round(sum(r.get("cpu_s", 0.0) for r in results.values()), 1)}}
     return write_leaderboard(test, results, out, meta)

@@ -27,6 +27,7 @@ import datetime
 import hashlib
 import itertools
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
@@ -44,6 +45,7 @@ __all__ = [
     "Calibration",
     "calibrate",
     "calibration_member",
+    "display_path",
     "load_calibration",
 ]
 
@@ -162,11 +164,13 @@ def calibration_member(scenario, rule: dict, skip_s: float, window_s: float) -> 
     """Run one fault-free member; per estimator and fault, its window maxima.
 
     Returns ``{"maxima": {est: {fault: [m_1, ...]}}, "seconds": used seconds, "failure":
-    None}`` or, when the run breaks or an estimate is not finite, ``{"failure": reason}``.
+    None, "cpu_s": the worker's CPU time}`` or, when the run breaks or an estimate is not
+    finite, ``{"failure": reason}``.
     """
     from testbed.diagnosis.detection import persistent_level, statistic
     from testbed.sweep.worker import run_cached
 
+    cpu0 = time.process_time()
     try:
         record = run_cached(scenario).record
     except (RunFailedError, ValueError, ArithmeticError) as exc:
@@ -185,10 +189,12 @@ def calibration_member(scenario, rule: dict, skip_s: float, window_s: float) -> 
             level = persistent_level(s, rule["persistence"])
             maxima[est][fault] = _window_maxima(t, level, skip_s, window_s)
     n = len(next(iter(next(iter(maxima.values())).values())))
-    return {"maxima": maxima, "seconds": n * window_s, "failure": None}
+    return {"maxima": maxima, "seconds": n * window_s, "failure": None,
+            "cpu_s": time.process_time() - cpu0}
 
 
-def _display(path: Path) -> str:
+def display_path(path: Path) -> str:
+    """``path`` relative to the repository when inside it (portable provenance)."""
     try:
         return str(Path(path).resolve().relative_to(REPO_ROOT))
     except ValueError:
@@ -245,12 +251,14 @@ def calibrate(cal: Calibration, out: Path, work_dir: Path, *, executor: str = "l
     thresholds, fits = _fit_all(cal, results)
     seconds = sum(r["seconds"] for r in results.values())
     provenance = {
-        "calibration_file": _display(cal.path), "base_scenario": _display(cal.sweep.base_path),
+        "calibration_file": display_path(cal.path),
+        "base_scenario": display_path(cal.sweep.base_path),
         "members": len(cal.sweep.members), "method": cfg.method,
         "target_false_alarms_per_hour": cfg.target_false_alarms_per_hour,
         "window_s": cfg.window_s, "skip_s": cfg.skip_s,
         "windows": int(next(iter(next(iter(fits.values())).values()))["n"]),
         "fault_free_hours": seconds / 3600.0,
+        "cpu_s": round(sum(r.get("cpu_s", 0.0) for r in results.values()), 1),
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "fit": fits,
     }
@@ -258,6 +266,6 @@ def calibrate(cal: Calibration, out: Path, work_dir: Path, *, executor: str = "l
             "thresholds": thresholds, "provenance": provenance}
     checked = ThresholdsFile.model_validate(data)
     write_atomic(out, dumps(data, header=f"Detection thresholds written by testbed calibrate "
-                                         f"{_display(cal.path)}\n(docs/diagnosis.md); "
+                                         f"{display_path(cal.path)}\n(docs/diagnosis.md); "
                                          "re-run it rather than editing by hand."))
     return checked

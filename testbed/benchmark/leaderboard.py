@@ -7,6 +7,8 @@ member, and ``all``), over the members of that class (definitions: ``docs/diagno
 * ``delay_median_s``, ``delay_p95_s``: of the detected fault episodes' delays;
 * ``missed_rate``: missed episodes / episodes; ``isolation_rate``: isolated / detected;
 * ``false_alarms_per_hour``: all false alarms / all fault-free time * 3600;
+* ``clear_median_s``, ``clear_p95_s``: of the time to clear after each episode's end (an
+  alarm that never cleared counts as infinitely slow);
 * ``settle_median_s``: median of the members' slowest settle (a member that never
   settled counts as infinitely slow; ``never_settled`` is their fraction);
 * ``steady_fa``, ``steady_fs``: median error after settling; ``cross_fa``, ``cross_fs``:
@@ -28,8 +30,8 @@ __all__ = ["NULL", "aggregate", "leaderboard_markdown", "write_leaderboard"]
 NULL = "null"
 COLUMNS = ("estimator", "fault_class", "members", "episodes", "delay_median_s", "delay_p95_s",
            "missed_rate", "isolation_rate", "false_alarms", "fault_free_h",
-           "false_alarms_per_hour", "settle_median_s", "never_settled", "steady_fa",
-           "steady_fs", "cross_fa", "cross_fs", "cost_us")
+           "false_alarms_per_hour", "clear_median_s", "clear_p95_s", "settle_median_s",
+           "never_settled", "steady_fa", "steady_fs", "cross_fa", "cross_fs", "cost_us")
 
 
 def _median(values) -> float | None:
@@ -53,6 +55,9 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
     false = sum(s["false_alarms"] for s in scores)
     free_s = sum(m["fault_free_s"] for m in members)
     settles = [s["slowest_settle_s"] for s in scores]
+    clears = [math.inf if c is None else c for m, s in zip(members, scores, strict=True)
+              for ev, c in zip(m["events"], s["clear_s"], strict=True)
+              if ev["end_s"] <= m.get("last_sample_s", math.inf)]
     real = name != NULL
     return {
         "estimator": name, "fault_class": cls, "members": len(members), "episodes": episodes,
@@ -62,6 +67,8 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
         "isolation_rate": isolated / detected if detected else None,
         "false_alarms": false, "fault_free_h": free_s / 3600.0,
         "false_alarms_per_hour": false / free_s * 3600.0 if free_s > 0 else None,
+        "clear_median_s": float(np.median(clears)) if real and clears else None,
+        "clear_p95_s": float(np.percentile(clears, 95)) if real and clears else None,
         "settle_median_s": (float(np.median([math.inf if s is None else s for s in settles]))
                             if real and settles else None),
         "never_settled": (sum(s is None for s in settles) / len(settles)
@@ -105,6 +112,8 @@ _OVERALL = {
     "missed": lambda r: _fmt(r["missed_rate"], ".1f", 100, " %"),
     "isolated": lambda r: _fmt(r["isolation_rate"], ".1f", 100, " %"),
     "false alarms / h": lambda r: _fmt(r["false_alarms_per_hour"], ".3g"),
+    "clear median": lambda r: _fmt(r["clear_median_s"], ".0f", 1e3, " ms"),
+    "clear p95": lambda r: _fmt(r["clear_p95_s"], ".0f", 1e3, " ms"),
     "settle median": lambda r: _fmt(r["settle_median_s"], ".3g", unit=" s"),
     "steady fa": lambda r: _fmt(r["steady_fa"], ".2g", unit=" V"),
     "steady fs": lambda r: _fmt(r["steady_fs"], ".2g", unit=" rad"),
@@ -115,7 +124,16 @@ _OVERALL = {
 _PER_CLASS = {"class": lambda r: r["fault_class"], **{k: v for k, v in _OVERALL.items()
                                                       if k in ("estimator", "delay median",
                                                                "delay p95", "missed",
-                                                               "isolated", "false alarms / h")}}
+                                                               "isolated", "false alarms / h",
+                                                               "clear median", "clear p95")}}
+
+
+def _cpu_text(meta: dict) -> str:
+    cpu = meta.get("cpu_s") or {}
+    if not cpu.get("test"):
+        return ""
+    return (f" CPU time of the members: calibration {cpu.get('calibration') or 0:.0f} s, "
+            f"test set {cpu['test']:.0f} s.")
 
 
 def leaderboard_markdown(rows: list[dict], meta: dict) -> str:
@@ -125,7 +143,8 @@ def leaderboard_markdown(rows: list[dict], meta: dict) -> str:
              f"Computed on the **test set** `{meta['test_set']}` ({meta['members']} members), "
              f"thresholds calibrated on `{meta['calibration']}` (fault-free design "
              "conditions, never the test members) for 1 false alarm per hour. "
-             "Definitions: docs/diagnosis.md. `null` always says \"no fault\".", "",
+             "Definitions: docs/diagnosis.md. `null` always says \"no fault\"." +
+             _cpu_text(meta), "",
              "## All fault classes", ""]
     lines += _table(overall, _OVERALL)
     lines += ["## Detection per fault class", ""]
