@@ -60,9 +60,10 @@ class DetectionRule(Strict):
         if self.statistic == "cusum" and not self.cusum_drift:
             raise ValueError("cusum_drift: statistic 'cusum' needs a reference value per "
                              "fault channel, e.g. { fa = 0.05, fs = 0.005 }")
-        for name in ("cusum_drift", "cusum_cap"):
-            if self.statistic == "band" and name in self.model_fields_set:
-                raise ValueError(f"{name}: only for statistic = 'cusum'")
+        if self.statistic == "band" and self.cusum_drift:
+            raise ValueError("cusum_drift: only for statistic = 'cusum'")
+        if self.statistic == "band" and self.cusum_cap != 2.0:
+            raise ValueError("cusum_cap: only for statistic = 'cusum'")
         return self
 
 
