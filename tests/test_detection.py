@@ -99,6 +99,7 @@ def test_delay_first_channel_isolation_and_clear():
     (e,) = s["events"]
     assert e["detected"] and e["delay_s"] == pytest.approx(0.03)
     assert e["first_alarm"] == ["fa"] and e["isolated"] is True
+    assert e["isolation_delay_s"] == pytest.approx(0.03)
     assert e["wrong_channel"] == ["fs"]
     assert e["clear_s"] == pytest.approx(0.05)
     assert s["missed"] == 0 and s["false_alarms"] == 0

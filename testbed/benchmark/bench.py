@@ -119,6 +119,7 @@ def benchmark_member(scenario) -> dict:
             "missed": d["missed"], "false_alarms": d["false_alarms"],
             "delay_s": [ev["delay_s"] for ev in d["events"]],
             "isolated": [ev["isolated"] for ev in d["events"]],
+            "isolation_delay_s": [ev["isolation_delay_s"] for ev in d["events"]],
             "clear_s": [ev["clear_s"] for ev in d["events"]],
             "slowest_settle_s": e["slowest_settle_s"],
             "steady": {f: e["signals"][f]["max_abs_error_after_settling"] for f in names},

@@ -6,6 +6,7 @@ member, and ``all``), over the members of that class (definitions: ``docs/diagno
 
 * ``delay_median_s``, ``delay_p95_s``: of the detected fault episodes' delays;
 * ``missed_rate``: missed episodes / episodes; ``isolation_rate``: isolated / detected;
+  ``isolation_delay_median_s``: median time to the faulty channel's own alarm;
 * ``false_alarms_per_hour``: all false alarms / all fault-free time * 3600;
 * ``clear_median_s``, ``clear_p95_s``: of the time to clear after each episode's end (an
   alarm that never cleared counts as infinitely slow);
@@ -29,7 +30,8 @@ __all__ = ["NULL", "aggregate", "leaderboard_markdown", "write_leaderboard"]
 
 NULL = "null"
 COLUMNS = ("estimator", "fault_class", "members", "episodes", "delay_median_s", "delay_p95_s",
-           "missed_rate", "isolation_rate", "false_alarms", "fault_free_h",
+           "missed_rate", "isolation_rate", "isolation_delay_median_s", "false_alarms",
+           "fault_free_h",
            "false_alarms_per_hour", "clear_median_s", "clear_p95_s", "settle_median_s",
            "never_settled", "steady_fa", "steady_fs", "cross_fa", "cross_fs", "cost_us")
 
@@ -42,6 +44,7 @@ def _median(values) -> float | None:
 def _null_scores(result: dict) -> dict:
     n = len(result["events"])
     return {"missed": n, "false_alarms": 0, "delay_s": [None] * n, "isolated": [None] * n,
+            "isolation_delay_s": [None] * n,
             "clear_s": [None] * n, "slowest_settle_s": None, "steady": {}, "cross_peak": {},
             "cost_per_sample_us": None}
 
@@ -65,6 +68,8 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
         "delay_p95_s": float(np.percentile(delays, 95)) if delays else None,
         "missed_rate": (episodes - detected) / episodes if episodes else None,
         "isolation_rate": isolated / detected if detected else None,
+        "isolation_delay_median_s": _median(d for s in scores
+                                            for d in s.get("isolation_delay_s", [])),
         "false_alarms": false, "fault_free_h": free_s / 3600.0,
         "false_alarms_per_hour": false / free_s * 3600.0 if free_s > 0 else None,
         "clear_median_s": float(np.median(clears)) if real and clears else None,
@@ -111,6 +116,7 @@ _OVERALL = {
     "delay p95": lambda r: _fmt(r["delay_p95_s"], ".0f", 1e3, " ms"),
     "missed": lambda r: _fmt(r["missed_rate"], ".1f", 100, " %"),
     "isolated": lambda r: _fmt(r["isolation_rate"], ".1f", 100, " %"),
+    "isolation delay": lambda r: _fmt(r["isolation_delay_median_s"], ".0f", 1e3, " ms"),
     "false alarms / h": lambda r: _fmt(r["false_alarms_per_hour"], ".3g"),
     "clear median": lambda r: _fmt(r["clear_median_s"], ".0f", 1e3, " ms"),
     "clear p95": lambda r: _fmt(r["clear_p95_s"], ".0f", 1e3, " ms"),
@@ -124,7 +130,8 @@ _OVERALL = {
 _PER_CLASS = {"class": lambda r: r["fault_class"], **{k: v for k, v in _OVERALL.items()
                                                       if k in ("estimator", "delay median",
                                                                "delay p95", "missed",
-                                                               "isolated", "false alarms / h",
+                                                               "isolated", "isolation delay",
+                                                               "false alarms / h",
                                                                "clear median", "clear p95")}}
 
 

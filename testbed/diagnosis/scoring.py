@@ -24,6 +24,10 @@ first alarm, isolation
     continuing). ``isolated``: ``c_w`` is among them and every one of them is covered at
     ``k_d`` by an attribution interval of its own (a channel that is not faulty then
     alarmed first, or as first, is a wrong isolation).
+isolation delay
+    ``isolation_delay_s``: from the onset to the first rise of ``c_w``'s own alarm in
+    ``I_w`` (0 when continuing; None when ``c_w`` never alarmed): the time to name the
+    faulty channel, as ``delay_s`` is the time to say "a fault".
 wrong-channel alarm
     ``wrong_channel``: the channels other than ``c_w`` that are alarmed at some sample of
     ``I_w`` not covered by an attribution interval of their own (cross-coupling).
@@ -126,8 +130,8 @@ def score_alarms(t: np.ndarray, a: np.ndarray, fault_names: Sequence[str], windo
     -------
     dict
         ``events`` (per episode: ``name``, ``kind``, ``onset_s``, ``end_s``, ``detected``,
-        ``delay_s``, ``first_alarm``, ``isolated``, ``continuing``, ``wrong_channel``,
-        ``clear_s``), ``detected``, ``missed``, ``isolated``, ``false_alarms``,
+        ``delay_s``, ``first_alarm``, ``isolated``, ``isolation_delay_s``, ``continuing``,
+        ``wrong_channel``, ``clear_s``), ``detected``, ``missed``, ``isolated``, ``false_alarms``,
         ``false_alarms_by_channel``, ``fault_free_s``, ``false_alarms_per_hour`` (None
         without a fault-free sample); definitions in the module docstring.
     """
@@ -150,6 +154,9 @@ def score_alarms(t: np.ndarray, a: np.ndarray, fault_names: Sequence[str], windo
         if k_d is not None:
             legit = {names[j] for j in range(len(names)) if cover[j][k_d]}
             isolated = names[ep.column] in first and set(first) <= legit
+        own_rise = np.flatnonzero(rises[own, ep.column])
+        own_delay = (0.0 if continuing else None if own_rise.size == 0
+                     else max(0.0, float(t[np.flatnonzero(own)[own_rise[0]]] - ep.onset_s)))
         wrong = [names[j] for j in range(len(names))
                  if j != ep.column and np.any(a[own, j] & ~cover[j][own])]
         later = [e.onset_s for e in eps if e.column == ep.column and e.onset_s > ep.onset_s]
@@ -157,7 +164,8 @@ def score_alarms(t: np.ndarray, a: np.ndarray, fault_names: Sequence[str], windo
             "name": ep.name, "kind": ep.kind, "onset_s": ep.onset_s, "end_s": ep.end_s,
             "detected": k_d is not None,
             "delay_s": None if k_d is None else max(0.0, float(t[k_d] - ep.onset_s)),
-            "first_alarm": first, "isolated": isolated, "continuing": continuing,
+            "first_alarm": first, "isolated": isolated, "isolation_delay_s": own_delay,
+            "continuing": continuing,
             "wrong_channel": wrong,
             "clear_s": _clear_s(t, a[:, ep.column], ep, clear_allowance_s,
                                 min(later, default=np.inf)),

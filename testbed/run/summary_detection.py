@@ -24,6 +24,7 @@ class DetectionEvent(JsonSection):
     ``delay_s``: from the onset to the first alarm raised in the episode's attribution
     interval (None: missed); ``first_alarm``: the channels raised then; ``isolated``: the
     faulty channel is among them and none of them is a channel without a fault then;
+    ``isolation_delay_s``: from the onset to the first alarm of the faulty channel itself;
     ``wrong_channel``: channels alarmed during the episode with no fault of their own;
     ``clear_s``: from the fault's end until its channel's alarm is off (None: never,
     before the channel's next episode or the run's end).
@@ -37,6 +38,7 @@ class DetectionEvent(JsonSection):
     delay_s: float | None
     first_alarm: list[str]
     isolated: bool | None
+    isolation_delay_s: float | None
     continuing: bool
     wrong_channel: list[str]
     clear_s: float | None
