@@ -26,7 +26,7 @@ def test_aggregate_by_definition():
             "estimators": {"x": _scores([0.05], [True], 1)}},
         1: {"events": [{"name": "fa", "end_s": 1.0}, {"name": "fa", "end_s": 2.0}],
             "fault_free_s": 1800.0,
-            "estimators": {"x": _scores([0.10, None], [False, None], 0, settle=None)}},
+            "estimators": {"x": _scores([0.10, None], [False, None], 0, settle=math.inf)}},
         2: {"events": [], "fault_free_s": 3600.0, "estimators": {"x": _scores([], [], 2)}},
     }
     classes = {0: "offset_actuator", 1: "intermittent_actuator", 2: "none"}
@@ -36,7 +36,7 @@ def test_aggregate_by_definition():
     assert allx["delay_median_s"] == pytest.approx(0.075)
     assert allx["isolation_rate"] == pytest.approx(0.5)
     assert allx["false_alarms_per_hour"] == pytest.approx(3 / 2.0)  # 3 alarms in 2 hours
-    assert math.isinf(allx["settle_median_s"]) is False and allx["never_settled"] == 1 / 3
+    assert allx["settle_median_s"] == pytest.approx(0.2) and allx["never_settled"] == 1 / 3
     assert allx["clear_median_s"] == pytest.approx(0.1)
     assert rows[("x", "none")]["false_alarms_per_hour"] == pytest.approx(2.0)
     null = rows[(NULL, "all")]

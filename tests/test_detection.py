@@ -166,3 +166,12 @@ def test_run_detection_and_judge():
     strict = cfg.model_copy(update={"max_delay_s": 0.005})
     passed, why = judge_detection(strict, scores, "x")
     assert not passed and "fa at 1.5 s" in why
+
+
+def test_a_rise_at_the_onset_sample_is_not_the_faults():
+    # the estimate of the onset sample is a prediction from outputs before the fault
+    a = np.zeros((200, 2), dtype=bool)
+    a[100:103, 0] = True          # rises at the onset sample (t = 1.0) and falls again
+    a[110:150, 0] = True          # rises again: this is the detection
+    (e,) = _score(a, _windows(("fa", 1.0, 1.5)))["events"]
+    assert e["delay_s"] == pytest.approx(0.10) and e["isolation_delay_s"] == pytest.approx(0.10)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,6 +98,16 @@ def _cross_peak(events: list[dict], fault: str) -> float | None:
     return max(peaks) if peaks else None
 
 
+def _slowest_defined(events: list[dict]) -> float | None:
+    """The slowest settle over the events that have a band (a gain, stuck or noise fault's
+    band is only ``band_abs``, 0 here: no settle is defined for them); ``inf`` when one of
+    them never settled, None when none has a band."""
+    settles = [e["settle_time_s"] for e in events if e["band"] > 0]
+    if not settles:
+        return None
+    return math.inf if any(x is None for x in settles) else max(settles)
+
+
 def benchmark_member(scenario) -> dict:
     """Run one test member; its fault events and every estimator's scores (JSON)."""
     from testbed.sweep.worker import run_cached
@@ -121,7 +132,7 @@ def benchmark_member(scenario) -> dict:
             "isolated": [ev["isolated"] for ev in d["events"]],
             "isolation_delay_s": [ev["isolation_delay_s"] for ev in d["events"]],
             "clear_s": [ev["clear_s"] for ev in d["events"]],
-            "slowest_settle_s": e["slowest_settle_s"],
+            "slowest_settle_s": _slowest_defined(e["events"]),
             "steady": {f: e["signals"][f]["max_abs_error_after_settling"] for f in names},
             "cross_peak": {f: _cross_peak(e["events"], f) for f in names},
             "cost_per_sample_us": e["cost_per_sample_us"],

@@ -10,8 +10,10 @@ member, and ``all``), over the members of that class (definitions: ``docs/diagno
 * ``false_alarms_per_hour``: all false alarms / all fault-free time * 3600;
 * ``clear_median_s``, ``clear_p95_s``: of the time to clear after each episode's end (an
   alarm that never cleared counts as infinitely slow);
-* ``settle_median_s``: median of the members' slowest settle (a member that never
-  settled counts as infinitely slow; ``never_settled`` is their fraction);
+* ``settle_median_s``: median of the members' slowest settle over the fault changes
+  that have a band (steps, ramps' ends, intermittent pulses; a member that never settled
+  counts as infinitely slow, ``never_settled`` is their fraction; members without such
+  a change, e.g. fault-free or a gain fault, do not count);
 * ``steady_fa``, ``steady_fs``: median error after settling; ``cross_fa``, ``cross_fs``:
   median peak cross-coupling (the error in that fault's estimate after the other's
   changes); ``cost_us``: median cost per sample.
@@ -57,7 +59,7 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
     isolated = sum(bool(i) for s in scores for i in s["isolated"])
     false = sum(s["false_alarms"] for s in scores)
     free_s = sum(m["fault_free_s"] for m in members)
-    settles = [s["slowest_settle_s"] for s in scores]
+    settles = [s["slowest_settle_s"] for s in scores if s["slowest_settle_s"] is not None]
     clears = [math.inf if c is None else c for m, s in zip(members, scores, strict=True)
               for ev, c in zip(m["events"], s["clear_s"], strict=True)
               if ev["end_s"] <= m.get("last_sample_s", math.inf)]
@@ -74,9 +76,8 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
         "false_alarms_per_hour": false / free_s * 3600.0 if free_s > 0 else None,
         "clear_median_s": float(np.median(clears)) if real and clears else None,
         "clear_p95_s": float(np.percentile(clears, 95)) if real and clears else None,
-        "settle_median_s": (float(np.median([math.inf if s is None else s for s in settles]))
-                            if real and settles else None),
-        "never_settled": (sum(s is None for s in settles) / len(settles)
+        "settle_median_s": float(np.median(settles)) if real and settles else None,
+        "never_settled": (sum(math.isinf(s) for s in settles) / len(settles)
                           if real and settles else None),
         **{f"steady_{f}": _median(s["steady"].get(f) for s in scores) for f in ("fa", "fs")},
         **{f"cross_{f}": _median(s["cross_peak"].get(f) for s in scores) for f in ("fa", "fs")},
@@ -127,12 +128,7 @@ _OVERALL = {
     "cross fs": lambda r: _fmt(r["cross_fs"], ".2g", unit=" rad"),
     "µs/sample": lambda r: _fmt(r["cost_us"], ".0f"),
 }
-_PER_CLASS = {"class": lambda r: r["fault_class"], **{k: v for k, v in _OVERALL.items()
-                                                      if k in ("estimator", "delay median",
-                                                               "delay p95", "missed",
-                                                               "isolated", "isolation delay",
-                                                               "false alarms / h",
-                                                               "clear median", "clear p95")}}
+_PER_CLASS = _OVERALL
 
 
 def _cpu_text(meta: dict) -> str:
@@ -178,4 +174,4 @@ def write_leaderboard(test, results: dict[int, dict], out: Path, meta: dict) -> 
     from testbed.benchmark.plots import write_plots
 
     write_plots(classes, results, rows, out / "plots")
-    return {"rows": rows, "classes": classes}
+    return {"rows": rows, "classes": classes, "meta": meta}

@@ -48,6 +48,7 @@ def _delays_figure(classes: dict[int, str], results: dict[int, dict], path: Path
         ax.plot([], [], "s", color=_colour(name, j), label=name)
     ax.set_xticks(np.arange(len(present)), present, rotation=30, ha="right")
     ax.set_yscale("symlog", linthresh=10.0)  # ms; a delay of 0 (continuing) stays drawn
+    ax.set_ylim(bottom=0.0)
     ax.set_ylabel("detection delay [ms]")
     ax.set_title("Detection delay per fault class (test set, detected episodes)")
     ax.legend(loc="upper left", fontsize=8)
@@ -60,9 +61,12 @@ def _rates_figure(rows: list[dict], path: Path) -> None:
 
     names = list(dict.fromkeys(r["estimator"] for r in rows))
     present = [c for c in dict.fromkeys(r["fault_class"] for r in rows)]
-    missed = np.array([[next((r["missed_rate"] for r in rows if r["estimator"] == n
-                              and r["fault_class"] == c), None) or 0.0 for c in present]
-                       for n in names], dtype=float)
+    def rate(n: str, c: str) -> float:
+        value = next((r["missed_rate"] for r in rows
+                      if r["estimator"] == n and r["fault_class"] == c), None)
+        return np.nan if value is None else value  # no episode (fault-free): blank
+
+    missed = np.array([[rate(n, c) for c in present] for n in names], dtype=float)
     fa = [next(r["false_alarms_per_hour"] or 0.0 for r in rows
                if r["estimator"] == n and r["fault_class"] == "all") for n in names]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.6), constrained_layout=True,
@@ -71,7 +75,8 @@ def _rates_figure(rows: list[dict], path: Path) -> None:
     a1.set_xticks(range(len(present)), present, rotation=30, ha="right")
     a1.set_yticks(range(len(names)), names)
     for (i, j), v in np.ndenumerate(100 * missed):
-        a1.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=7)
+        a1.text(j, i, "-" if np.isnan(v) else f"{v:.0f}", ha="center", va="center",
+                fontsize=7)
     a1.set_title("missed episodes [%] (test set)")
     fig.colorbar(im, ax=a1, shrink=0.8)
     a2.barh(range(len(names)), fa, color="tab:gray")

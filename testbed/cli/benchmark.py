@@ -63,8 +63,7 @@ def command(args) -> int:
                            address=args.address, progress=not args.quiet)
     if not args.quiet:
         text = leaderboard_markdown([r for r in result["rows"] if r["fault_class"] == "all"],
-                                    {"test_set": bm.test_path, "members": len(bm.test.members),
-                                     "calibration": bm.calibration.path})
+                                    result["meta"])
         print(text.split("## Detection per fault class")[0].rstrip())
         print(f"-> {args.out / 'leaderboard.md'}")
     return EXIT_OK

@@ -14,11 +14,12 @@ false alarm
     inside some ``I_w`` that lasts past its end counts once, from the end of ``I_w``: it
     failed to clear in time). ``false_alarms_per_hour = false_alarms / fault_free_s * 3600``.
 detection of ``w``
-    the first sample ``k_d`` in ``I_w`` at which some channel's alarm rises (off at
-    ``k_d - 1``, on at ``k_d``); ``delay_s = t_{k_d} - on_w``. Also detected, with delay 0
-    (``continuing``), when ``c_w``'s alarm is on at the onset and the sample before the
-    onset lies in an earlier episode of ``c_w``'s attribution interval (one alarm spanning
-    two pulses of an intermittent fault). Otherwise missed.
+    the first sample ``k_d`` in ``I_w`` after the onset sample (the estimate of the onset
+    sample is a prediction from outputs before the fault) at which some channel's alarm
+    rises (off at ``k_d - 1``, on at ``k_d``); ``delay_s = t_{k_d} - on_w``. Also
+    detected, with delay 0 (``continuing``), when ``c_w``'s alarm is on at the onset and
+    the sample before the onset lies in an earlier episode of ``c_w``'s attribution
+    interval (one alarm spanning two pulses of an intermittent fault). Otherwise missed.
 first alarm, isolation
     ``first_alarm``: the channels whose alarm rises at ``k_d`` (``[c_w]`` when
     continuing). ``isolated``: ``c_w`` is among them and every one of them is covered at
@@ -93,10 +94,12 @@ def _detection(a: np.ndarray, rises: np.ndarray, ep: Episode, own: np.ndarray,
     c = ep.column
     if a[k_on, c] and k_on > 0 and cover[c][k_on - 1] and not rises[k_on, c]:
         return k_on, [names[c]], True
-    hits = np.flatnonzero(rises[span].any(axis=1))
+    # the estimate of the onset sample predicts it from the outputs before the fault
+    # (x_{k|k-1}): a rise there cannot be the fault's, so detection starts one sample later
+    hits = np.flatnonzero(rises[span[1:]].any(axis=1))
     if hits.size == 0:
         return None, [], False
-    k_d = span[hits[0]]
+    k_d = span[1:][hits[0]]
     return k_d, [names[j] for j in np.flatnonzero(rises[k_d])], False
 
 
@@ -154,9 +157,10 @@ def score_alarms(t: np.ndarray, a: np.ndarray, fault_names: Sequence[str], windo
         if k_d is not None:
             legit = {names[j] for j in range(len(names)) if cover[j][k_d]}
             isolated = names[ep.column] in first and set(first) <= legit
-        own_rise = np.flatnonzero(rises[own, ep.column])
+        after = np.flatnonzero(own)[1:]  # as for detection: from the sample after the onset
+        own_rise = after[rises[after, ep.column]]
         own_delay = (0.0 if continuing else None if own_rise.size == 0
-                     else max(0.0, float(t[np.flatnonzero(own)[own_rise[0]]] - ep.onset_s)))
+                     else max(0.0, float(t[own_rise[0]] - ep.onset_s)))
         wrong = [names[j] for j in range(len(names))
                  if j != ep.column and np.any(a[own, j] & ~cover[j][own])]
         later = [e.onset_s for e in eps if e.column == ep.column and e.onset_s > ep.onset_s]
