@@ -33,6 +33,7 @@ horizon_s = 3.0
 faults = [{ channel = "actuator", start_s = 1.0, end_s = 2.0, magnitude = 0.3 }]
 "sampling.sensors.link_angle.noise_std" = 1e-5
 "bounds.transient_s" = 0.5
+"bounds.steady_after_s" = 0.5
 "bounds.fault_error" = { fa = 0.02 }
 "bounds.state_error" = {}
 """
@@ -343,7 +344,7 @@ def test_a_worker_reuses_the_synthesis_of_its_key(monkeypatch):
     for scenario in (load_scenario("paper"), load_scenario("paper", seed=1),
                      load_scenario("paper", observer={"beta": 0.95}),
                      load_scenario("paper", observer={"beta": 0.95}, seed=2)):
-        sweep_worker._run(scenario)
+        sweep_worker.run_cached(scenario)
     assert calls == [(None, None), (("gains for", 0.9), ("proof for", 0.9)),
                      (None, None), (("gains for", 0.95), ("proof for", 0.95))]
 
@@ -356,13 +357,13 @@ def test_a_cached_synthesis_gives_the_uncached_run_bit_for_bit(monkeypatch):
     from testbed.sweep import worker as sweep_worker
 
     monkeypatch.setattr(sweep_worker, "_SYNTHESES", {})
-    short = {"horizon_s": 3.0, "baselines": ["kalman"],
+    short = {"horizon_s": 3.0, "baselines": ["kalman"], "bounds": {"steady_after_s": 0.5},
              "faults": [{"channel": "actuator", "start_s": 1.0, "end_s": 2.0, "magnitude": 0.3}]}
     first = load_scenario("paper", **short)
     second = load_scenario("paper", **short, seed=4,
                            plant={"perturb": {"scale": {"spring_stiffness": 0.95}}})
-    sweep_worker._run(first)
-    cached = sweep_worker._run(second).summary.to_dict()
+    sweep_worker.run_cached(first)
+    cached = sweep_worker.run_cached(second).summary.to_dict()
     fresh = run_scenario(second).summary.to_dict()
     for d in (cached, fresh):
         d.pop("timing")

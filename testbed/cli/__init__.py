@@ -1,5 +1,5 @@
-"""Command line: ``testbed run | sweep | synth | certify | list | report | calibrate |
-benchmark`` (also ``python -m testbed``).
+"""Command line: ``testbed run | sweep | synth | certify | list | report | tune |
+calibrate | benchmark`` (also ``python -m testbed``).
 
 Exit codes: 0 success (run: every bound holds; synth: feasible), 1 a bound failed or the
 LMI is infeasible, 2 bad input (one line on stderr, nothing written).
@@ -14,7 +14,14 @@ import os
 import sys
 import tomllib
 
-from testbed.cli import benchmark, calibrate, certify, report, run, sweep, synth
+# The testbed's matrices are small (a few rows): OpenBLAS's worker threads only add
+# latency, and on a shared machine a lot of it (a 6x6 triangular solve of scipy: ~30 ms with
+# its default threads under load, 20 us with one).  Set before numpy and scipy load their
+# OpenBLAS (no command module imports them at import time); a user's own setting wins, and
+# a sweep's worker processes inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from testbed.cli import benchmark, calibrate, certify, report, run, sweep, synth, tune
 from testbed.cli import list as list_command
 from testbed.cli.common import cache_setting
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exit_code
@@ -27,7 +34,7 @@ __all__ = [
 #: The commands, in the order of ``testbed --help``: each module has ``add_parser(sub)``
 #: and ``command(args) -> exit code`` and imports what it runs inside ``command``.
 _COMMANDS = {"run": run, "synth": synth, "certify": certify, "list": list_command, "sweep": sweep,
-             "report": report, "calibrate": calibrate, "benchmark": benchmark}
+             "report": report, "tune": tune, "calibrate": calibrate, "benchmark": benchmark}
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -80,16 +87,15 @@ def main(argv: list[str] | None = None) -> int:
 def _quiet_libraries() -> None:
     """Keep stderr to the one line a command owes: what the libraries would print there is
     reported in the summary instead (MuJoCo's warnings in ``mujoco_warnings``, a run that
-    blew up in ``failure``), and nothing is written to the working directory (MuJoCo's
-    default warning handler appends to ``MUJOCO_LOG.TXT``)."""
+    blew up in ``failure``).  MuJoCo's own handler (which would append to
+    ``MUJOCO_LOG.TXT`` in the working directory) is replaced wherever the testbed compiles
+    or steps a model (:func:`testbed.robot.elements.keep_mujoco_warnings_in_the_counters`),
+    so a command that needs no MuJoCo (``--help``, ``list``) does not import it."""
     import logging
     import warnings
 
-    from testbed.plant import keep_mujoco_warnings_in_the_counters
-
     warnings.filterwarnings("ignore", category=RuntimeWarning)
     logging.getLogger("cvxpy").setLevel(logging.ERROR)
-    keep_mujoco_warnings_in_the_counters()
 
 
 def _classify(exc: BaseException) -> tuple[int | None, str]:

@@ -5,7 +5,9 @@ nonlinear ODE of docs/method.md section 8, stepped over ``T`` with the input hel
 classical RK4 with :data:`RK4_SUBSTEPS` substeps (one-step error below 1e-9 relative
 to an adaptive reference at ``rtol = 1e-12`` on the robot, see the tests); its
 Jacobian is the exact derivative of that RK4 map (the stages differentiated by the
-chain rule, checked against central differences).
+chain rule, checked against central differences).  :func:`rk4_step` is the reference;
+the filter steps with :class:`~testbed.estimators.ekf_transition.RobotTransition`, the
+same map in scalars (the state bit for bit, the Jacobian to rounding).
 
 Its ``Q`` and ``R`` are those of :mod:`testbed.estimators.noise_rule` (the rule by
 default; :class:`EKF`'s keyword settings change them).  :class:`EKF` is the estimator
@@ -19,6 +21,7 @@ import math
 import numpy as np
 
 from observer.filters import ExtendedKalmanFilter
+from testbed.estimators.ekf_transition import RobotTransition
 from testbed.estimators.noise_rule import (
     _N_MECH,
     RULE,
@@ -35,6 +38,7 @@ from testbed.robot.ts_model import continuous_dynamics
 __all__ = [
     "EKF",
     "RK4_SUBSTEPS",
+    "EKFRule",
     "rk4_step",
     "robot_ekf",
 ]
@@ -126,22 +130,13 @@ def robot_ekf(params: RobotParameters, setup: RobotFilterSetup,
               noise: NoiseSettings = RULE) -> ExtendedKalmanFilter:
     """The robot's EKF on ``[thm, thl, wm, wl, fa, (fs)]`` (module docstring), with the
     ``Q`` and ``R`` of ``noise`` (default: the rule)."""
-    nf = setup.n_faults
-
-    def transition(x, u):
-        mech, phi = rk4_step(params, x[:_N_MECH], float(u[0]), x[_N_MECH], setup.sample_time)
-        F = np.eye(setup.n_state)
-        F[:_N_MECH, : _N_MECH + 1] = phi
-        return np.concatenate([mech, x[_N_MECH:_N_MECH + nf]]), F
-
+    # rk4_step's map in scalars (the state bit for bit, the Jacobian to rounding)
+    transition = RobotTransition(params, setup.sample_time, setup.n_state, RK4_SUBSTEPS)
     if any(o.endswith("acceleration") for o in setup.outputs):
         def output(x, u):
             return _output_rows(params, setup, x, float(u[0]))
-    else:  # y linear in x: one constant H
-        H = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
-
-        def output(x, u):
-            return H @ x, H
+    else:  # y linear in x: one constant H (the filter's one-pass sample)
+        output = _output_rows(params, setup, np.zeros(setup.n_state), 0.0)[1]
 
     return ExtendedKalmanFilter(transition, output, _process_cov(params, setup, noise),
                                 _measurement_cov(setup, noise), n_inputs=1)
@@ -153,10 +148,11 @@ class EKF(FilterEstimator):
     Settings: those of :class:`~testbed.estimators.noise_rule.FilterEstimator`;
     ``P_{0|-1} = diag(initial_std)^2``.  :meth:`run` is the filter's own loop
     (:meth:`observer.filters.ExtendedKalmanFilter.run`), equal to :meth:`reset` +
-    :meth:`step` bit for bit (both do the same update, then the same prediction).
+    :meth:`step` bit for bit (both run the filter's one-pass sample).
     """
 
     name = "ekf"
+    preset = "ekf"
 
     def _build(self) -> None:
         """The filter and ``P_{0|-1}`` from the settings."""
@@ -171,11 +167,18 @@ class EKF(FilterEstimator):
         return self._x.copy()
 
     def step(self, u_k: np.ndarray, y_k: np.ndarray) -> np.ndarray:
-        """Update with ``y_k`` (NaN channels skipped), predict with ``u_k``."""
-        x_post, P_post, _ = self.filter.update(self._x, self._P, u_k, y_k)
-        self._x, self._P = self.filter.predict(x_post, P_post, u_k)
+        """Update with ``y_k`` (NaN channels skipped), predict with ``u_k``: one sample of
+        the filter's loop (:meth:`observer.filters.ExtendedKalmanFilter.step`)."""
+        self._x, self._P = self.filter.step(self._x, self._P, u_k, y_k)
         return self._x.copy()
 
     def run(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Rows ``x_{k|k-1}`` over the record (the filter's loop)."""
         return self.filter.run(u, y, self.x_initial, self.P_initial).x_pred
+
+
+class EKFRule(EKF):
+    """The EKF on the untuned noise rule whatever tuned file is shipped: ``ekf_rule``."""
+
+    name = "ekf_rule"
+    preset = None

@@ -12,6 +12,7 @@ from typing import Literal
 import numpy as np
 
 from testbed.scenario import FaultConfig, InputConfig, Scenario
+from testbed.scenario.faults import episodes
 
 __all__ = ["FaultChannel", "FaultSchedule", "FaultWindow", "InputSignal", "SensorSampler"]
 
@@ -67,6 +68,21 @@ class InputSignal:
             self.open_loop = cfg.offset + cfg.amplitude * np.sin(phase)
         else:  # pragma: no cover - the schema forbids other kinds
             raise ValueError(f"input.kind: unknown kind {cfg.kind!r}")
+
+    def open_loop_values(self) -> np.ndarray:
+        """``u_k`` of every sample at once, for an open-loop input: :meth:`value` of each.
+
+        Raises
+        ------
+        ValueError
+            The input is a feedback law (``kind = "pd"``): it needs the measurements.
+        """
+        if self.closed_loop:
+            raise ValueError("input.kind: a feedback law has no open-loop values")
+        u = np.asarray(self.open_loop, dtype=float)
+        if self.cfg.limit_v is not None:
+            u = np.clip(u, -self.cfg.limit_v, self.cfg.limit_v)
+        return u
 
     def value(self, k: int, motor_angle_measured: float, motor_velocity_measured: float) -> float:
         """``u_k``; the PD law uses the measured (noisy, possibly faulty) signals."""
@@ -131,6 +147,13 @@ class FaultSchedule:
             return float(self.actuator[k] - self.actuator_gain[k] * applied)
         return float(self.actuator[k])
 
+    def actuator_faults(self, applied: np.ndarray) -> np.ndarray:
+        """:meth:`actuator_fault` of every sample at once (``applied``: (N,) the inputs the
+        motor is sent), the same operations element by element."""
+        applied = np.asarray(applied, dtype=float)
+        return np.where(self.actuator_gain != 0,
+                        self.actuator - self.actuator_gain * applied, self.actuator)
+
     @classmethod
     def from_scenario(cls, scenario: Scenario, t: np.ndarray) -> FaultSchedule:
         """Build the schedule of ``scenario.faults`` on the sample times ``t``."""
@@ -142,7 +165,7 @@ class FaultSchedule:
         windows = []
         for f in scenario.faults:
             name = "fa" if f.channel == "actuator" else "fs"
-            for onset, end in _episodes(f):
+            for onset, end in episodes(f):
                 mask = (t >= onset - 1e-12) & (t < end - 1e-12)
                 if f.kind == "stuck":
                     stuck |= mask
@@ -164,18 +187,6 @@ _TARGET: dict[str, dict[str, str]] = {
     "gain": {"actuator": "actuator_gain", "sensor": "sensor_gain"},
     "noise": {"sensor": "sensor_noise_std"},
 }
-
-
-def _episodes(f: FaultConfig) -> list[tuple[float, float]]:
-    """``(onset, end)`` of each episode of ``f``: its window, or each on-pulse of an
-    intermittent fault (on for ``duty * period_s`` at the start of every period)."""
-    if f.kind != "intermittent":
-        return [(f.start_s, f.end_s)]
-    out, start = [], f.start_s
-    while start < f.end_s - 1e-12:
-        out.append((start, min(start + f.duty * f.period_s, f.end_s)))
-        start += f.period_s
-    return out
 
 
 def _profile(f: FaultConfig, t: np.ndarray) -> np.ndarray:
@@ -250,6 +261,33 @@ class SensorSampler:
         if self.dropped[k]:
             return np.nan, np.nan
         return ma, mv
+
+    def sample_all(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(y, f)`` of every sample, (N, p) and (N, nf): :meth:`sample` of each row of ``z``.
+
+        The same operations on whole columns; a stuck sensor (whose frozen value is
+        per-sample state) is sampled row by row with :meth:`sample`.
+        """
+        f = self.faults
+        col = self.fault_column
+        if col is not None and f.stuck.any():
+            rows = [self.sample(k, z[k]) for k in range(len(z))]
+            return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        y = z[:, self.output_index] + self.noise
+        fk = np.zeros((len(z), 1 if col is None else 2))
+        fk[:, 0] = f.actuator
+        if col is not None:
+            fs = f.sensor
+            if self._gain_or_burst:  # as sample(): (fs + e z) + burst, element by element
+                fs = (fs + f.sensor_gain * z[:, self.output_index[col]]
+                      + (self.burst if self.burst is not None else 0.0))
+            y[:, col] += fs
+            fk[:, 1] = fs
+        if self._quant.size:
+            y[:, self._quant_mask] = (np.round(y[:, self._quant_mask] / self._quant)
+                                      * self._quant)
+        y[self.dropped] = np.nan
+        return y, fk
 
     def sample(self, k: int, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(y_k, f_k)``: the reading of sample ``k`` and the faults it should reveal.

@@ -32,6 +32,7 @@ from rerun.error_utils import catch_and_log_exceptions
 
 from testbed.recording.alarms import alarm_series
 from testbed.recording.blueprint import default_blueprint
+from testbed.recording.control import control_series
 from testbed.recording.geometry import _log_robot
 from testbed.recording.paths import (
     EVENTS_PATH,
@@ -194,7 +195,7 @@ def _series_specs(record: RunRecord) -> list[_Series]:
                       _TRUE_WIDTH) for i, name in enumerate(record.input_names)]
     specs += [_Series(path, values, label, colour, _TRUE_WIDTH)
               for path, values, label, colour in alarm_series(record)]
-    return specs
+    return specs + [_Series(*row) for row in control_series(record)]  # [control] loops
 
 
 def _signal_matrices(record: RunRecord) -> dict[str, np.ndarray]:

@@ -6,12 +6,15 @@ sensors delivered, :func:`evaluate` the metrics, :func:`verdict`, and summarise.
 
 The steps live in :mod:`testbed.run.build` and :mod:`testbed.run.simulate`; step 5 (every
 estimator, the T-S observer among them) goes through :mod:`testbed.estimators.registry`.
+The simulation runs in a thread of its own (:class:`~testbed.run.simulate.Simulation`)
+while the design and its certificate, which need only the observer's model, are solved:
+MuJoCo steps without the GIL, so the two overlap on a second core.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,24 +23,22 @@ from observer import SynthesisResult, augmented_model
 from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
-from testbed.estimators.base import EstimatorTrace
-from testbed.estimators.registry import make, run_estimator
-from testbed.estimators.setup import estimator_context
 from testbed.plant.perturb import plant_parameters, relative_mismatch
 from testbed.robot.certificates import (
     region_check,
 )
 from testbed.robot.parameters import STATE_NAMES, STATE_UNITS
 from testbed.robot.premise import (
-    premise_from_estimate,
     sector_ok,
     sector_weights,
 )
 from testbed.run.build import Built, build, certify_design, design_observer
+from testbed.run.control_run import ControlSummary, control_runs, with_control
 from testbed.run.detect import detect_run
+from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
-from testbed.run.simulate import PlantTrace, simulate
+from testbed.run.simulate import PlantTrace, Simulation
 from testbed.run.summary import (
     CertificateSummary,
     EstimatorSummary,
@@ -74,55 +75,6 @@ class RunResult:
     summary: RunSummary
     synthesis: SynthesisResult
     certificate: Certificate | None = None
-
-
-@dataclass
-class Estimates:
-    """Step 5 over the record: what the T-S observer estimated, and the baselines.
-
-    Attributes
-    ----------
-    x1, x2, y_hat, weights : the estimate ``X1h_k`` used at sample k, ``X2h_k``, ``yh_k``
-        and the rule weights; NaN throughout when the synthesis found no gains.
-    cost_per_sample_us : the observer's measured cost (None without an observer).
-    baselines : name -> :class:`testbed.estimators.base.EstimatorTrace`, on the same samples.
-    """
-
-    x1: np.ndarray
-    x2: np.ndarray
-    y_hat: np.ndarray
-    weights: np.ndarray
-    cost_per_sample_us: float | None
-    baselines: dict[str, EstimatorTrace]
-
-
-def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
-             synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
-    """Step 5 over the record: every estimator through the registry on ``(u_k, y_k)``.
-
-    The T-S observer (``ts``, with the run's gains; measured premise: the weights of the
-    true link angle) and the baselines, each built from the observer's nominal model
-    (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
-    ``y``.
-    """
-    context = built.context or estimator_context(scenario, built.params, built.model)
-    baselines = {}
-    for spec in built.estimators:
-        est = make(spec.cls, context, spec.settings, field=spec.field)
-        baselines[spec.name] = run_estimator(est, trace.u, trace.y, context)
-    N = trace.t.size
-    if not synthesis.feasible:
-        nan = np.full
-        return Estimates(nan((N, aug.n1), np.nan), nan((N, aug.Mt.shape[1]), np.nan),
-                         nan((N, aug.p), np.nan), nan((N, aug.q), np.nan), None, baselines)
-    # measured premise: weights from the true link angle, projected onto the convex set
-    # like the estimate's (outside the sector they are not convex)
-    weights = (premise_from_estimate(trace.z_true[:, :4])
-               if scenario.observer.premise == "measured" else None)
-    ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
-    cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
-    traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
-    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines)
 
 
 def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, y_hat, mu
@@ -212,10 +164,31 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
                    covered=covered, thl_max=thl_max, failure=failure)
 
 
+def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
+            synthesis: SynthesisResult | None, certificate: Certificate | None,
+            simulation: Simulation | None, wall0: float
+            ) -> tuple[SynthesisResult, Certificate | None, float]:
+    """The gains and their certificate (unless given), while ``simulation`` runs: also
+    the seconds from ``wall0`` to the gains.  On an error the plant is the caller's again
+    (the simulation finished) before the error is raised."""
+    try:
+        if synthesis is None:
+            synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
+        synthesis_s = time.perf_counter() - wall0
+        if certificate is None:
+            certificate = certify_design(scenario, aug, synthesis)
+    except Exception:
+        if simulation is not None:
+            simulation.wait()
+        raise
+    return synthesis, certificate, synthesis_s
+
+
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
-                 paper_theorem: SynthesisResult | None = None) -> RunResult:
+                 paper_theorem: SynthesisResult | None = None,
+                 trace: PlantTrace | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -232,6 +205,10 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         :func:`certify_design` of ``synthesis``, when the caller already has it.
     paper_theorem : SynthesisResult, optional
         :func:`paper_theorem_check`, reported in the summary when given.
+    trace : PlantTrace, optional
+        :func:`simulate` of this scenario already done (``testbed tune`` scores many
+        estimator settings on one simulated member); default: simulated here. Not used
+        with ``[control]``: the closed loop on the estimates simulates the plant itself.
 
     Returns
     -------
@@ -242,36 +219,49 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     wall0 = time.perf_counter()
     if built is None:
         built = build(scenario)
+    # open loop: the plant steps beside the design; a controller needs the gains first
+    simulation = (Simulation(scenario, built.plant, progress=progress)
+                  if scenario.control is None and trace is None else None)
     aug = augmented_model(built.model)
-    if synthesis is None:
-        synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
-    synthesis_s = time.perf_counter() - wall0
-    trace = simulate(scenario, built.plant, progress=progress)
+    synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
+                                                  simulation, wall0)
+    control = None if scenario.control is None else control_runs(scenario, built, synthesis)
+    if control is not None:  # the closed loop on the estimates simulates the plant itself
+        trace = control.trace
+    elif simulation is not None:  # else the caller's trace
+        trace = simulation.trace()
     est = estimate(scenario, built, aug, synthesis, trace)
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
-    metrics = judge(estimators[scenario.bounds.judge], scenario.bounds, record.state_names)
-    if certificate is None:
-        certificate = certify_design(scenario, aug, synthesis)
+    judged = estimators.get(scenario.bounds.judge)  # None: the judged baseline broke
+    metrics = ({"faults": [], "signals": {}, "pass": False} if judged is None
+               else judge(judged, scenario.bounds, record.state_names))
     plant = _plant_summary(scenario, built)
     model = _model_summary(scenario, built, plant.parameters)
     cert = _certificate_summary(scenario, certificate, record,
                                 plant_matches_model=plant_matches_model(plant, model))
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
-    detection = None
-    if scenario.detection is not None:  # step 7: alarms (testbed.run.detect)
-        detection = detect_run(scenario, record, est.baselines)
+    if est.failures:  # a broken baseline fails the run, after every other estimator ran
+        result = replace(result, passed=False,
+                         failure=result.failure or "; ".join(est.failures.values()))
+    result = with_control(result, control)
+    detection = detect_run(scenario, record, est.baselines) if scenario.detection else None
+    if detection is not None:  # step 7: alarms (testbed.run.detect)
         estimators, result = detection.apply(estimators, result, record)
-    sections = _Sections(plant=plant, model=model, certificate=cert, estimators={
-        name: EstimatorSummary.from_dict(m, source=f"estimators.{name}")
+    sections = _Sections(plant=plant, model=model, certificate=cert,
+                         control=None if control is None else control.summary, estimators={
+        name: EstimatorSummary.from_dict(m | estimator_settings(name, est, built),
+                                         source=f"estimators.{name}")
         for name, m in estimators.items()})
     timing = Timing(wall_s=time.perf_counter() - wall0, simulate_s=trace.simulate_s,
                     synthesis_s=synthesis_s)
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
+    summary.estimator_failures = est.failures or None
     summary.detection = None if detection is None else detection.settings
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
+    record.control = {} if control is None else control.signals
     record.meta = {
         "scenario": scenario.name,
         "scenario_file": _display_path(scenario.path),
@@ -294,6 +284,7 @@ class _Sections:
     model: ModelSummary
     certificate: CertificateSummary | None
     estimators: dict[str, EstimatorSummary]
+    control: ControlSummary | None = None
 
 
 def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
@@ -327,6 +318,7 @@ def _summary(scenario: Scenario, built: Built, synthesis: SynthesisResult,
         sample_time_s=scenario.sampling.sample_time_s,
         estimators=sections.estimators,
         certificate=sections.certificate,
+        control=sections.control,
         judged_by=None if scenario.bounds.judge == "ts" else scenario.bounds.judge,
         timing=timing,
         failure=result.failure,
@@ -352,9 +344,12 @@ def _certificate_summary(scenario: Scenario, certificate: Certificate | None,
 
 
 def _observer_settings(scenario: Scenario) -> ObserverSettings:
-    """The ``[observer]`` table as run (``robust_scale`` left out when empty)."""
+    """The ``[observer]`` table as run (``robust_scale`` left out when empty, the tables of
+    ``separation`` and ``kalman_gains`` unless the method is theirs)."""
     d = scenario.observer.model_dump()
     d["robust_scale"] = {k: list(v) for k, v in d["robust_scale"].items()} or None
+    for own in ("separation", "kalman_gains"):
+        d[own] = d[own] if scenario.observer.method == own else None
     return ObserverSettings.from_dict(d, source="observer")
 
 

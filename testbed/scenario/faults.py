@@ -27,7 +27,7 @@ from pydantic import Field, model_validator
 
 from testbed.scenario.fields import NonNegative, Positive, Strict
 
-__all__ = ["ADDITIVE_KINDS", "FAULT_KINDS", "FaultConfig", "check_intermittent_pulses"]
+__all__ = ["ADDITIVE_KINDS", "FAULT_KINDS", "FaultConfig", "check_intermittent_pulses", "episodes"]
 
 #: Every fault kind a scenario may name.
 FAULT_KINDS = ("step", "ramp", "stuck", "gain", "noise", "intermittent")
@@ -93,3 +93,15 @@ def check_intermittent_pulses(faults: list[FaultConfig], sample_time: float) -> 
         if min(on, off) < sample_time - 1e-12:
             raise ValueError(f"faults[{k}].duty: on {on:g} s and off {off:g} s per period; "
                              f"both must last at least one sample ({sample_time:g} s)")
+
+
+def episodes(f: FaultConfig) -> list[tuple[float, float]]:
+    """``(onset, end)`` of each episode of ``f``: its window, or each on-pulse of an
+    intermittent fault (on for ``duty * period_s`` at the start of every period)."""
+    if f.kind != "intermittent":
+        return [(f.start_s, f.end_s)]
+    out, start = [], f.start_s
+    while start < f.end_s - 1e-12:
+        out.append((start, min(start + f.duty * f.period_s, f.end_s)))
+        start += f.period_s
+    return out

@@ -13,12 +13,14 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
+from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.detection import DetectionConfig, check_detection
-from testbed.scenario.faults import FaultConfig, check_intermittent_pulses
+from testbed.scenario.faults import FaultConfig, check_intermittent_pulses, episodes
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
@@ -43,6 +45,7 @@ __all__ = [
     "FaultConfig",
     "InitialState",
     "InputConfig",
+    "KalmanGainsConfig",
     "ModelConfig",
     "ObserverConfig",
     "PerturbConfig",
@@ -51,6 +54,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SensorConfig",
+    "SeparationConfig",
 ]
 
 
@@ -61,6 +65,30 @@ MAX_PHYSICS_STEPS = 50_000_000
 
 class ScenarioError(BadInputError):
     """A scenario file is missing, unreadable or invalid; the message is one line."""
+
+
+class SeparationConfig(Strict):
+    """Method "separation": its weights (observer.lmi.separation.SeparationWeights,
+    docs/method.md section 12); the noise channel's stds come from the sensors."""
+
+    # Weight of each fault's change to the other fault's error: one, or [fa, fs].
+    cross: NonNegative | list[NonNegative] = 1.0
+    speed: NonNegative = 0.0       # weight of each fault's own (time-weighted) error
+    rate: Annotated[float, Field(gt=0, le=1)] | None = None   # of the own channels; None: beta
+    noise: NonNegative = 0.0       # weight of the sensor noise to the fault errors
+    fault_scale: list[Positive] | None = None   # units of [fa, fs]; None: 0.3 V, 0.05 rad
+    refine: Annotated[int, Field(ge=0, le=100)] = 8
+    # Design on the mean-value region observer.region_rad too (where the model allows it).
+    mean_value: bool = True
+
+
+class KalmanGainsConfig(Strict):
+    """Method "kalman_gains": per-rule DARE gains with the baselines' noise rule."""
+
+    # Prescribed degree of stability of each rule's Kalman predictor (None: the plain DARE).
+    alpha: Annotated[float, Field(gt=0, le=1)] | None = None
+    # Per-sample std of the faults' random walks; None: the baselines' (fa 1e-2, fs 1e-3).
+    fault_walk_std: dict[Literal["fa", "fs"], Positive] = {}
 
 
 class ObserverConfig(Strict):
@@ -78,10 +106,15 @@ class ObserverConfig(Strict):
     discretisation: Discretisation = "euler"
     premise: Literal["estimate", "measured"] = "estimate"
     initial_estimate: list[float] | None = None
+    # Gains W_i (q, n1, p) from a file (key "gains", relative to the scenario) instead of
+    # the synthesis: a user's own design run on the plant, certified like any other.
+    gains: Annotated[str, Field(min_length=1)] | None = None
     # Method "robust": the box of plant parameters the gains must tolerate, as factors on
     # the nominal model's values, e.g. { spring_stiffness = [0.95, 1.05] } (the corners of
     # the box are the LMI's plant vertices; names as in [plant.perturb].scale).
     robust_scale: dict[Literal[PERTURBABLE_PARAMETERS], tuple[ScaleFactor, ScaleFactor]] = {}
+    separation: SeparationConfig = SeparationConfig()
+    kalman_gains: KalmanGainsConfig = KalmanGainsConfig()
 
     @model_validator(mode="after")
     def _robust_box(self):
@@ -94,8 +127,8 @@ class ObserverConfig(Strict):
         return self
 
 
-class BoundsConfig(Strict):
-    """Pass/fail bounds (see ``testbed.run.metrics`` for the definitions)."""
+class BoundsConfig(ControlBounds):
+    """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
     settle_time_s: Positive | None = 0.3
     band_rel: Positive = 0.05
@@ -103,7 +136,11 @@ class BoundsConfig(Strict):
     # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
     band_abs: NonNegative | dict[Literal["fa", "fs"], NonNegative] = 0.0
     check_fault_ends: bool = True
+    # The peak-error window after t = 0 and after each fault change (testbed.run.metrics).
     transient_s: NonNegative = 1.0
+    # Steady samples (the error after settling, for every estimator alike): at least this
+    # long after t = 0 and after every fault change at or before them.
+    steady_after_s: NonNegative = 5.0
     fault_error: dict[str, Positive] = {}
     state_error: dict[StateName, Positive] = {}
     require_sector: bool = True
@@ -163,6 +200,7 @@ class Scenario(Strict):
     # (checked against the estimator's settings when the run is built).
     estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
+    control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
     # Alarms from every estimator's fault estimate (docs/diagnosis.md); off when absent.
     detection: DetectionConfig | None = None
     path: str = ""
@@ -212,6 +250,7 @@ class Scenario(Strict):
         if (self.bounds.judge != "ts" and self.bounds.judge not in self.baselines
                 and not any(":" in b for b in self.baselines)):
             raise ValueError(f"bounds.judge: {self.bounds.judge!r} is not among baselines")
+        self._steady_samples_exist()
         ie = self.observer.initial_estimate
         n1 = 4 + 1 + (self.sampling.sensor_fault_output is not None)
         if ie is not None and len(ie) != n1:
@@ -222,7 +261,22 @@ class Scenario(Strict):
         check_intermittent_pulses(self.faults, T)
         if self.detection is not None:
             check_detection(self.detection, self.faults, self.fault_names, self.baselines)
-        return self
+        return check_control(self)
+
+    def _steady_samples_exist(self) -> None:
+        """A bound on the error after settling needs a steady sample (testbed.run.metrics:
+        ``steady_after_s`` after t = 0 and after every fault change before it)."""
+        if not (self.bounds.fault_error or self.bounds.state_error):
+            return
+        t = np.arange(self.n_samples) * self.sampling.sample_time_s
+        wait = self.bounds.steady_after_s
+        steady = t >= t[0] + wait
+        for e in {x for f in self.faults for ep in episodes(f) for x in ep}:  # pulses too
+            steady &= ~((t >= e - 1e-12) & (t < e + wait))
+        if not steady.any():
+            raise ValueError(f"bounds.steady_after_s: {wait} s after t = 0 and after every "
+                             "fault change leaves no steady sample, but bounds.fault_error "
+                             "or bounds.state_error bounds the error after settling")
 
     # ---------------------------------------------------------------- helpers
     @property
@@ -245,6 +299,12 @@ class Scenario(Strict):
         if self.plant.mjcf is None:
             return ROBOT_MJCF.resolve()
         return self._relative_to_file(self.plant.mjcf)
+
+    def gains_path(self) -> Path | None:
+        """``observer.gains`` from the scenario file (None: the gains are synthesised)."""
+        if self.observer.gains is None:
+            return None
+        return self._relative_to_file(self.observer.gains)
 
     def model_mjcf_path(self) -> Path:
         """The MJCF the observer's nominal model is derived from (default: the plant's)."""
