@@ -26,7 +26,6 @@ from observer.lmi import (
     separation,
 )
 from observer.lmi.core import LmiFamily, assemble, index_grid
-from observer.lmi.drivers import DRIVERS
 from observer.validation import real_array
 from observer.vocabulary import METHODS
 
@@ -40,6 +39,16 @@ FAMILIES: dict[str, LmiFamily] = {
                                       separation, kalman_gains)
 }
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
+
+
+def __getattr__(name: str):
+    """``DRIVERS`` on first use: the drivers import ``observer.certificate``, which imports
+    this package's ``core`` (importing them here would be an import cycle)."""
+    if name == "DRIVERS":
+        from observer.lmi.drivers import DRIVERS
+
+        return DRIVERS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def family(method: str) -> LmiFamily:
