@@ -164,17 +164,21 @@ def calibration_member(scenario, rule: dict, skip_s: float, window_s: float) -> 
     """Run one fault-free member; per estimator and fault, its window maxima.
 
     Returns ``{"maxima": {est: {fault: [m_1, ...]}}, "seconds": used seconds, "failure":
-    None, "cpu_s": the worker's CPU time}`` or, when the run breaks or an estimate is not
-    finite, ``{"failure": reason}``.
+    None, "cpu_s": the worker's CPU time, "settings": each baseline's settings and their
+    source}`` or, when the run breaks or an estimate is not finite, ``{"failure": reason}``.
     """
     from testbed.diagnosis.detection import persistent_level, statistic
     from testbed.sweep.worker import run_cached
 
     cpu0 = time.process_time()
     try:
-        record = run_cached(scenario).record
+        result = run_cached(scenario)
     except (RunFailedError, ValueError, ArithmeticError) as exc:
         return {"failure": f"the run failed: {' '.join(str(exc).split())}"}
+    record = result.record
+    settings = {name: {"source": e.settings_source or "scenario", "settings": e.settings}
+                for name, e in (result.summary.estimators or {}).items()
+                if e.settings is not None}
     t = record.t
     k_arm = int(np.searchsorted(t, skip_s - 1e-12))
     estimates = {"ts": record.f_est, **{n: f for n, (_z, f) in record.baselines.items()}}
@@ -190,7 +194,7 @@ def calibration_member(scenario, rule: dict, skip_s: float, window_s: float) -> 
             maxima[est][fault] = _window_maxima(t, level, skip_s, window_s)
     n = len(next(iter(next(iter(maxima.values())).values())))
     return {"maxima": maxima, "seconds": n * window_s, "failure": None,
-            "cpu_s": time.process_time() - cpu0}
+            "cpu_s": time.process_time() - cpu0, "settings": settings}
 
 
 def display_path(path: Path) -> str:
@@ -259,6 +263,11 @@ def calibrate(cal: Calibration, out: Path, work_dir: Path, *, executor: str = "l
         "windows": int(next(iter(next(iter(fits.values())).values()))["n"]),
         "fault_free_hours": seconds / 3600.0,
         "cpu_s": round(sum(r.get("cpu_s", 0.0) for r in results.values()), 1),
+        # the settings the thresholds belong to (recalibrate when the defaults change)
+        "estimator_settings": {
+            name: {**e, "source": display_path(e["source"]) if "/" in e["source"]
+                   else e["source"]}
+            for name, e in results[min(results)].get("settings", {}).items()},
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "fit": fits,
     }

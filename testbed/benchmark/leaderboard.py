@@ -75,7 +75,9 @@ def _row(name: str, cls: str, members: list[dict]) -> dict:
         "false_alarms": false, "fault_free_h": free_s / 3600.0,
         "false_alarms_per_hour": false / free_s * 3600.0 if free_s > 0 else None,
         "clear_median_s": float(np.median(clears)) if real and clears else None,
-        "clear_p95_s": float(np.percentile(clears, 95)) if real and clears else None,
+        # "higher": an order statistic, so that a never-cleared (infinite) one stays inf
+        "clear_p95_s": (float(np.percentile(clears, 95, method="higher"))
+                        if real and clears else None),
         "settle_median_s": float(np.median(settles)) if real and settles else None,
         "never_settled": (sum(math.isinf(s) for s in settles) / len(settles)
                           if real and settles else None),

@@ -2,7 +2,8 @@
 
 The standard library reads TOML (``tomllib``) but does not write it; the thresholds files
 need only nested tables of numbers, strings, booleans and lists of them, written here so
-that ``tomllib.loads(dumps(d)) == d`` (a test checks the round trip).
+that ``tomllib.loads(dumps(d)) == d`` (a test checks the round trip); a ``None`` value (TOML
+has no null) is left out.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def _value(v: Any) -> str:
 
 
 def _table(lines: list[str], prefix: str, table: dict) -> None:
+    table = {k: v for k, v in table.items() if v is not None}  # TOML has no null: left out
     scalars = {k: v for k, v in table.items() if not (isinstance(v, dict) and v)}
     tables = {k: v for k, v in table.items() if isinstance(v, dict) and v}
     if prefix and (scalars or not tables):
