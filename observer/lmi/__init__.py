@@ -142,3 +142,13 @@ def _checked_values(values) -> dict[str, np.ndarray]:
         raise ArgumentTypeError(f"values: expected a mapping of decision matrices, got "
                                 f"{type(values).__name__}")
     return {name: real_array(f"values[{name!r}]", v) for name, v in values.items()}
+
+
+def __getattr__(name: str):
+    """``DRIVERS`` on first use: its solvers import :mod:`observer.certificate`, which
+    imports this package (a cycle if it were imported here)."""
+    if name == "DRIVERS":
+        from observer.lmi.drivers import DRIVERS
+
+        return DRIVERS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
