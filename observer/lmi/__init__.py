@@ -41,16 +41,6 @@ FAMILIES: dict[str, LmiFamily] = {
 assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
 
-def __getattr__(name: str):
-    """``DRIVERS`` on first use: the drivers import ``observer.certificate``, which imports
-    this package's ``core`` (importing them here would be an import cycle)."""
-    if name == "DRIVERS":
-        from observer.lmi.drivers import DRIVERS
-
-        return DRIVERS
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def family(method: str) -> LmiFamily:
     """The registered family of ``method``; ``ParameterError`` naming the field otherwise."""
     try:
