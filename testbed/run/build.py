@@ -29,7 +29,7 @@ from testbed.robot.certificates import (
 from testbed.robot.parameters import SCALED_FIELD, RobotParameters
 from testbed.robot.ts_model import robot_ts_model
 from testbed.run.observer_options import method_options
-from testbed.scenario import Scenario
+from testbed.scenario import Scenario, detection_thresholds
 
 __all__ = [
     "Built",
@@ -103,7 +103,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     BadInputError
         A perturbation the plant refuses; a baseline that cannot be resolved or one of
         its settings (:func:`testbed.estimators.setup.scenario_estimators`); an estimator
-        ``[control]`` feeds back that cannot be (:func:`testbed.control.specs.feedback_specs`).
+        ``[detection]`` has no threshold for; an estimator ``[control]`` feeds back that
+        cannot be (:func:`testbed.control.specs.feedback_specs`).
     """
     plant = _open_plant(scenario) if plant is None else plant
     field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
@@ -115,9 +116,11 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     if scenario.gains_path() is not None:  # checked now: bad input before anything runs
         _given_gains(scenario, augmented_model(model))
     context = estimator_context(scenario, params, model)
+    estimators = scenario_estimators(scenario, context)
+    if scenario.detection is not None:  # every estimator of the run has its thresholds
+        detection_thresholds(scenario, ["ts", *(s.name for s in estimators)])
     return Built(plant=plant, params=params, model=model, context=context,
-                 estimators=scenario_estimators(scenario, context),
-                 feedback=feedback_specs(scenario, context))
+                 estimators=estimators, feedback=feedback_specs(scenario, context))
 
 
 def model_options(scenario: Scenario) -> dict:

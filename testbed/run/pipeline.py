@@ -34,6 +34,7 @@ from testbed.robot.premise import (
 )
 from testbed.run.build import Built, build, certify_design, design_observer
 from testbed.run.control_run import ControlSummary, control_runs, with_control
+from testbed.run.detect import detect_run
 from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
@@ -245,6 +246,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         result = replace(result, passed=False,
                          failure=result.failure or "; ".join(est.failures.values()))
     result = with_control(result, control)
+    detection = detect_run(scenario, record, est.baselines) if scenario.detection else None
+    if detection is not None:  # step 7: alarms (testbed.run.detect)
+        estimators, result = detection.apply(estimators, result, record)
     sections = _Sections(plant=plant, model=model, certificate=cert,
                          control=None if control is None else control.summary, estimators={
         name: EstimatorSummary.from_dict(m | estimator_settings(name, est, built),
@@ -255,6 +259,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     summary = _summary(scenario, built, synthesis, paper_theorem, metrics, record, result,
                        trace.warnings, timing, sections)
     summary.estimator_failures = est.failures or None
+    summary.detection = None if detection is None else detection.settings
     record.baselines = {name: (tr.z_est, tr.f_est) for name, tr in est.baselines.items()}
     record.control = {} if control is None else control.signals
     record.meta = {

@@ -17,6 +17,7 @@ import numpy as np
 
 from testbed.errors import BadInputError
 from testbed.plant.signals import FaultChannel, FaultWindow
+from testbed.scenario.faults import FAULT_KINDS
 from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = ["ARRAY_NAMES", "CONTROL_SIGNALS", "RunRecord"]
@@ -95,6 +96,11 @@ class RunRecord:
     #: (:data:`CONTROL_SIGNALS`), the accommodated loop first; stored as
     #: ``control_<i>_<signal>`` with the loops' names in the labels.
     control: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    #: Alarms of ``[detection]`` per estimator (``"ts"`` and the baselines): ``name ->``
+    #: (N, nf) bool, columns as ``fault_names``; empty without ``[detection]``.
+    alarms: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The thresholds the alarms used: ``name -> fault -> threshold`` (with ``alarms``).
+    alarm_thresholds: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -116,12 +122,16 @@ class RunRecord:
             fault_channels=list(self.fault_channels) or None,
             baselines=list(self.baselines) or None,
             control=list(self.control) or None,
+            alarms=list(self.alarms) or None,
+            alarm_thresholds=self.alarm_thresholds or None,
         )
         arrays = {name: getattr(self, name) for name in ARRAY_NAMES}
         for name, (z_est, f_est) in self.baselines.items():
             arrays[f"{name}_z_est"], arrays[f"{name}_f_est"] = z_est, f_est
         for i, signals in enumerate(self.control.values()):
             arrays.update({f"control_{i}_{key}": signals[key] for key in CONTROL_SIGNALS})
+        for name, a in self.alarms.items():
+            arrays[f"{name}_alarms"] = np.asarray(a, dtype=bool)
         np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
@@ -141,9 +151,11 @@ class RunRecord:
         except json.JSONDecodeError as exc:
             raise BadInputError(f"{path}: labels: not valid JSON ({exc.msg})") from None
         labels = _Labels.from_dict(raw, source=f"{path}: labels")
-        _check_no_other_arrays(path, files, labels.baselines or [], labels.control or [])
+        _check_no_other_arrays(path, files, labels.baselines or [], labels.control or [],
+                               labels.alarms or [])
         baselines = _read_baselines(path, labels.baselines or [])
         control = _read_control(path, labels.control or [])
+        alarms = _read_alarms(path, labels.alarms or [])
         windows = [FaultWindow(**w.__dict__) for w in labels.windows]
         channels = tuple(labels.fault_channels or ())
         record = cls(
@@ -154,8 +166,14 @@ class RunRecord:
             fault_channels=channels,
             baselines=baselines,
             control=control,
+            alarms=alarms,
+            alarm_thresholds=labels.alarm_thresholds or {},
         )
         _check_shapes(record, path)
+        for name, a in alarms.items():
+            if a.shape != record.f_est.shape:
+                raise BadInputError(f"{path}: {name}_alarms: expected shape {record.f_est.shape}"
+                                    f", got {a.shape}")
         for name, (z_est, f_est) in baselines.items():
             if z_est.shape != record.z_est.shape or f_est.shape != record.f_est.shape:
                 raise BadInputError(f"{path}: {name}_z_est, {name}_f_est: expected shapes "
@@ -168,7 +186,7 @@ class _WindowLabel(JsonSection):
     """A :class:`FaultWindow` as stored in the labels (its channel is its fault's)."""
 
     name: str
-    kind: Literal["step", "ramp", "stuck"]
+    kind: Literal[FAULT_KINDS]
     onset_s: float
     end_s: float
     magnitude: float
@@ -189,6 +207,23 @@ class _Labels(JsonSection):
     fault_channels: list[FaultChannel] | None = field(default=None, metadata=OPTIONAL)
     baselines: list[str] | None = field(default=None, metadata=OPTIONAL)
     control: list[str] | None = field(default=None, metadata=OPTIONAL)
+    alarms: list[str] | None = field(default=None, metadata=OPTIONAL)
+    alarm_thresholds: dict[str, dict[str, float]] | None = field(default=None, metadata=OPTIONAL)
+
+
+def _read_alarms(path: Path, names: list[str]) -> dict[str, np.ndarray]:
+    """The ``<name>_alarms`` arrays a record's labels announce (bool, one per estimator)."""
+    out = {}
+    with np.load(path, allow_pickle=False) as data:
+        for name in names:
+            key = f"{name}_alarms"
+            if key not in data.files:
+                raise BadInputError(f"{path}: lacks the array {key!r}")
+            if data[key].dtype != bool:
+                raise BadInputError(f"{path}: {key}: expected a boolean array, got dtype "
+                                    f"{data[key].dtype}")
+            out[name] = data[key]
+    return out
 
 
 def _read_baselines(path: Path, names: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -227,14 +262,15 @@ def _read_control(path: Path, names: list[str]) -> dict[str, dict[str, np.ndarra
 
 
 def _check_no_other_arrays(path: Path, files: list[str], baselines: list[str],
-                           control: list[str]) -> None:
-    """A record holds :data:`ARRAY_NAMES`, ``labels``, its baselines' arrays and its closed
-    loops' (``control_<i>_<signal>``), nothing else: an unknown array (of any dtype; an
-    object array is never unpickled) is refused, as ``summary.json`` refuses an unknown
-    field."""
+                           control: list[str], alarms: list[str] = ()) -> None:
+    """A record holds :data:`ARRAY_NAMES`, ``labels``, its baselines' arrays, its closed
+    loops' (``control_<i>_<signal>``) and the alarms its labels name (``<name>_alarms``),
+    nothing else: an unknown array (of any dtype; an object array is never unpickled) is
+    refused, as ``summary.json`` refuses an unknown field."""
     known = {*ARRAY_NAMES, "labels",
              *(f"{name}_{kind}" for name in baselines for kind in ("z_est", "f_est")),
-             *(f"control_{i}_{key}" for i in range(len(control)) for key in CONTROL_SIGNALS)}
+             *(f"control_{i}_{key}" for i in range(len(control)) for key in CONTROL_SIGNALS),
+             *(f"{name}_alarms" for name in alarms)}
     unknown = [name for name in files if name not in known]
     if unknown:
         raise BadInputError(f"{path}: {unknown[0]}: unknown array (a record holds "

@@ -138,10 +138,12 @@ def _loop_samples(run: _Run, plant: FlexibleJointPlant, show) -> _Samples:
         u[k, 0] = _input_value(run.u_sig, sensors, plant, k, measured, run.y_delay)  # 1-2
         # 3: the motor receives the input commanded u_delay samples ago (0 before).
         applied = u[k - run.u_delay, 0] if k >= run.u_delay else 0.0
-        plant.set_input(applied, run.faults.actuator[k])
+        fa_k = run.faults.actuator_fault(k, applied)  # a loss of effectiveness: -a u
+        plant.set_input(applied, fa_k)
         z_true[k] = plant.descriptor_state()
         qpos[k] = plant.qpos()
         y[k], f_true[k] = sensors.sample(k, z_true[k])                        # 4
+        f_true[k, 0] = fa_k
         plant.advance(run.steps)                                              # 6
         if show is not None and (k % 200 == 0 or k == N - 1):
             show((k + 1) / N)
@@ -156,11 +158,13 @@ def _rollout_samples(run: _Run, plant: FlexibleJointPlant) -> _Samples | None:
     u = run.u_sig.open_loop_values()
     applied = np.zeros(run.n)  # 3: the input commanded u_delay samples ago (0 before)
     applied[run.u_delay:] = u[: run.n - run.u_delay]
-    rows = plant.rollout(applied, run.faults.actuator, run.steps)
+    fa = run.faults.actuator_faults(applied)  # a loss of effectiveness: -a u
+    rows = plant.rollout(applied, fa, run.steps)
     if rows is None:
         return None
     z_true, qpos = rows
     y, f_true = run.sensors.sample_all(z_true)                                # 4
+    f_true[:, 0] = fa
     return _Samples(u=u[:, None], z_true=z_true, y=y, f_true=f_true, qpos=qpos)
 
 

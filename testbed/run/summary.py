@@ -32,6 +32,8 @@ from typing import Any, Literal
 
 from testbed.control.summary import ControlSummary
 from testbed.errors import BadInputError
+from testbed.run.summary_detection import DetectionSettings, DetectionSummary
+from testbed.scenario.faults import FAULT_KINDS
 from testbed.typed_json import OPTIONAL, JsonSection
 
 __all__ = [
@@ -112,7 +114,7 @@ class FaultChange(JsonSection):
     """
 
     name: str
-    kind: Literal["step", "ramp", "stuck"]
+    kind: Literal[FAULT_KINDS]
     event: Literal["onset", "end"]
     onset_s: float
     magnitude: float
@@ -260,6 +262,8 @@ class EstimatorSummary(JsonSection):
     cost_per_sample_us: float | None
     settings: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
     settings_source: str | None = field(default=None, metadata=OPTIONAL)
+    #: The alarms of ``[detection]`` scored (absent without ``[detection]``).
+    detection: DetectionSummary | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
@@ -356,6 +360,8 @@ class RunSummary(JsonSection):
     #: one line; they have no ``estimators`` entry and the run fails. Absent when none.
     estimator_failures: dict[str, str] | None = field(default=None, metadata=OPTIONAL)
     recording: str | None = field(default=None, metadata=OPTIONAL)
+    #: The scenario's ``[detection]`` as run and its verdict (absent without it).
+    detection: DetectionSettings | None = field(default=None, metadata=OPTIONAL)
 
     def to_json(self) -> str:
         """The text of ``summary.json`` (two-space indent, trailing newline)."""

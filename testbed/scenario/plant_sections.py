@@ -15,7 +15,6 @@ from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 
 __all__ = [
     "PERTURBABLE_PARAMETERS",
-    "FaultConfig",
     "InitialState",
     "InputConfig",
     "ModelConfig",
@@ -170,30 +169,4 @@ class InputConfig(Strict):
                 raise ValueError("steps need times_s and values of the same, non-zero length")
             if any(b <= a for a, b in zip(self.times_s, self.times_s[1:], strict=False)):
                 raise ValueError("times_s must increase")
-        return self
-
-
-class FaultConfig(Strict):
-    """One fault episode on ``[start_s, end_s)``.
-
-    ``channel``: ``"actuator"`` (added to u before the gear) or ``"sensor"`` (added to the
-    sampling's ``sensor_fault_output``). ``kind``: ``"step"`` (piecewise constant,
-    Assumption 2), ``"ramp"`` (drift from 0 to ``magnitude`` over the window, then gone),
-    ``"stuck"`` (sensor only: the reading freezes at its value at ``start_s``).
-    """
-
-    channel: Literal["actuator", "sensor"]
-    kind: Literal["step", "ramp", "stuck"] = "step"
-    start_s: NonNegative
-    end_s: Positive
-    magnitude: float = 0.0
-
-    @model_validator(mode="after")
-    def _window(self):
-        if self.end_s <= self.start_s:
-            raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
-        if self.kind == "stuck" and self.channel != "sensor":
-            raise ValueError("a stuck fault is a sensor fault (channel = 'sensor')")
-        if self.kind in ("step", "ramp") and self.magnitude == 0.0:
-            raise ValueError("magnitude must be non-zero for a step or ramp fault")
         return self

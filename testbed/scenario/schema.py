@@ -19,11 +19,12 @@ from pydantic import Field, field_validator, model_validator
 from observer.vocabulary import Discretisation, Method, Relaxation
 from testbed.errors import BadInputError
 from testbed.scenario.control import ControlBounds, ControlConfig, check_control
+from testbed.scenario.detection import DetectionConfig, check_detection
+from testbed.scenario.faults import FaultConfig, check_intermittent_pulses, episodes
 from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
     PERTURBABLE_PARAMETERS,
-    FaultConfig,
     InitialState,
     InputConfig,
     ModelConfig,
@@ -40,6 +41,7 @@ __all__ = [
     "MAX_STEPS_PER_SAMPLE",
     "PERTURBABLE_PARAMETERS",
     "BoundsConfig",
+    "DetectionConfig",
     "FaultConfig",
     "InitialState",
     "InputConfig",
@@ -156,6 +158,13 @@ class BoundsConfig(ControlBounds):
             return float(self.band_abs.get(fault, 0.0))
         return float(self.band_abs)
 
+    @field_validator("settle_time_s", mode="before")
+    @classmethod
+    def _no_settle_bound(cls, v):
+        # TOML has no null: "none" means no settle bound (e.g. a fault an estimate cannot
+        # settle on: a stuck sensor's moving offset, a gain fault's -a u).
+        return None if v == "none" else v
+
     @field_validator("fault_error")
     @classmethod
     def _fault_names(cls, v):
@@ -192,6 +201,8 @@ class Scenario(Strict):
     estimator_settings: dict[str, dict[str, Any]] = {}
     bounds: BoundsConfig = BoundsConfig()
     control: ControlConfig | None = None  # link tracking with accommodation (docs/control.md)
+    # Alarms from every estimator's fault estimate (docs/diagnosis.md); off when absent.
+    detection: DetectionConfig | None = None
     path: str = ""
 
     @model_validator(mode="after")
@@ -247,6 +258,9 @@ class Scenario(Strict):
                              "(z1..z4, fa, fs as configured)")
         if not all(math.isfinite(a) for a in self.input.amplitudes):
             raise ValueError("input.amplitudes must be finite")
+        check_intermittent_pulses(self.faults, T)
+        if self.detection is not None:
+            check_detection(self.detection, self.faults, self.fault_names, self.baselines)
         return check_control(self)
 
     def _steady_samples_exist(self) -> None:
@@ -257,7 +271,7 @@ class Scenario(Strict):
         t = np.arange(self.n_samples) * self.sampling.sample_time_s
         wait = self.bounds.steady_after_s
         steady = t >= t[0] + wait
-        for e in {f.start_s for f in self.faults} | {f.end_s for f in self.faults}:
+        for e in {x for f in self.faults for ep in episodes(f) for x in ep}:  # pulses too
             steady &= ~((t >= e - 1e-12) & (t < e + wait))
         if not steady.any():
             raise ValueError(f"bounds.steady_after_s: {wait} s after t = 0 and after every "
