@@ -54,13 +54,7 @@ from testbed.run.summary import (
 )
 from testbed.scenario import REPO_ROOT, Scenario
 
-__all__ = [
-    "RunResult",
-    "estimate",
-    "run_scenario",
-    "verdict",
-    "x1_names",
-]
+__all__ = ["RunResult", "estimate", "run_scenario", "verdict", "x1_names"]
 
 
 FAULT_UNITS = {"fa": "V", "fs": "rad"}
@@ -184,6 +178,20 @@ def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
     return synthesis, certificate, synthesis_s
 
 
+def _judged_metrics(scenario: Scenario, estimators: dict, record: RunRecord) -> dict:
+    """The bounds on ``bounds.judge``'s metrics; a judged baseline that broke fails."""
+    judged = estimators.get(scenario.bounds.judge)
+    return ({"faults": [], "signals": {}, "pass": False} if judged is None
+            else judge(judged, scenario.bounds, record.state_names))
+
+
+def _plant_model_certificate(scenario: Scenario, built: Built, certificate, record: RunRecord):
+    """The summary's ``plant``, ``model`` and ``certificate`` sections of a run."""
+    plant = _plant_summary(scenario, built)
+    model = _model_summary(scenario, built, plant.parameters)
+    return plant, model, _certificate_summary(
+        scenario, certificate, record, plant_matches_model=plant_matches_model(plant, model))
+
 def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | None = None,
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
@@ -234,13 +242,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     record = _record(scenario, aug, trace, est.x1, est.x2, est.y_hat, est.weights)
     estimators = estimators_metrics(record, scenario.bounds, est.baselines,
                                     ts_cost_per_sample_us=est.cost_per_sample_us)
-    judged = estimators.get(scenario.bounds.judge)  # None: the judged baseline broke
-    metrics = ({"faults": [], "signals": {}, "pass": False} if judged is None
-               else judge(judged, scenario.bounds, record.state_names))
-    plant = _plant_summary(scenario, built)
-    model = _model_summary(scenario, built, plant.parameters)
-    cert = _certificate_summary(scenario, certificate, record,
-                                plant_matches_model=plant_matches_model(plant, model))
+    metrics = _judged_metrics(scenario, estimators, record)
+    plant, model, cert = _plant_model_certificate(scenario, built, certificate, record)
     result = verdict(scenario, synthesis, metrics, record, trace.warnings, cert)
     if est.failures:  # a broken baseline fails the run, after every other estimator ran
         result = replace(result, passed=False,
