@@ -15,11 +15,11 @@ import pytest
 
 from testbed.benchmark.calibrate import calibrate, load_calibration
 from testbed.benchmark.extreme import fit_threshold, per_window_probability
-from testbed.benchmark.toml_out import dumps
 from testbed.diagnosis.detection import persistent_level, statistic
 from testbed.scenario import load_scenario
 from testbed.scenario.detection import load_thresholds_file
 from testbed.sweep.table import read_journal
+from testbed.toml_out import dumps
 
 
 def test_per_window_probability_is_poisson():

@@ -239,7 +239,7 @@ def calibrate(cal: Calibration, out: Path, work_dir: Path, *, executor: str = "l
         A member's run broke or an estimator's estimate was not finite (no file written).
     """
     from testbed.benchmark.jobs import run_members
-    from testbed.benchmark.toml_out import dumps, write_atomic
+    from testbed.toml_out import dumps, write_atomic
 
     cfg = cal.config
     keys = {m.index: _journal_key(m.key, cfg) for m in cal.sweep.members}

@@ -11,8 +11,6 @@ space, the best trial's objective terms on the design members, and the best tria
 from __future__ import annotations
 
 import datetime as _dt
-import json
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -24,32 +22,12 @@ from testbed.tune.spec import TuneSpec
 __all__ = ["provenance", "toml_text", "write_outputs"]
 
 
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"TOML has no {v}")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def toml_text(top: dict[str, Any], tables: dict[str, dict[str, Any]], header: str = "") -> str:
-    """A TOML document: ``top``'s keys, then one ``[name]`` table each (scalars, strings,
-    lists and inline tables only)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    lines += [f"{k} = {_value(v)}" for k, v in top.items()]
-    for name, table in tables.items():
-        lines += ["", f"[{name}]"] + [f"{k} = {_value(v)}" for k, v in table.items()]
-    return "\n".join(lines) + "\n"
+    """A TOML document: ``top``'s keys, then one ``[name]`` table each
+    (:func:`testbed.toml_out.dumps`)."""
+    from testbed.toml_out import dumps
+
+    return dumps({**top, **tables}, header)
 
 
 def _relative(path: Path) -> str:

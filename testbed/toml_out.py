@@ -1,6 +1,6 @@
-"""A small TOML writer for the files ``testbed calibrate`` writes (tables of scalars and lists).
+"""A small TOML writer for the files the testbed writes (calibrated thresholds, tuned settings).
 
-The standard library reads TOML (``tomllib``) but does not write it; the thresholds files
+The standard library reads TOML (``tomllib``) but does not write it; the files
 need only nested tables of numbers, strings, booleans and lists of them, written here so
 that ``tomllib.loads(dumps(d)) == d`` (a test checks the round trip); a ``None`` value (TOML
 has no null) is left out.
