@@ -110,7 +110,7 @@ def _tunable_problems(cls: type) -> list[str]:
     for key, tunable in (getattr(cls, "tunables", {}) or {}).items():
         if not isinstance(tunable, Tunable):
             problems.append(f"tunables.{key}: not a Tunable (got {type(tunable).__name__})")
-        elif key not in names and not anything:
+        elif key.split(".")[0] not in names and not anything:  # "table.key": a table's
             problems.append(f"tunables.{key}: not a keyword setting of __init__")
     return problems
 

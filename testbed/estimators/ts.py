@@ -23,9 +23,12 @@ from observer.diagnosis import psi_spectral_radii
 from observer.estimator import ObserverTrajectory
 from testbed.errors import BadInputError
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFailure, Tunable
+from testbed.estimators.noise_rule import NOISE_TUNABLES, filter_setup
+from testbed.estimators.ts_options import synthesis_options
 from testbed.robot.certificates import method_data
 from testbed.robot.premise import premise_from_estimate, premise_mismatch_lipschitz
 from testbed.robot.ts_model import robot_ts_model
+from testbed.scenario.schema import KalmanGainsConfig, SeparationConfig
 
 __all__ = [
     "GAINS_KEY",
@@ -103,7 +106,7 @@ def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.
     ``meanvalue``: the mean-value vertices on ``region_rad``; ``robust``: ``plant``, the
     parameter box's plant vertices (required); ``separation``, ``kalman_gains``:
     ``extra``, their ``options`` (and ``vertices``) from the scenario
-    (:func:`testbed.run.observer_options.method_options`).
+    (:func:`testbed.estimators.ts_options.synthesis_options`).
 
     Raises
     ------
@@ -137,6 +140,9 @@ class TSObserver(EstimatorBase):
     discretisation : str, optional
         ``"euler"`` or ``"zoh"``: the rules of a model rebuilt from the context's
         parameters; default: the context's model as it is.
+    separation, kalman_gains : mapping, optional
+        The weights of those methods (the keys of ``[observer.separation]`` and
+        ``[observer.kalman_gains]``, :mod:`testbed.estimators.ts_options`).
 
     Raises
     ------
@@ -145,16 +151,26 @@ class TSObserver(EstimatorBase):
     """
 
     name = "ts"
+    #: ``<table>.<key>``: the key of the table setting ``<table>`` (``[observer.<table>]``),
+    #: tuned only in the trials whose ``method`` is ``<table>`` (testbed/tune/space.py).
     tunables: ClassVar[Mapping[str, Tunable]] = {
-        "method": Tunable(choices=("decay", "l2", "meanvalue", "noise")),
+        "method": Tunable(choices=("decay", "l2", "meanvalue", "noise", "separation",
+                                   "kalman_gains")),
         "beta": Tunable(0.5, 0.995),
         "discretisation": Tunable(choices=("euler", "zoh")),
+        "separation.cross": Tunable(0.1, 10.0, log=True),
+        "separation.speed": Tunable(1e-3, 10.0, log=True),
+        "separation.noise": Tunable(1e-4, 1.0, log=True),
+        "kalman_gains.alpha": Tunable(0.85, 1.0),
+        **{f"kalman_gains.{key}": Tunable(low, high, log=True)
+           for key, (low, high) in NOISE_TUNABLES.items()},
     }
 
     def __init__(self, context: EstimatorContext, *, gains=None, weights=None,
                  method: str = "decay", beta: float = 0.9, margin: float = 1e-4,
                  relaxation: str = "none", region_rad: float = math.pi / 2,
-                 link_angle_bound_rad: float = 0.02, discretisation: str | None = None
+                 link_angle_bound_rad: float = 0.02, discretisation: str | None = None,
+                 separation: Mapping | None = None, kalman_gains: Mapping | None = None
                  ) -> None:
         super().__init__(context)
         model = context.model
@@ -165,9 +181,13 @@ class TSObserver(EstimatorBase):
                                    actuator_fault=True, discretisation=discretisation)
         self.aug = augmented_model(model)
         if gains is None:
+            extra = synthesis_options(
+                method, self.aug, filter_setup(context), context.params,
+                separation=SeparationConfig(**(separation or {})),
+                kalman_gains=KalmanGainsConfig(**(kalman_gains or {})), region_rad=region_rad)
             result = design_gains(self.aug, method=method, beta=beta, margin=margin,
                                   relaxation=relaxation, region_rad=region_rad,
-                                  link_angle_bound_rad=link_angle_bound_rad)
+                                  link_angle_bound_rad=link_angle_bound_rad, extra=extra)
             if not result.feasible:
                 raise EstimatorFailure(f"ts: synthesis infeasible: {result.reason}")
             gains = result.gains

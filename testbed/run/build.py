@@ -19,8 +19,10 @@ from observer.model import DescriptorTSModel
 from testbed.control.specs import FeedbackSpec, feedback_specs
 from testbed.errors import BadInputError, PlantModelError
 from testbed.estimators.base import EstimatorContext
+from testbed.estimators.noise_rule import RobotFilterSetup
 from testbed.estimators.setup import EstimatorSpec, estimator_context, scenario_estimators
 from testbed.estimators.ts import design_gains, given_gains, load_gains
+from testbed.estimators.ts_options import synthesis_options
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.robot.certificates import (
     mean_value_vertices,
@@ -28,7 +30,6 @@ from testbed.robot.certificates import (
 )
 from testbed.robot.parameters import SCALED_FIELD, RobotParameters
 from testbed.robot.ts_model import robot_ts_model
-from testbed.run.observer_options import method_options
 from testbed.scenario import Scenario, detection_thresholds
 
 __all__ = [
@@ -36,8 +37,10 @@ __all__ = [
     "build",
     "certify_design",
     "design_observer",
+    "method_options",
     "model_options",
     "paper_theorem_check",
+    "sampling_setup",
 ]
 
 
@@ -149,9 +152,9 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         return _given_gains(scenario, aug)
     method = method or obs.method
     plant = None
+    if method in ("robust", "kalman_gains") and params is None:
+        params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
     if method == "robust":
-        if params is None:
-            params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
         plant = _robust_plant(scenario, params)
     try:
         return design_gains(aug, method=method, beta=obs.beta if beta is None else beta,
@@ -161,6 +164,26 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
                             extra=method_options(scenario, aug, method, params))
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+
+
+def method_options(scenario: Scenario, aug: AugmentedModel, method: str,
+                   params: RobotParameters | None) -> dict:
+    """The extra keyword arguments of :func:`observer.synthesize` that ``method`` takes
+    from the scenario's ``[observer]`` (:func:`testbed.estimators.ts_options.synthesis_options`)."""
+    obs = scenario.observer
+    return synthesis_options(method, aug, sampling_setup(scenario), params,
+                             separation=obs.separation, kalman_gains=obs.kalman_gains,
+                             region_rad=obs.region_rad)
+
+
+def sampling_setup(scenario: Scenario) -> RobotFilterSetup:
+    """The noise rule's setup of a scenario: sampling, outputs and each output's sensor
+    imperfections."""
+    s = scenario.sampling
+    std = [s.sensors[o].noise_std if o in s.sensors else 0.0 for o in s.outputs]
+    quant = [s.sensors[o].quantisation if o in s.sensors else 0.0 for o in s.outputs]
+    return RobotFilterSetup(s.sample_time_s, tuple(s.outputs), s.sensor_fault_output,
+                            np.asarray(std, float), np.asarray(quant, float))
 
 
 def _given_gains(scenario: Scenario, aug: AugmentedModel) -> SynthesisResult:

@@ -83,12 +83,19 @@ class SeparationConfig(Strict):
 
 
 class KalmanGainsConfig(Strict):
-    """Method "kalman_gains": per-rule DARE gains with the baselines' noise rule."""
+    """Method "kalman_gains": per-rule DARE gains; the noise model is the filters' (their
+    setting names, testbed.estimators.noise_rule.NoiseSettings), each None: the rule's."""
 
     # Prescribed degree of stability of each rule's Kalman predictor (None: the plain DARE).
     alpha: Annotated[float, Field(gt=0, le=1)] | None = None
-    # Per-sample std of the faults' random walks; None: the baselines' (fa 1e-2, fs 1e-3).
-    fault_walk_std: dict[Literal["fa", "fs"], Positive] = {}
+    # Std of the unmodelled torque on the motor and on the link (N m), held over a sample.
+    motor_torque_std: NonNegative | None = None
+    link_torque_std: NonNegative | None = None
+    # Per-sample std of the faults' random walks (V, rad); the rule: 1e-2, 1e-3.
+    fa_walk_std: Positive | None = None
+    fs_walk_std: Positive | None = None
+    # Floor of every channel's measurement std (its SI unit); the rule: 1e-5.
+    measurement_floor_std: Positive | None = None
 
 
 class ObserverConfig(Strict):

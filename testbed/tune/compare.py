@@ -21,6 +21,7 @@ from testbed.scenario import Scenario, scenario_from_data
 from testbed.sweep.executors import open_executor
 from testbed.sweep.spec import Sweep
 from testbed.tune.objective import Objective, member_objective
+from testbed.tune.space import observer_fields
 from testbed.tune.worker import evaluate_all
 
 __all__ = ["COLUMNS", "compare", "markdown_table", "read_settings", "summarise", "with_settings"]
@@ -42,7 +43,7 @@ def with_settings(scenario: Scenario, settings: dict[str, dict]) -> Scenario:
     """``scenario`` with every estimator of ``settings`` (name -> settings): ``ts`` into
     ``[observer]``, the others as its baselines with ``[estimator_settings]``."""
     data = scenario.model_dump(mode="json", exclude={"path"})
-    data["observer"] = {**data["observer"], **settings.get("ts", {})}
+    data["observer"] = observer_fields(data["observer"], settings.get("ts", {}))
     others = [n for n in settings if n != "ts"]
     data["baselines"] = others
     data["estimator_settings"] = {n: dict(settings[n]) for n in others if settings[n]}

@@ -23,7 +23,7 @@ from typing import Any
 from testbed.errors import BadInputError, TuneError
 from testbed.scenario import Scenario, scenario_from_data
 
-__all__ = ["EULER_ONLY", "Space", "apply_settings", "search_space", "suggest"]
+__all__ = ["EULER_ONLY", "Space", "apply_settings", "observer_fields", "search_space", "suggest"]
 
 #: Methods whose gains need the Euler model (the mean-value vertices, the Lipschitz ell).
 EULER_ONLY = ("meanvalue", "lipschitz")
@@ -136,18 +136,38 @@ def _absolute(folder: Path, est: str) -> str:
 
 def suggest(trial, space: Space) -> dict[str, Any]:
     """The settings of an Optuna trial: each tunable suggested in declaration order, the
-    fixed ones added; the T-S ``discretisation`` only for methods that allow ``zoh``."""
+    fixed ones added; the T-S ``discretisation`` only for methods that allow ``zoh``, and
+    a T-S ``<method>.<key>`` (a weight of that method's table) only when ``method`` is
+    ``<method>``."""
     settings: dict[str, Any] = {}
     for key, t in space.tunables.items():
-        if (space.name == "ts" and key == "discretisation"
-                and settings.get("method", space.fixed.get("method")) in EULER_ONLY):
+        method = settings.get("method", space.fixed.get("method"))
+        if space.name == "ts" and key == "discretisation" and method in EULER_ONLY:
             settings[key] = "euler"
+            continue
+        if space.name == "ts" and "." in key and key.split(".")[0] != method:
             continue
         if t.choices is not None:
             settings[key] = trial.suggest_categorical(key, list(t.choices))
         else:
             settings[key] = trial.suggest_float(key, t.low, t.high, log=t.log)
-    return {**settings, **space.fixed}
+    fixed = {k: v for k, v in space.fixed.items()
+             if space.name != "ts" or "." not in k or k.split(".")[0] == method}
+    return {**settings, **fixed}
+
+
+def observer_fields(observer: dict[str, Any], settings: dict[str, Any]) -> dict[str, Any]:
+    """The ``[observer]`` table ``observer`` with the T-S ``settings``: a key
+    ``<table>.<key>`` (a tunable of :class:`testbed.estimators.ts.TSObserver`) sets that
+    key of ``[observer.<table>]``, any other key the field itself."""
+    out = dict(observer)
+    for key, value in settings.items():
+        table, dot, sub = key.partition(".")
+        if dot:
+            out[table] = {**(out.get(table) or {}), sub: value}
+        else:
+            out[key] = value
+    return out
 
 
 def apply_settings(scenario: Scenario, space: Space, settings: dict[str, Any]) -> Scenario:
@@ -160,7 +180,7 @@ def apply_settings(scenario: Scenario, space: Space, settings: dict[str, Any]) -
     """
     data = scenario.model_dump(mode="json", exclude={"path"})
     if space.name == "ts":
-        data["observer"] = {**data["observer"], **settings}
+        data["observer"] = observer_fields(data["observer"], settings)
         data["baselines"] = []
     else:
         data["baselines"] = [space.spec]
