@@ -17,14 +17,16 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from testbed.report.pareto import ParetoPoint
 from testbed.scenario import Scenario, scenario_from_data
 from testbed.sweep.executors import open_executor
 from testbed.sweep.spec import Sweep
-from testbed.tune.objective import Objective, member_objective
+from testbed.tune.objective import Objective, member_objective, member_terms
 from testbed.tune.space import observer_fields
 from testbed.tune.worker import evaluate_all
 
-__all__ = ["COLUMNS", "compare", "markdown_table", "read_settings", "summarise", "with_settings"]
+__all__ = ["COLUMNS", "compare", "markdown_table", "pareto_points", "read_settings", "summarise",
+           "with_settings"]
 
 #: (key, header, unit) of the table's columns.
 COLUMNS = (("settle", "slowest settle", "s"), ("settle_fa", "slowest fa-event settle", "s"),
@@ -89,6 +91,35 @@ def _slowest(settles: list[float | None]) -> float:
     if not settles:
         return math.nan
     return math.inf if None in settles else max(settles)
+
+
+def _median_or_nan(values: list[float]) -> float:
+    return _median(values) if values else math.nan
+
+
+def _cross(metrics: dict, channel: str) -> float | None:
+    peaks = [e["peak_error"][channel] for e in metrics["events"] if e["name"] != channel
+             and e["peak_error"].get(channel) is not None]
+    return max(peaks) if peaks else None
+
+
+def pareto_points(results: dict[str, list[dict]], obj: Objective | None = None
+                  ) -> list[ParetoPoint]:
+    """One point per label of ``results`` (label -> one metrics dict per member, those of
+    :func:`testbed.tune.objective.member_metrics`) for
+    :func:`testbed.report.pareto.pareto_figure`: the medians over the members that ran of
+    the slowest settle time (never settled: the time to the next event,
+    :func:`~testbed.tune.objective.member_terms`) and of each cross-coupling peak."""
+    obj = Objective() if obj is None else obj
+    out = []
+    for label, members in results.items():
+        ok = [m for m in members if m.get("failure") is None]
+        terms = [member_terms(m, obj) for m in ok]
+        settle = [t["settle"] for t in terms if t is not None]
+        cross = {c: [v for m in ok if (v := _cross(m, c)) is not None] for c in ("fa", "fs")}
+        out.append(ParetoPoint(label, _median_or_nan(settle), _median_or_nan(cross["fa"]),
+                               _median_or_nan(cross["fs"]), len(members) - len(ok)))
+    return out
 
 
 def _median(values: list[float]) -> float:

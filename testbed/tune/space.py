@@ -120,6 +120,11 @@ def search_space(path: Path, est: str, overrides: dict[str, Any]) -> Space:
             fixed[key] = value
         else:
             tunables[key] = narrowed
+    if name == "ts":  # the weights of a method no trial can choose never apply
+        methods = ({fixed["method"]} if "method" in fixed
+                   else set(tunables["method"].choices) if "method" in tunables else set())
+        tunables = {k: t for k, t in tunables.items()
+                    if "." not in k or k.split(".")[0] in methods}
     if not tunables:
         raise TuneError(f"{path}: estimators: {est} has no tunable setting left to tune")
     return Space(name=name, spec=_absolute(path.parent, est), tunables=tunables,
