@@ -115,7 +115,8 @@ def test_pareto_points_are_the_medians_and_the_figure_is_written(tmp_path):
     assert p.settle_s == pytest.approx(0.4) and p.cross_fa == pytest.approx(0.02)
     assert p.cross_fs == pytest.approx(2e-3) and p.failed == 1
     assert not math.isnan(p.settle_s)
-    path = pareto_figure([p], tmp_path / "p.png")
+    assert p.settled == (5, 6) and p.settled_median_s == pytest.approx(0.1)
+    path = pareto_figure([p], tmp_path / "p.png", x="settled_median_s")
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -130,3 +131,53 @@ def test_the_shipped_kalman_gains_settings_say_where_they_come_from():
     assert (REPO / prov["tune_file"]).is_file() and (REPO / prov["design_set"]).is_file()
     assert prov["trials"] == 40 and prov["design_members"] == 8  # default.toml's budget
     assert set(settings) <= set(resolve("ts").tunables)
+
+
+def _error_run(aug, W, fault: int, mu: np.ndarray) -> np.ndarray:
+    """``e_0 = -G_f e_fault``, ``e+ = (A_k - W_k T_k) e`` with rule weights ``mu`` (N, q):
+    the premise-known blend the certificate covers (as tests/test_separation.py)."""
+    e = np.zeros(aug.n1)
+    e[aug.r + fault] = -1.0
+    out = np.empty((mu.shape[0], aug.n1))
+    for k, m in enumerate(mu):
+        out[k] = e
+        A, Wk, Tk = (np.tensordot(m, M, 1) for M in (aug.Qt, W, aug.Tt))
+        e = (A - Wk @ Tk) @ e
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_tuned_kalman_gains_cross_coupling_is_below_its_certified_bound(seed):
+    """On the observer's own model (ZOH rules, weights jumping every sample): a unit step
+    of one fault moves the other fault's error by at most the certified energy and peak
+    (measured on the error recursion, not restated)."""
+    from observer.lmi.channel_bounds import cross_bounds
+
+    s = _scenario(_tuned())
+    built = build(s)
+    aug = augmented_model(built.model)
+    r = design_observer(s, built.model, aug=aug, params=built.params)
+    scale = np.array([0.3, 0.05])
+    bounds = cross_bounds(aug, r.gains, scale, margin=s.observer.margin)
+    assert [b.name for b in bounds] == ["cross_0", "cross_1"]
+    assert r.kappa == pytest.approx(max(b.physical for b in bounds))
+    mu = np.random.default_rng(seed).dirichlet(np.ones(aug.q) * 0.3, size=600)
+    for i, b in enumerate(bounds):
+        assert b.bound is not None and b.max_eigenvalue <= -s.observer.margin / 2
+        run = _error_run(aug, r.gains, i, mu) * scale[i]
+        other = run[:, aug.r + 1 - i] / scale[1 - i]
+        energy = float(np.sum(other**2))
+        assert 1e-12 < energy <= b.bound**2
+        assert np.abs(other).max() <= b.bound
+
+
+def test_given_gains_without_a_bound_say_so():
+    """Gains that do not even decay have no certified cross bound (the SDP has no point
+    or its point fails the check): no bound is reported, none invented."""
+    from observer.lmi.channel_bounds import cross_bounds
+
+    s = _scenario(_tuned())
+    built = build(s)
+    aug = augmented_model(built.model)
+    W = np.zeros((aug.q, aug.n1, aug.p))  # open loop: the faults are never corrected
+    assert all(b.bound is None for b in cross_bounds(aug, W, (0.3, 0.05)))

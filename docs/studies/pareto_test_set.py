@@ -60,11 +60,14 @@ def main() -> None:
         [{k: r[k] for k in ("ekf", "kalman")} for r in filters], obj)))
     points = pareto_points(results, obj)
     pareto_figure(points, OUT / "pareto_test_set.png",
-                  f"held-out test set ({len(test.members)} members): medians over members")
+                  f"held-out test set ({len(test.members)} members): medians; in brackets "
+                  "the events that settled", x="settled_median_s")
     wall = time.perf_counter() - t0
-    rows = ["| design | median slowest settle (s) | median fa peak after fs (V) | "
-            "median fs peak after fa (rad) | failed runs |", "|---|---|---|---|---|"]
-    rows += [f"| {p.label} | {p.settle_s:.3g} | {p.cross_fa:.3g} | {p.cross_fs:.3g} | "
+    rows = ["| design | median slowest settle (s) | median settle of the events that "
+            "settled (s) | events settled | median fa peak after fs (V) | median fs peak "
+            "after fa (rad) | failed runs |", "|---|---|---|---|---|---|---|"]
+    rows += [f"| {p.label} | {p.settle_s:.3g} | {p.settled_median_s:.3g} | "
+             f"{p.settled[0]} of {p.settled[1]} | {p.cross_fa:.3g} | {p.cross_fs:.3g} | "
              f"{p.failed} |" for p in points]
     (OUT / "pareto_test_set.md").write_text(
         "# Pareto points on the held-out test set\n\nWritten by "

@@ -9,6 +9,7 @@ obtained by evaluating that function at the basis vectors of the decision space
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -62,12 +63,19 @@ class Var:
         if not self.symmetric:
             return x.reshape(self.shape)
         k = self.shape[-1]
-        iu = np.triu_indices(k)
+        iu, eye = _triangle(k)
         lead = int(np.prod(self.shape[:-2], dtype=int))
         out = np.zeros((lead, k, k))
         out[:, iu[0], iu[1]] = x.reshape(lead, -1)
-        out = out + np.swapaxes(out, -1, -2) - out * np.eye(k)
+        out = out + np.swapaxes(out, -1, -2) - out * eye
         return out.reshape(self.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _triangle(k: int) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+    """``np.triu_indices(k)`` and ``np.eye(k)``, made once per size (an affine map unpacks
+    the decision vector once per decision; the arrays are never written to)."""
+    return np.triu_indices(k), np.eye(k)
 
 
 def unpack(variables: list[Var], x: np.ndarray) -> dict[str, np.ndarray]:

@@ -21,6 +21,7 @@ from observer.decomposition import AugmentedModel
 from observer.diagnosis import psi_spectral_radii
 from observer.lmi import given_gains
 from observer.lmi import kalman_gains as kalman
+from observer.lmi.channel_bounds import cross_bounds
 from observer.lmi.core import Var, index_grid
 from observer.lmi.sdp import solve_lmi
 from observer.lmi.separation_solve import SeparationDesign, design_separation
@@ -99,8 +100,14 @@ def _fixed_gain_blocks(aug: AugmentedModel, beta: float, W: np.ndarray,
 def kalman_fields(aug: AugmentedModel, beta: float, margin: float, relaxation: str,
                   solver: str, vertices: np.ndarray | None, options) -> dict[str, Any]:
     """:func:`~observer.lmi.kalman_gains.kalman_gains` certified afterwards: a ``P >= I``
-    for the decay blocks at ``L = P W`` (and the ``meanvalue`` blocks on ``vertices``)."""
+    for the decay blocks at ``L = P W`` (and the ``meanvalue`` blocks on ``vertices``);
+    with ``options["fault_scale"]`` (the fault units) also each cross channel's H2 bound
+    for the fixed gains (:func:`observer.lmi.channel_bounds.cross_bounds`)."""
     t0 = time.perf_counter()
+    scale = None
+    if isinstance(options, Mapping) and "fault_scale" in options:
+        options = dict(options)
+        scale = options.pop("fault_scale")
     W = kalman.kalman_gains(aug, kalman.KalmanNoise.from_mapping(aug, options))
     out = _base("kalman_gains", beta, margin, "none")
     sdp = solve_lmi(_fixed_gain_blocks(aug, beta, W, vertices),
@@ -128,7 +135,26 @@ def kalman_fields(aug: AugmentedModel, beta: float, margin: float, relaxation: s
     out["feasible"] = not problems
     if problems:
         out["reason"] = " ".join(p[0].upper() + p[1:] + "." for p in problems)
+    elif scale is not None and aug.n_f > 1:
+        _cross_findings(out, cross_bounds(aug, W, scale, vertices=vertices, margin=margin,
+                                          solver=solver))
     return out
+
+
+def _cross_findings(out: dict[str, Any], bounds) -> None:
+    """The certified cross-coupling bounds of given gains as findings; ``kappa`` the
+    largest in SI (None when one channel has no verified bound)."""
+    for b in bounds:
+        if b.bound is None:
+            out["findings"].append(f"no certified bound for {b.name} (the largest "
+                                   f"eigenvalue of its inequality: {b.max_eigenvalue:.3g})")
+            continue
+        out["findings"].append(
+            f"certified {b.name}: g = {b.bound:.4g} (fault_scale units), {b.physical:.4g} "
+            f"in SI: fault {int(b.name.split('_')[1]) + 1}'s change to the other faults' "
+            "errors (energy and peak, per unit step), for the fixed gains")
+    known = [b.physical for b in bounds]
+    out["kappa"] = None if None in known or not known else max(known)
 
 
 #: Method -> function returning the ``SynthesisResult`` fields (see the module docstring).

@@ -65,8 +65,11 @@ def _distinct_blocks(F, g: np.ndarray, shape: tuple[int, ...]):
     Fd = F.toarray().reshape(K, rows * F.shape[1])
     key = np.concatenate([Fd, g.reshape(K, rows)], axis=1)
     key = np.round(key / max(float(np.abs(key).max()), 1e-300), int(-np.log10(REPEAT_TOL)))
-    _, first = np.unique(key, axis=0, return_index=True)
-    keep = np.sort(first)
+    key += 0.0  # -0.0 -> 0.0: equal rows have equal bytes
+    first: dict[bytes, int] = {}
+    for k, row in enumerate(key):
+        first.setdefault(row.tobytes(), k)
+    keep = np.fromiter(sorted(first.values()), dtype=int)
     if keep.size == K:
         return F, g, shape
     idx = (keep[:, None] * rows + np.arange(rows)).ravel()

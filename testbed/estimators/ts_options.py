@@ -69,10 +69,13 @@ def kalman_noise(cfg: KalmanGainsConfig) -> NoiseSettings:
 def kalman_options(cfg: KalmanGainsConfig, setup: RobotFilterSetup,
                    params: RobotParameters) -> dict:
     """``options`` of method ``kalman_gains``: ``Q`` and ``R`` of :func:`kalman_noise` (the
-    filters' covariances, :mod:`testbed.estimators.noise_rule`) and ``alpha``."""
+    filters' covariances, :mod:`testbed.estimators.noise_rule`), ``alpha``, and the fault
+    units :data:`FAULT_SCALE` of the certified cross-coupling bounds."""
     noise = kalman_noise(cfg)
+    scale = tuple(FAULT_SCALE[f] for f in ("fa", "fs")[:setup.n_faults])
     return {"options": {"process": _process_cov(params, setup, noise),
-                        "measurement": _measurement_cov(setup, noise), "alpha": cfg.alpha}}
+                        "measurement": _measurement_cov(setup, noise), "alpha": cfg.alpha,
+                        "fault_scale": scale}}
 
 
 def synthesis_options(method: str, aug: AugmentedModel, setup: RobotFilterSetup,

@@ -34,6 +34,10 @@ class ParetoPoint:
         Median peak ``fa`` error after ``fs`` events (V), ``fs`` error after ``fa`` (rad).
     failed : int
         Members whose run failed (left out of the medians).
+    settled_median_s : float
+        Median settle time of the events that settled (s).
+    settled : (int, int)
+        Events that settled, events.
     """
 
     label: str
@@ -41,25 +45,42 @@ class ParetoPoint:
     cross_fa: float
     cross_fs: float
     failed: int
+    settled_median_s: float = float("nan")
+    settled: tuple[int, int] = (0, 0)
 
 
-def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "") -> Path:
-    """Both panels (module docstring), each point labelled; written to ``path``."""
-    fig, axes = canvas.new_figure((10.0, 4.4), 1, 2, margins={
-        "left": 0.08, "right": 0.98, "bottom": 0.13, "top": 0.88, "wspace": 0.25})
+def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
+                  x: str = "settle_s") -> Path:
+    """Both panels (module docstring), each point labelled; written to ``path``.
+
+    ``x = "settled_median_s"`` puts the median settle time of the events that settled on
+    the x axis instead (for a set where most events never settle, as the test set), the
+    label then giving how many settled."""
+    from matplotlib import colormaps
+
+    colours = colormaps["tab10"].colors
+    fig, axes = canvas.new_figure((11.0, 4.6), 1, 2, margins={
+        "left": 0.07, "right": 0.98, "bottom": 0.12, "top": 0.88, "wspace": 0.22})
     panels = (("cross_fa", "fa peak error after an fs event (V)"),
               ("cross_fs", "fs peak error after an fa event (rad)"))
+    xlabel = ("median settle time of the events that settled (s)" if x == "settled_median_s"
+              else "median slowest settle time (s)")
     for ax, (key, ylabel) in zip(axes[0], panels, strict=True):
+        xs = []
         for i, p in enumerate(points):
-            y = getattr(p, key)
-            if not (math.isfinite(p.settle_s) and math.isfinite(y) and y > 0):
+            px, y = getattr(p, x), getattr(p, key)
+            if not (math.isfinite(px) and math.isfinite(y) and y > 0):
                 continue
-            colour = canvas.RUN_COLOURS[i % len(canvas.RUN_COLOURS)]
-            ax.plot(p.settle_s, y, "o", color=colour, ms=7)
-            ax.annotate(p.label, (p.settle_s, y), textcoords="offset points",
-                        xytext=(6, 4), fontsize=8)
+            xs.append(px)
+            label = p.label + (f" ({p.settled[0]}/{p.settled[1]})"
+                               if x == "settled_median_s" else "")
+            ax.plot(px, y, "o", color=colours[i % len(colours)], ms=7)
+            ax.annotate(label, (px, y), textcoords="offset points", xytext=(5, 4),
+                        fontsize=7)
+        if xs:
+            ax.set_xlim(0.0, max(xs) * 1.6)
         ax.set_yscale("log")
-        ax.set_xlabel("median slowest settle time (s)")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
     if title:

@@ -97,29 +97,34 @@ def _median_or_nan(values: list[float]) -> float:
     return _median(values) if values else math.nan
 
 
-def _cross(metrics: dict, channel: str) -> float | None:
-    peaks = [e["peak_error"][channel] for e in metrics["events"] if e["name"] != channel
-             and e["peak_error"].get(channel) is not None]
-    return max(peaks) if peaks else None
-
-
 def pareto_points(results: dict[str, list[dict]], obj: Objective | None = None
                   ) -> list[ParetoPoint]:
     """One point per label of ``results`` (label -> one metrics dict per member, those of
     :func:`testbed.tune.objective.member_metrics`) for
-    :func:`testbed.report.pareto.pareto_figure`: the medians over the members that ran of
-    the slowest settle time (never settled: the time to the next event,
-    :func:`~testbed.tune.objective.member_terms`) and of each cross-coupling peak."""
+    :func:`testbed.report.pareto.pareto_figure`: over the members that ran, the median of
+    each member's slowest settle time (an event that never settled: the time to the next
+    event, :func:`~testbed.tune.objective.member_terms`), the median settle time of the
+    events that settled, and the median of each cross-coupling peak."""
     obj = Objective() if obj is None else obj
     out = []
     for label, members in results.items():
         ok = [m for m in members if m.get("failure") is None]
         terms = [member_terms(m, obj) for m in ok]
-        settle = [t["settle"] for t in terms if t is not None]
+        settled = [e["settle_time_s"] for m in ok for e in m["events"]
+                   if e["settle_time_s"] is not None]
         cross = {c: [v for m in ok if (v := _cross(m, c)) is not None] for c in ("fa", "fs")}
-        out.append(ParetoPoint(label, _median_or_nan(settle), _median_or_nan(cross["fa"]),
-                               _median_or_nan(cross["fs"]), len(members) - len(ok)))
+        out.append(ParetoPoint(
+            label, _median_or_nan([t["settle"] for t in terms if t is not None]),
+            _median_or_nan(cross["fa"]), _median_or_nan(cross["fs"]),
+            len(members) - len(ok), _median_or_nan(settled),
+            (len(settled), sum(len(m["events"]) for m in ok))))
     return out
+
+
+def _cross(metrics: dict, channel: str) -> float | None:
+    peaks = [e["peak_error"][channel] for e in metrics["events"] if e["name"] != channel
+             and e["peak_error"].get(channel) is not None]
+    return max(peaks) if peaks else None
 
 
 def _median(values: list[float]) -> float:
