@@ -103,11 +103,13 @@ def _is_panic(exc: BaseException) -> bool:
     return type(exc).__name__ == "PanicException"
 
 
-def _solve(problem, solver: str) -> str:
-    """Solve with ``solver`` (Clarabel: each of :data:`CLARABEL_RETRIES`), then SCS."""
+def _solve(problem, solver: str, first: int = 0) -> str:
+    """Solve with ``solver`` (Clarabel: each of :data:`CLARABEL_RETRIES` from the
+    ``first``-th on, then those before it), then SCS."""
     import cvxpy as cp
 
-    tries = [(solver, o) for o in (CLARABEL_RETRIES if solver == "CLARABEL" else ({},))]
+    retries = CLARABEL_RETRIES[first:] + CLARABEL_RETRIES[:first]
+    tries = [(solver, o) for o in (retries if solver == "CLARABEL" else ({},))]
     tries.append(("SCS", {"use_indirect": True, "max_iters": 5000, "eps": 1e-7}))
     for name, options in tries:
         try:
@@ -127,11 +129,14 @@ def _solve(problem, solver: str) -> str:
 def solve_lmi(blocks: Callable[[dict], np.ndarray], variables: list[Var], *,
               objective: Callable[[dict], float] | None = None,
               floors: Mapping[str, float] | None = None, margin: float = 1e-4,
-              solver: str = "CLARABEL", bound: float | None = None) -> SdpOutcome:
+              solver: str = "CLARABEL", bound: float | None = None,
+              first_retry: int = 0) -> SdpOutcome:
     """Minimise ``objective`` subject to ``blocks(values) <= -margin I`` and
     ``values[name] >= floor I`` for each Lyapunov matrix named in ``floors``; with
     ``bound``, find a point with ``objective <= bound`` instead (no objective: the
     interior-point answer is central, so it has slack where the minimum has none).
+    ``first_retry``: the Clarabel settings of :data:`CLARABEL_RETRIES` tried first (a caller
+    that knows which its problems need saves the failing tries).
 
     ``blocks`` and ``objective`` must be affine in the decision matrices (numpy functions
     of ``values``, as every family's blocks).  Returns the point (not verified).
@@ -139,7 +144,7 @@ def solve_lmi(blocks: Callable[[dict], np.ndarray], variables: list[Var], *,
     t0 = time.perf_counter()
     problem, x, shape = _problem(blocks, variables, objective, floors or {}, margin, bound)
     t1 = time.perf_counter()
-    used = _solve(problem, solver)
+    used = _solve(problem, solver, first_retry)
     ok = problem.status in ("optimal", "optimal_inaccurate") and x.value is not None
     values = unpack(variables, np.asarray(x.value, dtype=float)) if ok else None
     return SdpOutcome(values, str(problem.status), used, t1 - t0, time.perf_counter() - t1,

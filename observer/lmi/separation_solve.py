@@ -56,6 +56,11 @@ REFINE_TOL = 1e-2
 #: would be below the solver's precision); where its point fails a check, the step is
 #: solved again with the next, and the loop stops when every one fails.
 RELATIVE_MARGINS = (1e-6, 1e-5, 1e-4)
+#: The Clarabel settings (:data:`observer.lmi.sdp.CLARABEL_RETRIES`) a refinement's minimum
+#: is solved with first: with equilibration (the default) Clarabel stopped with a
+#: numerical error on every refinement minimum of the robot's design measured
+#: (benchmarks/bench_separation.py), so that try is made last, not first.
+REFINE_MIN_RETRY = 1
 
 
 @dataclass
@@ -132,19 +137,22 @@ def _objective(chans: list[Channel], unit: Mapping[str, float] | None = None,
 
 
 def _minimise(fam, aug: AugmentedModel, beta: float, data: dict, relaxation: str,
-              margin: float, solver: str, floor: float, objective=None) -> SdpOutcome:
+              margin: float, solver: str, floor: float, objective=None,
+              min_retry: int = 0) -> SdpOutcome:
     """Minimise the objective over ``fam``'s blocks on the exactly reduced index set (``h``
     collapsed when ``Tt``, ``U`` are common, as for the triple families).  Where the
     minimum's point misses the margin (it lies on the boundary), a central point with the
     objective within :data:`OBJECTIVE_SLACK` of it instead (as the kappa families of
-    :mod:`observer.synthesis` do)."""
+    :mod:`observer.synthesis` do); ``min_retry``: the Clarabel settings the minimum is
+    solved with first (:func:`observer.lmi.sdp.solve_lmi`)."""
     index = index_grid(aug.q, relaxation, fam.outer(aug, data), h_common=outputs_common(aug))
     objective = _objective(data["channels"]) if objective is None else objective
 
     def solve(bound: float | None) -> SdpOutcome:
         return solve_lmi(lambda v: assemble(fam, aug, beta, v, relaxation, data, index),
                          fam.variables(aug, data), objective=objective,
-                         floors={"P": floor}, margin=margin, solver=solver, bound=bound)
+                         floors={"P": floor}, margin=margin, solver=solver, bound=bound,
+                         first_retry=min_retry if bound is None else 0)
 
     outcome = solve(None)
     if outcome.values is None or check_point(fam, aug, beta, outcome.values, margin,
@@ -312,7 +320,8 @@ def _refine_step(design: SeparationDesign, aug: AugmentedModel, beta: float, dat
     noise = next((f"P_{c.name}" for c in data["channels"] if c.kind == "noise"), None)
     unit = {**scale, "Z": scale.get(noise, 1.0), "W": 1.0}
     out = _minimise(REFINE_FAMILY, aug, beta, step, relaxation, 0.0, solver,
-                    1.0 / scale["P"], _objective(data["channels"], unit, design.objective))
+                    1.0 / scale["P"], _objective(data["channels"], unit, design.objective),
+                    min_retry=REFINE_MIN_RETRY)
     solved = None if out.values is None else dict(out.values)
     if out.values is not None:
         out.values = {k: x * unit[k] for k, x in out.values.items()}
