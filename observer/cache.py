@@ -65,7 +65,9 @@ LMI_CODE_VERSION = 1
 FORMAT = "ts-observer-cache/1"
 APP_NAME = "ts-observer-testbed"
 #: Modules whose source decides an answer, relative to the ``observer`` package.
-_LMI_SOURCES = ("lmi", "synthesis.py", "certificate.py", "certify.py", "diagnosis.py")
+_LMI_SOURCES = ("lmi", "synthesis.py", "synthesis_build.py", "synthesis_solve.py",
+                "synthesis_verify.py", "synthesis_result.py", "certificate.py", "certify.py",
+                "diagnosis.py")
 _SOLVER_DISTRIBUTIONS = {"CLARABEL": "clarabel", "SCS": "scs", "MOSEK": "Mosek",
                          "CVXOPT": "cvxopt", "COPT": "coptpy", "SDPA": "sdpa-python"}
 

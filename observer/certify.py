@@ -86,16 +86,17 @@ class Certificate:
 def _feasible_p(aug: AugmentedModel, gains: np.ndarray, vertices: np.ndarray, beta: float,
                 margin: float) -> tuple[np.ndarray, float] | None:
     """A verified ``P >= I`` for decay ``beta`` on ``vertices``, with its worst eigenvalue."""
-    from observer.synthesis import _check, _returned_point, _solve, build_problem
+    from observer.synthesis_build import build_problem
+    from observer.synthesis_solve import returned_point, run_solver
 
     lp = build_problem(FAMILY, aug, beta, margin, "none",
                        {"vertices": vertices, "gains": gains})
-    if not _solve(lp.problem, "CLARABEL"):
+    if not run_solver(lp.problem, "CLARABEL"):
         return None  # a raise near the boundary counts as infeasible
-    x = _returned_point(lp, lp.problem)
+    x = returned_point(lp, lp.problem)
     if x is None:
         return None
-    check = _check(lp, x)
+    check = lp.check(x)
     return (lp.values(x)["P"], check.max_block_eigenvalue) if check.holds else None
 
 

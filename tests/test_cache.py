@@ -15,6 +15,7 @@ import pytest
 from model_factory import random_model
 
 import observer.synthesis as synthesis
+import observer.synthesis_solve as synthesis_solve
 from observer import augmented_model
 from observer.cache import (
     SynthesisCache,
@@ -42,13 +43,13 @@ def aug():
 def solves(monkeypatch):
     """Counts the solver calls of the synthesis (and of the certificates)."""
     calls = []
-    solve = synthesis._solve
+    solve = synthesis_solve.run_solver
 
     def counted(problem, solver, options=None):
         calls.append(solver)
         return solve(problem, solver, options)
 
-    monkeypatch.setattr(synthesis, "_solve", counted)
+    monkeypatch.setattr(synthesis_solve, "run_solver", counted)
     return calls
 
 
@@ -206,8 +207,8 @@ def test_entries_hold_no_pickle(aug, tmp_cache):
 def test_checking_the_solver_imports_no_cvxpy():
     """Importing observer and the solver check of synthesize (and so a cache hit) import
     neither cvxpy nor scipy: cvxpy is imported only when a problem is built."""
-    code = ("import sys, observer, observer.cache; from observer.synthesis import "
-            "_validate_solver; _validate_solver('clarabel'); _validate_solver('scs'); "
+    code = ("import sys, observer, observer.cache; from observer.synthesis_solve import "
+            "validate_solver; validate_solver('clarabel'); validate_solver('scs'); "
             "print(sorted(m for m in ('cvxpy', 'scipy.stats', 'scipy.sparse') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -9,6 +9,7 @@ import pytest
 from model_factory import random_model
 
 import observer.synthesis as synthesis
+import observer.synthesis_build as synthesis_build
 from observer import DescriptorTSModel, augmented_model, synthesize
 from observer.certificate import ACCEPT
 from observer.lmi import family
@@ -54,7 +55,7 @@ def test_lift_is_used_and_keeps_the_optimum(method, monkeypatch):
     aug = augmented_model(near(4))
     extra = method_data(method, 4)
     lifted = synthesize(aug, method, 0.95, **extra)
-    monkeypatch.setattr(synthesis, "LIFT_MIN_BLOCKS", 10**9)
+    monkeypatch.setattr(synthesis_build, "LIFT_MIN_BLOCKS", 10**9)
     plain = synthesize(aug, method, 0.95, **extra)
     assert lifted.feasible and plain.feasible
     assert lifted.kappa == pytest.approx(plain.kappa, rel=1e-4)
@@ -66,7 +67,7 @@ def test_lifted_answer_is_verified_on_every_original_block(method):
     aug, lp = problem(method)
     assert lp.lifted
     outcome = synthesis.solve_problem(lp, "CLARABEL")
-    check = synthesis._check(lp, outcome.x)
+    check = lp.check(outcome.x)
     assert check.max_block_eigenvalue <= -ACCEPT * lp.margin
     # the check assembles the blocks without the lift: all q^3 of them
     assert lp.index[0].size == aug.q**3
@@ -75,7 +76,7 @@ def test_lifted_answer_is_verified_on_every_original_block(method):
 def test_lifted_constraints_hold_at_the_original_optimum(monkeypatch):
     """"Only if": at the optimum of the blocks as written, X_g = the Schur complement of
     Q_g + m I onto the coupled rows satisfies (a) and (b) of the lift."""
-    monkeypatch.setattr(synthesis, "LIFT_MIN_BLOCKS", 10**9)
+    monkeypatch.setattr(synthesis_build, "LIFT_MIN_BLOCKS", 10**9)
     aug, lp = problem("l2")
     assert not lp.lifted
     outcome = synthesis.solve_problem(lp, "CLARABEL")

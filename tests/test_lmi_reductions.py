@@ -9,6 +9,7 @@ import pytest
 from model_factory import random_model
 
 import observer.synthesis as synthesis
+import observer.synthesis_solve as synthesis_solve
 from observer import DescriptorTSModel, augmented_model, lmi_blocks, synthesize
 from observer.lmi import family
 from observer.lmi.core import assemble, index_grid, outputs_common
@@ -81,6 +82,6 @@ def test_kappa_from_one_minimisation_is_near_the_optimum():
     fam = family("l2")
     lp = synthesis.build_problem(fam, aug, 0.95, res.margin, "none", {})
     lp.kappa_bound.value = res.kappa**2 / synthesis.GAMMA_SLACK**2
-    synthesis._solve(lp.feasibility, "CLARABEL")
-    x = synthesis._returned_point(lp, lp.feasibility)
-    assert x is None or not synthesis._check(lp, x).blocks_hold
+    synthesis_solve.run_solver(lp.feasibility, "CLARABEL")
+    x = synthesis_solve.returned_point(lp, lp.feasibility)
+    assert x is None or not lp.check(x).blocks_hold

@@ -12,7 +12,7 @@ import pytest
 import scipy.linalg
 from model_factory import random_model
 
-import observer.synthesis as synthesis
+import observer.synthesis_solve as synthesis_solve
 from observer import FuzzyObserver, SynthesisError, augmented_model, lmi_blocks, synthesize
 from testbed.robot.premise import premise_from_estimate, sector_ok, sector_weights
 
@@ -296,7 +296,7 @@ def test_decay_on_the_robot_at_0_5_is_not_feasible_and_says_why(robot_aug):
     res = synthesize(aug, "decay", 0.5)
     assert not res.feasible and res.gains is None
     assert res.reason and "beta = 0.5" in res.reason
-    assert res.status in synthesis._KNOWN_STATUSES
+    assert res.status in synthesis_solve.KNOWN_STATUSES
 
 
 # ------------------------------------------------------------------------ l2 / ISS
@@ -382,7 +382,7 @@ SOLVABLE_PAPER = {"seed": 0, "q": 2, "r": 3, "n_alg": 1, "m": 0, "p": 2, "n_a": 
 
 @pytest.mark.parametrize("method", ["paper", "decay", "l2", "noise"])
 def test_optimal_status_at_an_invalid_point_is_infeasible(monkeypatch, method):
-    monkeypatch.setattr(synthesis, "_solve", fake_optimal_at_zero)
+    monkeypatch.setattr(synthesis_solve, "run_solver", fake_optimal_at_zero)
     model = random_model(**SOLVABLE_PAPER) if method == "paper" else random_model(2, q=2)
     res = synthesize(augmented_model(model), method, 0.9)
     assert res.status == "optimal"
@@ -399,7 +399,7 @@ def test_paper_refuted_by_its_diagnosis_runs_no_solver(monkeypatch):
     def no_solver(problem, solver, options=None):
         raise AssertionError("the diagnosis already answers: no solve expected")
 
-    monkeypatch.setattr(synthesis, "_solve", no_solver)
+    monkeypatch.setattr(synthesis_solve, "run_solver", no_solver)
     aug = augmented_model(random_model(2, q=8))
     res = synthesize(aug, "paper", 0.5)
     assert not res.feasible and res.solver == "none" and res.status == "infeasible"
@@ -578,17 +578,15 @@ def test_a_failed_one_shot_minimisation_is_bisected_and_said(robot_aug, monkeypa
     here on a case where the minimisation works (noise at 0.98), so its minimum is the
     reference: the bisected kappa is certified, within 10 % of it (BISECTION_RATIO on
     kappa^2), and the findings say it was bisected."""
-    from observer import synthesis as module
-
     reference = synthesize(robot_aug[1], "noise", 0.98)
     assert reference.feasible and not any("bisected" in f for f in reference.findings)
-    solve, calls = module._solve, []
+    solve, calls = synthesis_solve.run_solver, []
 
     def first_solve_gives_no_point(problem, solver, options=None):
         calls.append(problem)
         return False if len(calls) == 1 else solve(problem, solver, options)
 
-    monkeypatch.setattr(module, "_solve", first_solve_gives_no_point)
+    monkeypatch.setattr(synthesis_solve, "run_solver", first_solve_gives_no_point)
     bisected = synthesize(robot_aug[1], "noise", 0.98)
     assert bisected.feasible, bisected.reason
     assert any("bisected" in f for f in bisected.findings)
