@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from observer.decomposition import AugmentedModel, augment, decompose
+from observer.decomposition import AugmentedModel, ReducedModel, augment, decompose
 from observer.exceptions import ArgumentTypeError, AssumptionError, ParameterError
 from observer.model import DescriptorTSModel
 from observer.validation import positive_number
@@ -193,9 +193,13 @@ def check_detectability(model: DescriptorTSModel, *, threshold: float = 1.0) -> 
     ``rank [z E - A_i; C_i] = n``.
     """
     threshold = positive_number("threshold", threshold)
-    reduced = decompose(_model(model))
+    return _reduced_detectability(decompose(_model(model)), threshold)
+
+
+def _reduced_detectability(reduced: ReducedModel, threshold: float) -> list[RuleCheck]:
+    """:func:`check_detectability` on the model's reduction (eq. 10), computed once."""
     out = []
-    for i in range(model.q):
+    for i in range(reduced.Q.shape[0]):
         ok, detail = _pbh_unstable_modes(reduced.Q[i], reduced.T[i], threshold)
         out.append(RuleCheck(i + 1, "detectability of (E, A_i, C_i)", ok, detail))
     return out
@@ -256,11 +260,12 @@ def check_assumptions(model: DescriptorTSModel) -> AssumptionReport:
         ``model`` is no :class:`~observer.model.DescriptorTSModel`.
     """
     model = _model(model)
+    reduced = decompose(model)  # once: detectability of (Q, T) and of (Qt, Tt)
     checks = (
         check_regularity(model)
         + check_impulse_observability(model)
-        + check_detectability(model)
-        + check_augmented_detectability(augment(decompose(model)))
+        + _reduced_detectability(reduced, 1.0)
+        + check_augmented_detectability(augment(reduced))
         + check_blending_exact(model)
     )
     return AssumptionReport(tuple(checks))

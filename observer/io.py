@@ -33,7 +33,7 @@ from observer.exceptions import ArgumentTypeError, ModelError, ModelFileError
 from observer.model import DescriptorTSModel
 from observer.validation import positive_number, real_array
 
-__all__ = ["load_mean_value_vertices", "load_model", "save_model_npz"]
+__all__ = ["load_mean_value_vertices", "load_model", "load_model_and_vertices", "save_model_npz"]
 
 _MATRICES = ("E", "A", "B", "C", "Fa", "Fs", "D", "Da")
 _LABELS = ("state_names", "input_names", "output_names", "fault_names")
@@ -171,11 +171,31 @@ def load_mean_value_vertices(path: str | Path, n1: int) -> np.ndarray | None:
     if isinstance(n1, bool) or not isinstance(n1, int | np.integer) or n1 < 1:
         raise ArgumentTypeError(f"n1: expected a positive integer, got {n1!r:.40}")
     data, path = _read_mapping(path)
+    return _vertices(data, str(path), n1)
+
+
+def load_model_and_vertices(path: str | Path) -> tuple[DescriptorTSModel, np.ndarray | None]:
+    """The model of :func:`load_model` and its stated ``mean_value_vertices`` (or None),
+    from one read of the file; the vertices are checked against the model's
+    ``n1 = r + n_f`` (eq. 16).
+
+    Raises
+    ------
+    ModelFileError, DimensionError, AssumptionError
+        As :func:`load_model` and :func:`load_mean_value_vertices`.
+    """
+    data, path = _read_mapping(path)
+    model = _from_mapping(data, str(path))
+    return model, _vertices(data, str(path), model.r + model.n_f)
+
+
+def _vertices(data: dict, source: str, n1: int) -> np.ndarray | None:
+    """The key ``mean_value_vertices`` of a read model file as (nv, n1, n1), or None."""
     if _VERTICES not in data:
         return None
-    V = _file_matrix(str(path), _VERTICES, data[_VERTICES])
+    V = _file_matrix(source, _VERTICES, data[_VERTICES])
     if V.ndim != 3 or V.shape[0] < 1 or V.shape[1:] != (n1, n1):
-        raise ModelFileError(f"{path}: {_VERTICES}: needs finite matrices of shape "
+        raise ModelFileError(f"{source}: {_VERTICES}: needs finite matrices of shape "
                              f"({n1}, {n1}) (Qt of eq. 16), got shape {V.shape}")
     return V
 

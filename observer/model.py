@@ -13,12 +13,13 @@ stacked, with the rule as the first axis: ``A`` has shape ``(q, n, n)``.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from observer.exceptions import AssumptionError, DimensionError, ModelError, SignalError
+from observer.model_fields import LABEL_DEFAULTS, MATRIX_FIELDS, checked_fields
 from observer.validation import positive_number, real_array
 
 __all__ = ["DescriptorTSModel"]
@@ -26,90 +27,6 @@ __all__ = ["DescriptorTSModel"]
 #: Largest 2-norm condition number accepted for an ``A22_i`` block.  Past it the
 #: elimination of the algebraic variables (eq. 8) loses more than ~6 of 16 digits.
 MAX_A22_CONDITION = 1e10
-
-
-def _common_rule_count(A: np.ndarray, others) -> int:
-    """``q`` of ``A``, checked against every other per-rule (3-D) matrix."""
-    counts = {A.shape[0]} | {v.shape[0] for v in others if v is not None and v.ndim == 3}
-    if len(counts) > 1:
-        raise DimensionError(f"mismatched number of rules q across matrices: {sorted(counts)}")
-    if A.shape[0] < 1:
-        raise DimensionError("A: a model needs at least one rule, got a stack of 0 matrices")
-    return A.shape[0]
-
-
-def _matrix(name: str, value, required: bool = False) -> np.ndarray | None:
-    """``value`` as a finite real float array (None stays None); ``ModelError`` otherwise."""
-    if value is None:
-        if required:
-            raise ModelError(f"{name}: required, got None")
-        return None
-    return real_array(name, value, value_error=ModelError, type_error=ModelError)
-
-
-def _stack(name: str, arr: np.ndarray, q: int | None) -> np.ndarray:
-    """``arr`` (checked by :func:`_matrix`) with shape (q, a, b); a 2-D matrix is shared
-    by all rules."""
-    if arr.ndim == 2:
-        if q is None:
-            arr = arr[None]
-        else:
-            arr = np.broadcast_to(arr, (q, *arr.shape)).copy()
-    elif arr.ndim != 3:
-        raise DimensionError(f"{name}: expected a matrix or a stack of per-rule matrices, "
-                             f"got an array with {arr.ndim} dimension(s)")
-    return arr
-
-
-def _labels(label: str, given, count: int, default: str) -> tuple[str, ...]:
-    """Names of ``count`` states, inputs, outputs or faults (``default1, ...`` if None)."""
-    if given is None:
-        return tuple(f"{default}{i + 1}" for i in range(count))
-    if isinstance(given, str | bytes) or not isinstance(given, Iterable):
-        raise ModelError(f"{label}: expected a sequence of {count} names, got "
-                         f"{type(given).__name__}")
-    given = tuple(given)
-    if not all(isinstance(s, str) for s in given):
-        raise ModelError(f"{label}: every name must be a string, got {given!r:.80}")
-    if len(given) != count:
-        raise DimensionError(f"{label}: expected {count} names, got {len(given)}")
-    return given
-
-
-def _sample_time(value) -> float | None:
-    """``None`` or a positive, finite number of seconds."""
-    if value is None:
-        return None
-    return positive_number("sample_time", value, value_error=ModelError, type_error=ModelError)
-
-
-def _shaped_stacks(given: dict, A: np.ndarray, q: int) -> dict[str, np.ndarray]:
-    """Every per-rule stack of eq. (1), zeros for the omitted ones, shapes checked."""
-    n = A.shape[1]
-    B = _stack("B", given["B"], q)
-    C = _stack("C", given["C"], q)
-    m, p = B.shape[2], C.shape[1]
-    if p < 1:
-        raise DimensionError("C: a model needs at least one output, got 0 rows")
-    Fa = np.zeros((q, n, 0)) if given["Fa"] is None else _stack("Fa", given["Fa"], q)
-    Fs = np.zeros((q, p, 0)) if given["Fs"] is None else _stack("Fs", given["Fs"], q)
-    D = np.zeros((q, p, m)) if given["D"] is None else _stack("D", given["D"], q)
-    Da = np.zeros((q, p, Fa.shape[2])) if given["Da"] is None else _stack("Da", given["Da"], q)
-    stacks = {"A": A, "B": B, "C": C, "D": D, "Fa": Fa, "Da": Da, "Fs": Fs}
-    expected = {
-        "B": (q, n, m),
-        "C": (q, p, n),
-        "D": (q, p, m),
-        "Fa": (q, n, Fa.shape[2]),
-        "Da": (q, p, Fa.shape[2]),
-        "Fs": (q, p, Fs.shape[2]),
-    }
-    for name, shape in expected.items():
-        if stacks[name].shape != shape:
-            raise DimensionError(
-                f"{name}: expected shape {shape} (q, rows, cols), got {stacks[name].shape}"
-            )
-    return stacks
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,28 +72,14 @@ class DescriptorTSModel:
     sample_time: float | None = None
 
     def __post_init__(self) -> None:
-        """Types and shapes of a model built directly (``from_matrices`` also checks the
-        structure of eq. 2); typed errors, so no NaN or odd object reaches the maths."""
-        for name in ("E", "A", "B", "C", "D", "Fa", "Da", "Fs"):
-            arr = _matrix(name, getattr(self, name), required=True)
-            if arr.ndim != (2 if name == "E" else 3):
-                raise DimensionError(f"{name}: expected {2 if name == 'E' else 3} "
-                                     f"dimensions, got shape {arr.shape}")
-            object.__setattr__(self, name, arr)
-        q = _common_rule_count(self.A, (self.B, self.C, self.D, self.Fa, self.Da, self.Fs))
-        given = {k: getattr(self, k) for k in ("B", "C", "Fa", "Fs", "D", "Da")}
-        _shaped_stacks(given, self.A, q)
-        n = self.A.shape[1]
-        if self.E.shape != (n, n):
-            raise DimensionError(f"E: expected shape {(n, n)}, got {self.E.shape}")
-        counts = {"state_names": n, "input_names": self.B.shape[2],
-                  "output_names": self.C.shape[1],
-                  "fault_names": self.Fa.shape[2] + self.Fs.shape[2]}
-        for label, count in counts.items():
-            given_names = getattr(self, label)
-            if given_names != ():  # the dataclass default: no labels
-                object.__setattr__(self, label, _labels(label, given_names, count, ""))
-        object.__setattr__(self, "sample_time", _sample_time(self.sample_time))
+        """Types and shapes of a model built directly (:func:`_checked_fields`;
+        ``from_matrices`` checks once and also the structure of eq. 2); typed errors, so
+        no NaN or odd object reaches the maths."""
+        fields = checked_fields({k: getattr(self, k) for k in MATRIX_FIELDS},
+                                 {k: getattr(self, k) for k in LABEL_DEFAULTS},
+                                 self.sample_time, shared=False)
+        for name, value in fields.items():
+            object.__setattr__(self, name, value)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -228,27 +131,15 @@ class DescriptorTSModel:
         AssumptionError
             ``E`` is not ``diag(I_r, 0)``, or an ``A22_i`` is singular or ill conditioned.
         """
-        given = {key: _matrix(key, value, key in ("A", "B", "C")) for key, value in
-                 (("A", A), ("B", B), ("C", C), ("Fa", Fa), ("Fs", Fs), ("D", D), ("Da", Da))}
-        A_arr = _stack("A", given["A"], None)
-        q = _common_rule_count(A_arr, given.values())
-        if A_arr.shape[1] != A_arr.shape[2]:
-            raise DimensionError(f"A: each A_i must be square, got {A_arr.shape[1:]}")
-        n = A_arr.shape[1]
-        E_arr = _matrix("E", E, required=True).copy()  # frozen below: not the caller's
-        if E_arr.shape != (n, n):
-            raise DimensionError(f"E: expected shape {(n, n)}, got {E_arr.shape}")
-        stacks = _shaped_stacks(given, A_arr, q)
-        n_f = stacks["Fa"].shape[2] + stacks["Fs"].shape[2]
-        model = cls(
-            E=E_arr,
-            **stacks,
-            state_names=_labels("state_names", state_names, n, "z"),
-            input_names=_labels("input_names", input_names, stacks["B"].shape[2], "u"),
-            output_names=_labels("output_names", output_names, stacks["C"].shape[1], "y"),
-            fault_names=_labels("fault_names", fault_names, n_f, "f"),
-            sample_time=_sample_time(sample_time),
-        )
+        fields = checked_fields(
+            {"E": E, "A": A, "B": B, "C": C, "Fa": Fa, "Fs": Fs, "D": D, "Da": Da},
+            {"state_names": state_names, "input_names": input_names,
+             "output_names": output_names, "fault_names": fault_names},
+            sample_time, shared=True)
+        fields["E"] = fields["E"].copy()  # frozen below: not the caller's
+        model = cls.__new__(cls)  # checked above: not again by __post_init__
+        for name, value in fields.items():
+            object.__setattr__(model, name, value)
         model._check_structure(positive_number("max_a22_condition", max_a22_condition,
                                                value_error=ModelError, type_error=ModelError))
         for arr in (model.E, model.A, model.B, model.C, model.D, model.Fa, model.Da, model.Fs):

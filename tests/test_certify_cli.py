@@ -82,3 +82,17 @@ def test_synth_designs_on_the_scenario_s_region_like_run(capsys):
     assert scenario.observer.region_rad == 1.8
     used = design_observer(scenario, build(scenario).model)
     assert printed["gains"] == used.gains.tolist()
+
+
+def test_synth_reads_a_users_model_file_once(tmp_path, capsys, monkeypatch):
+    import observer.io as io
+
+    path = tmp_path / "own.toml"
+    path.write_text(OWN_MODEL)
+    aug = augmented_model(load_model(path))
+    path.write_text(OWN_MODEL + f"mean_value_vertices = {aug.Qt.tolist()}\n")
+    reads, read = [], io._read_mapping
+    monkeypatch.setattr(io, "_read_mapping", lambda p: reads.append(p) or read(p))
+    assert main(["synth", "--model", str(path), "--method", "meanvalue", "--beta",
+                 "0.95", "--no-cache"]) == 0
+    assert reads == [path] and json.loads(capsys.readouterr().out)["feasible"]

@@ -279,3 +279,49 @@ def test_model_built_without_from_matrices_is_checked_too():
     model = DescriptorTSModel(**{**fields, "A": singular[None]})
     with pytest.raises(AssumptionError, match="A22"):
         augmented_model(model)
+
+
+def test_from_matrices_checks_each_matrix_once(monkeypatch):
+    """One validator (observer.model_fields.checked_fields): from_matrices does not run
+    the dataclass's own check again, and each given matrix is read once."""
+    import observer.model_fields as fields
+
+    calls, real_array = [], fields.real_array
+
+    def counted(name, value, **kwargs):
+        calls.append(name)
+        return real_array(name, value, **kwargs)
+
+    monkeypatch.setattr(fields, "real_array", counted)
+    model = DescriptorTSModel.from_matrices(E3, np.stack([A_ok, 0.9 * A_ok]), B_ok, C_ok,
+                                            Fa=B_ok)
+    assert sorted(calls) == ["A", "B", "C", "E", "Fa"]
+    calls.clear()
+    again = DescriptorTSModel(**{f.name: getattr(model, f.name)
+                                 for f in dataclasses.fields(model)})
+    assert sorted(calls) == ["A", "B", "C", "D", "Da", "E", "Fa", "Fs"]  # the direct path
+    assert np.array_equal(again.A, model.A) and again.state_names == model.state_names
+
+
+def test_a_model_built_directly_refuses_a_non_square_A():
+    model = DescriptorTSModel.from_matrices(E3, A_ok, B_ok, C_ok)
+    values = {f.name: getattr(model, f.name) for f in dataclasses.fields(model)}
+    with pytest.raises(DimensionError, match="A: each A_i must be square"):
+        DescriptorTSModel(**{**values, "A": values["A"][:, :, :2]})
+
+
+def test_check_assumptions_decomposes_the_model_once(monkeypatch):
+    import observer.assumptions as assumptions
+
+    calls, decompose = [], assumptions.decompose
+
+    def counted(model):
+        calls.append(model)
+        return decompose(model)
+
+    monkeypatch.setattr(assumptions, "decompose", counted)
+    model = random_model(2, q=3)
+    report = check_assumptions(model)
+    assert len(calls) == 1
+    detect = [c for c in report.checks if c.condition == "detectability of (E, A_i, C_i)"]
+    assert detect == assumptions.check_detectability(model) and len(detect) == 3

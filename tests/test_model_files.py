@@ -230,3 +230,25 @@ def test_save_refuses_what_is_not_a_model(tmp_path):
         save_model_npz({"E": E3}, tmp_path / "m.npz")
     with pytest.raises(ModelFileError, match="cannot write"):
         save_model_npz(model, tmp_path / "no_such_dir" / "m.npz")
+
+
+def test_a_model_and_its_vertices_come_from_one_read(tmp_path, monkeypatch):
+    import observer.io as io
+
+    vertices = np.stack([np.eye(2), 0.5 * np.eye(2)])
+    path = write_npz(tmp_path, {**GOOD, "mean_value_vertices": vertices})
+    reads, read = [], io._read_mapping
+
+    def counted(p):
+        reads.append(p)
+        return read(p)
+
+    monkeypatch.setattr(io, "_read_mapping", counted)
+    model, got = io.load_model_and_vertices(path)
+    assert len(reads) == 1
+    np.testing.assert_array_equal(got, vertices)
+    np.testing.assert_array_equal(model.A, load_model(path).A)
+    assert io.load_model_and_vertices(write_npz(tmp_path, GOOD, "plain.npz"))[1] is None
+    bad = write_npz(tmp_path, {**GOOD, "mean_value_vertices": np.eye(3)[None]}, "bad.npz")
+    with pytest.raises(ModelFileError, match=r"mean_value_vertices.*\(2, 2\)"):
+        io.load_model_and_vertices(bad)

@@ -40,19 +40,15 @@ def add_parser(sub) -> None:
 
 
 def _synth_own_model(args) -> int:
-    from observer import (
-        augmented_model,
-        check_assumptions,
-        load_mean_value_vertices,
-        load_model,
-    )
+    from observer import augmented_model, check_assumptions
     from observer.cache import cached_synthesize
     from observer.exceptions import ObserverError
+    from observer.io import load_model_and_vertices
     from testbed.run.pipeline import x1_names
 
     if args.scenario is not None:
         raise BadInput("synth: give either a SCENARIO or --model, not both")
-    model = load_model(args.model)
+    model, stated_vertices = load_model_and_vertices(args.model)
     beta = args.beta if args.beta is not None else (0.5 if args.method == "paper" else 0.9)
     try:
         aug = augmented_model(model)
@@ -60,7 +56,7 @@ def _synth_own_model(args) -> int:
         raise BadInput(f"{args.model}: {str(exc).removeprefix('model: ')}") from None
     vertices = None
     if args.method == "meanvalue":
-        vertices = load_mean_value_vertices(args.model, aug.n1)
+        vertices = stated_vertices
         if vertices is None:
             raise BadInput(f"{args.model}: method 'meanvalue' needs the key "
                            "mean_value_vertices (see observer/io.py)")
