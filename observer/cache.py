@@ -1,6 +1,7 @@
 """A content-keyed on-disk cache of synthesis results and certificates (plain Python, numpy).
 
-An entry is keyed by the SHA-256 of everything its answer depends on: the model matrices
+An entry is keyed by the SHA-256 of everything its answer depends on
+(:mod:`observer.cache_keys`): the model matrices
 (their exact bytes, dtype and shape), the method and every setting, the solver's name
 and version (and SCS's, the fallback), cvxpy's version, :data:`LMI_CODE_VERSION` and a
 digest of the LMI code's source.  Its value is one ``.npz`` file: the arrays of the
@@ -26,9 +27,6 @@ Typical use::
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib.metadata
 import json
 import os
 import sys
@@ -40,6 +38,13 @@ from typing import Any
 
 import numpy as np
 
+from observer.cache_keys import (
+    LMI_CODE_VERSION,
+    file_digest,
+    key_of,
+    model_arrays,
+    solver_versions,
+)
 from observer.certify import Certificate, certified_decay
 from observer.decomposition import AugmentedModel
 from observer.synthesis import SynthesisResult, _validate, synthesize
@@ -57,21 +62,9 @@ __all__ = [
     "solver_versions",
 ]
 
-#: Bump when an LMI, its verification or what a result holds changes meaning: every entry
-#: written before then is a miss.  (The digest of the LMI code's source, also in the key,
-#: catches edits that forget it.)
-LMI_CODE_VERSION = 1
 #: The entry format (the layout of the ``.npz`` file).
 FORMAT = "ts-observer-cache/1"
 APP_NAME = "ts-observer-testbed"
-#: Modules whose source decides an answer, relative to the ``observer`` package.
-_LMI_SOURCES = ("lmi", "synthesis.py", "synthesis_build.py", "synthesis_solve.py",
-                "synthesis_verify.py", "synthesis_result.py", "certificate.py", "certify.py",
-                "diagnosis.py")
-_SOLVER_DISTRIBUTIONS = {"CLARABEL": "clarabel", "SCS": "scs", "MOSEK": "Mosek",
-                         "CVXOPT": "cvxopt", "COPT": "coptpy", "SDPA": "sdpa-python"}
-
-
 def cache_directory() -> Path:
     """``$TESTBED_CACHE_DIR``, else the platform's user cache directory for this package."""
     given = os.environ.get("TESTBED_CACHE_DIR")
@@ -188,81 +181,6 @@ def _resolve(cache: SynthesisCache | bool | None) -> SynthesisCache:
     return SynthesisCache(enabled=False) if cache is False else default_cache()
 
 
-# --------------------------------------------------------------------------------- keys
-@functools.cache
-def _source_digest() -> str:
-    """SHA-256 of the LMI code's source files (``""`` where they cannot be read)."""
-    root = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for name in _LMI_SOURCES:
-        entry = root / name
-        for path in sorted(entry.glob("*.py")) if entry.is_dir() else [entry]:
-            try:
-                digest.update(path.name.encode() + b"\0" + path.read_bytes())
-            except OSError:
-                return ""
-    return digest.hexdigest()
-
-
-def file_digest(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (``""`` when it cannot be read): for a key that must change
-    with the source of a caller's computation."""
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return ""
-
-
-def _version(distribution: str | None) -> str | None:
-    if distribution is None:
-        return None
-    try:
-        return importlib.metadata.version(distribution)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
-def solver_versions(solver: str) -> dict[str, str | None]:
-    """Versions of cvxpy, of ``solver`` and of SCS (the fallback), from package metadata
-    (nothing is imported)."""
-    names = {"cvxpy": "cvxpy", solver: _SOLVER_DISTRIBUTIONS.get(solver, solver.lower()),
-             "SCS": "scs"}
-    return {name: _version(dist) for name, dist in names.items()}
-
-
-def _scalar(value: Any) -> Any:
-    """Settings as exact JSON: floats as their hex form, numpy scalars as Python's."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float):
-        return {"float": value.hex()}
-    return value
-
-
-def key_of(kind: str, arrays: Mapping[str, np.ndarray | None], settings: Mapping[str, Any]
-           ) -> str:
-    """SHA-256 of ``kind``, the arrays' exact bytes (with dtype and shape) and the settings,
-    with :data:`LMI_CODE_VERSION` and the source digest."""
-    digest = hashlib.sha256()
-    header = {"kind": kind, "lmi_code_version": LMI_CODE_VERSION, "source": _source_digest(),
-              "settings": {k: _scalar(v) for k, v in sorted(settings.items())},
-              "arrays": sorted(arrays)}
-    digest.update(json.dumps(header, sort_keys=True).encode())
-    for name in sorted(arrays):
-        a = arrays[name]
-        if a is None:
-            digest.update(f"\0{name}:None".encode())
-            continue
-        a = np.ascontiguousarray(a)
-        digest.update(f"\0{name}:{a.dtype.str}:{a.shape}\0".encode())
-        digest.update(a.tobytes())
-    return digest.hexdigest()
-
-
-def _model_arrays(aug: AugmentedModel) -> dict[str, np.ndarray]:
-    return {f"aug.{name}": getattr(aug, name) for name in ("Qt", "Rt", "Mt", "N", "Tt", "U")}
-
-
 # ------------------------------------------------------------------------------- values
 def _plain(value: Any) -> Any:
     """JSON-ready Python values (numpy scalars as Python's, tuples as lists)."""
@@ -359,7 +277,7 @@ def cached_synthesize(aug: AugmentedModel, method: str = "decay", beta: float = 
                 "lipschitz_constant": args.lipschitz_constant, "residual": bool(residual),
                 "r": aug.r, "n_f": aug.n_f, "plant": args.plant is not None,
                 **{f"version.{k}": v for k, v in solver_versions(solver).items()}}
-    key = key_of("synthesis", {**_model_arrays(aug), "vertices": args.vertices,
+    key = key_of("synthesis", {**model_arrays(aug), "vertices": args.vertices,
                                **plant_arrays, **_option_arrays(options)}, settings)
     return _memo(_resolve(cache), "synthesis", key, SynthesisResult, lambda: synthesize(
         aug, args.method, args.beta, margin=margin, relaxation=args.relaxation,
@@ -403,7 +321,7 @@ def cached_certified_decay(aug: AugmentedModel, gains: np.ndarray, vertices: np.
     margin, tol = _checked_options(margin, tol)
     settings = {"region": region, "margin": margin, "tol": tol, "r": aug.r, "n_f": aug.n_f,
                 **{f"version.{k}": v for k, v in solver_versions("CLARABEL").items()}}
-    key = key_of("certified_decay", {**_model_arrays(aug), "gains": gains,
+    key = key_of("certified_decay", {**model_arrays(aug), "gains": gains,
                                      "vertices": vertices}, settings)
     return _memo(_resolve(cache), "certificate", key, Certificate, lambda: certified_decay(
         aug, gains, vertices, region=region, margin=margin, tol=tol))

@@ -1,10 +1,14 @@
-"""The argument checks of :mod:`observer.filters` (shapes, covariances, records).
+"""What the filters of :mod:`observer.filters` share: the trajectory they return
+(:class:`FilterTrajectory`) and their argument checks (shapes, covariances, records).
 
 Each check returns the argument in the form the filters compute with (a float64 array of
 the right shape) or raises one of :mod:`observer.exceptions` naming the argument.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -17,7 +21,29 @@ from observer.exceptions import (
 )
 from observer.validation import real_array
 
-__all__: list[str] = []  # private to observer.filters
+__all__ = ["FilterTrajectory", "LinearizedFunction"]  # the checks: private to the filters
+
+#: ``fn(x, u) -> (value, jacobian)``: a model function and its Jacobian with respect to
+#: ``x``, both evaluated at ``(x, u)``.
+LinearizedFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass
+class FilterTrajectory:
+    """A filter's signals over a record, one row per sample ``k``.
+
+    Attributes
+    ----------
+    x_pred : (N, n) ``x_{k|k-1}``, the prediction of sample ``k`` from ``y_0 .. y_{k-1}``.
+    y_pred : (N, p) ``h(x_{k|k-1}, u_k)``, the predicted output of sample ``k``.
+    x_next : (n,) ``x_{N|N-1}``, the prediction after the last sample.
+    p_pred_diag : (N, n) diagonal of the prior covariance ``P_{k|k-1}``.
+    """
+
+    x_pred: np.ndarray
+    y_pred: np.ndarray
+    x_next: np.ndarray
+    p_pred_diag: np.ndarray
 
 
 #: Relative tolerance of the symmetry and semidefiniteness checks of a covariance.

@@ -5,7 +5,7 @@
   ``h`` and their Jacobians.
 * :class:`SteadyStateKalmanFilter`: the time-invariant Kalman filter of a linear model
   ``x[k+1] = A x_k + B u_k + w_k``, ``y_k = C x_k + D u_k + v_k``, its gain from the
-  discrete algebraic Riccati equation (DARE).
+  discrete algebraic Riccati equation (DARE); in :mod:`observer.steady_kalman`.
 
 Both are written in the *one-step predictor* form the fuzzy observer has: the estimate
 reported for sample ``k`` is ``x_{k|k-1}``, which has used the outputs ``y_0 .. y_{k-1}``
@@ -18,11 +18,7 @@ Plain numpy and scipy; the models are the caller's.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import numpy as np
-import scipy.linalg
 
 from observer.ekf_fused import FusedLinearStep
 from observer.exceptions import (
@@ -33,6 +29,8 @@ from observer.exceptions import (
     SignalError,
 )
 from observer.filter_checks import (
+    FilterTrajectory,
+    LinearizedFunction,
     _as_2d,
     _check_square,
     _covariance,
@@ -41,6 +39,7 @@ from observer.filter_checks import (
     _raise_if_diverged,
     _vector,
 )
+from observer.steady_kalman import SteadyStateKalmanFilter
 from observer.validation import real_array
 
 __all__ = [
@@ -49,29 +48,6 @@ __all__ = [
     "LinearizedFunction",
     "SteadyStateKalmanFilter",
 ]
-
-#: ``fn(x, u) -> (value, jacobian)``: a model function and its Jacobian with respect to
-#: ``x``, both evaluated at ``(x, u)``.
-LinearizedFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-
-@dataclass
-class FilterTrajectory:
-    """A filter's signals over a record, one row per sample ``k``.
-
-    Attributes
-    ----------
-    x_pred : (N, n) ``x_{k|k-1}``, the prediction of sample ``k`` from ``y_0 .. y_{k-1}``.
-    y_pred : (N, p) ``h(x_{k|k-1}, u_k)``, the predicted output of sample ``k``.
-    x_next : (n,) ``x_{N|N-1}``, the prediction after the last sample.
-    p_pred_diag : (N, n) diagonal of the prior covariance ``P_{k|k-1}``.
-    """
-
-    x_pred: np.ndarray
-    y_pred: np.ndarray
-    x_next: np.ndarray
-    p_pred_diag: np.ndarray
-
 
 class ExtendedKalmanFilter:
     """Extended Kalman filter for ``x+ = f(x, u) + w``, ``y = h(x, u) + v``.
@@ -274,140 +250,3 @@ class ExtendedKalmanFilter:
                 x_next, P_next = self._predict(x_post, P_post, u)
         _raise_if_diverged("step", x_next[None], P_next[None])
         return x_next, P_next
-
-
-class SteadyStateKalmanFilter:
-    """Time-invariant Kalman filter of a linear model, gain from the DARE.
-
-    Parameters
-    ----------
-    A, B, C, D : array_like
-        ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)``.
-    process_cov, measurement_cov : array_like
-        ``Q`` (n, n) positive semidefinite, ``R`` (p, p) positive definite.
-
-    Attributes
-    ----------
-    P : (n, n)
-        The stabilising solution of the filter DARE (the steady prior covariance)
-        ``P = A P A' - A P C' (C P C' + R)^-1 C P A' + Q``
-        (``scipy.linalg.solve_discrete_are(A', C', Q, R)``).
-    gain : (n, p)
-        The update gain ``K = P C' (C P C' + R)^-1``; the predictor's gain is ``A K``.
-
-    Notes
-    -----
-    Predictor form: ``x_{k+1|k} = A (x_{k|k-1} + K (y_k - C x_{k|k-1} - D u_k)) + B u_k``.
-    For a sample with some channels missing, the gain of the sampled subset ``s`` is
-    ``P C_s' (C_s P C_s' + R_ss)^-1`` with the same steady ``P`` (an approximation: the
-    covariance is not propagated); a fully missing sample is a pure prediction.
-
-    References
-    ----------
-    Anderson and Moore, *Optimal Filtering*, Prentice-Hall 1979, section 4.4.
-    """
-
-    def __init__(self, A, B, C, D, process_cov, measurement_cov):
-        self.A = _matrix("A", A)
-        self.B = _matrix("B", B)
-        self.C = _matrix("C", C)
-        self.D = _matrix("D", D)
-        self.Q = _covariance("process_cov", process_cov, definite=False)
-        self.R = _covariance("measurement_cov", measurement_cov, definite=True)
-        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
-        _check_square("A", self.A, n)
-        _check_square("process_cov", self.Q, n)
-        _check_square("measurement_cov", self.R, p)
-        if self.B.shape != (n, m) or self.C.shape != (p, n) or self.D.shape != (p, m):
-            raise DimensionError(
-                f"B, C, D: expected shapes ({n}, {m}), ({p}, {n}), ({p}, {m}), got "
-                f"{self.B.shape}, {self.C.shape}, {self.D.shape}"
-            )
-        self.n, self.m, self.p = n, m, p
-        self.P = _dare(self.A, self.C, self.Q, self.R)
-        self.gain = self._subset_gain(np.ones(p, dtype=bool))
-        self._gains = {tuple(np.ones(p, dtype=bool)): self.gain}
-
-    def _subset_gain(self, sampled: np.ndarray) -> np.ndarray:
-        Cs = self.C[sampled]
-        S = Cs @ self.P @ Cs.T + self.R[np.ix_(sampled, sampled)]
-        return np.linalg.solve(S, Cs @ self.P).T
-
-    def riccati_residual(self) -> float:
-        """Largest entry of ``|A P A' - A P C'(C P C' + R)^-1 C P A' + Q - P|``."""
-        A, C, P = self.A, self.C, self.P
-        S = C @ P @ C.T + self.R
-        rhs = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + self.Q
-        return float(np.max(np.abs(rhs - P)))
-
-    def run(self, u, y, x_initial) -> FilterTrajectory:
-        """Filter a whole record and return the one-step predictions ``x_{k|k-1}``.
-
-        Raises
-        ------
-        DimensionError, SignalError
-            Bad shapes, NaN or inf in ``u`` or ``x_initial``, inf in ``y``.
-        DivergenceError
-            The estimate overflows (the first such sample is named).
-        """
-        u, y = _as_2d(u, y, self.m, self.p)
-        x = _vector("x_initial", x_initial, self.n).copy()
-        N = y.shape[0]
-        X = np.empty((N, self.n))
-        Y = np.empty((N, self.p))
-        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
-            x = self._loop(u, y, x, X, Y)
-        _raise_if_diverged("run", X, Y, x[None])
-        Pd = np.broadcast_to(np.diag(self.P), (N, self.n)).copy()
-        return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)
-
-    def step(self, x, u_k, y_k) -> tuple[np.ndarray, np.ndarray]:
-        """One predictor step: ``(x_{k+1|k}, y_pred_k)`` from ``x_{k|k-1}``, ``u_k``, ``y_k``.
-
-        ``y_k`` may hold NaN (channels not sampled); the same arithmetic as :meth:`run`.
-
-        Raises
-        ------
-        DimensionError, SignalError
-            Bad shapes, NaN or inf in ``x`` or ``u_k``, inf in ``y_k``.
-        """
-        x = _vector("x", x, self.n)
-        u_k = _vector("u", u_k, self.m)
-        y_k = _vector("y", y_k, self.p, allow_nan=True)
-        with np.errstate(all="ignore"):
-            x_next, y_pred = self._step(x, u_k, y_k)
-        _raise_if_diverged("step", x_next[None], y_pred[None])
-        return x_next, y_pred
-
-    def _step(self, x, u_k, y_k) -> tuple[np.ndarray, np.ndarray]:
-        """The predictor recursion of the class docstring, one sample."""
-        y_pred = self.C @ x + self.D @ u_k
-        sampled = np.isfinite(y_k)
-        if sampled.all():
-            x = x + self.gain @ (y_k - y_pred)
-        elif sampled.any():
-            key = tuple(sampled)
-            if key not in self._gains:
-                self._gains[key] = self._subset_gain(sampled)
-            x = x + self._gains[key] @ (y_k[sampled] - y_pred[sampled])
-        return self.A @ x + self.B @ u_k, y_pred
-
-    def _loop(self, u, y, x, X, Y) -> np.ndarray:
-        """:meth:`_step` over the record, into ``X`` and ``Y``."""
-        for k in range(y.shape[0]):
-            X[k] = x
-            x, Y[k] = self._step(x, u[k], y[k])
-        return x
-
-
-def _dare(A, C, Q, R) -> np.ndarray:
-    """The stabilising solution of the filter DARE; ``ParameterError`` when none exists."""
-    try:
-        with np.errstate(all="ignore"):
-            P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise ParameterError(f"A, C, process_cov: the filter DARE has no stabilising "
-                             f"solution (is (A, C) detectable?): {exc}") from None
-    if not np.isfinite(P).all():
-        raise ParameterError("A, C, process_cov: the filter DARE solution is not finite")
-    return P

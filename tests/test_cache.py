@@ -9,6 +9,7 @@ import dataclasses
 import multiprocessing
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,15 @@ def test_solver_table_agrees_with_cvxpy():
     for name in synthesis.SDP_SOLVER_MODULES:
         assert synthesis.solver_available(name) == (name in installed), name
     assert all(synthesis.solver_available(name) for name in installed)
+
+
+def test_every_lmi_source_of_the_key_exists():
+    """The key's source digest reads every named file (a missing one would make it ``""``,
+    a key blind to the LMI code), and every module of the synthesis pipeline is named."""
+    from observer import cache_keys
+
+    root = Path(cache_keys.__file__).parent
+    assert all((root / name).exists() for name in cache_keys.LMI_SOURCES)
+    pipeline = {p.name for p in root.glob("synthesis*.py")}
+    assert pipeline <= set(cache_keys.LMI_SOURCES) and len(pipeline) == 5
+    assert len(cache_keys._source_digest()) == 64

@@ -1,11 +1,14 @@
-"""The layout of testbed/ (docs/architecture.md): arrows one way, no cycles, small pieces.
+"""The layout of testbed/ and observer/ (docs/architecture.md): arrows one way, no cycles,
+small pieces.
 
 Every ``import`` under ``testbed/`` is read with :mod:`ast` (module level, inside
 functions, under ``TYPE_CHECKING``: each one is an arrow) and checked against
 :data:`LAYERS`, the order of docs/architecture.md: a module may import its own package and
-the packages below it, never one above. The module graph has no cycle. No module of
-``testbed/`` has more than 400 lines, and no function of ``testbed/``, ``tests/`` or
-``benchmarks/`` more than 60 lines besides its docstring.
+the packages below it, never one above. The module graphs of ``testbed/`` and of
+``observer/`` have no cycle, and ``observer/`` imports neither MuJoCo nor the testbed. No
+module of ``testbed/`` or ``observer/`` has more than 400 lines, and no function of
+``testbed/``, ``observer/``, ``tests/`` or ``benchmarks/`` more than 60 lines besides its
+docstring.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from conftest_helpers import REPO
 
 ROOT = REPO
 TESTBED = ROOT / "testbed"
+OBSERVER = ROOT / "observer"
 
 #: The packages of testbed/, lowest first (docs/architecture.md). ``base`` is the
 #: top-level modules (errors, typed_json, outdir); ``testbed/__main__.py`` is the console
@@ -56,18 +60,19 @@ def _package(module: str) -> str:
 
 
 MODULES = {_module_name(p): p for p in sorted(TESTBED.rglob("*.py"))}
+OBSERVER_MODULES = {_module_name(p): p for p in sorted(OBSERVER.rglob("*.py"))}
 
 
 def _is_module(name: str) -> bool:
-    return name in MODULES
+    return name in MODULES or name in OBSERVER_MODULES
 
 
-def imports_of(path: Path, source: str | None = None) -> list[tuple[int, str]]:
-    """``(line, module)`` of every testbed module ``path`` imports, wherever the import is.
+def all_imports(path: Path, source: str | None = None) -> list[tuple[int, str]]:
+    """``(line, name)`` of everything ``path`` imports, wherever the import is.
 
     ``from testbed.cli import run`` names the module ``testbed.cli.run`` when that is a
-    module, else the package ``testbed.cli``; relative imports are resolved. ``source``
-    stands for the file's text when given.
+    module of the repository, else the package ``testbed.cli``; relative imports are
+    resolved. ``source`` stands for the file's text when given.
     """
     own = _module_name(path)
     here = own if path.name == "__init__.py" else own.rpartition(".")[0]
@@ -75,23 +80,28 @@ def imports_of(path: Path, source: str | None = None) -> list[tuple[int, str]]:
     text = path.read_text() if source is None else source
     for node in ast.walk(ast.parse(text, filename=str(path))):
         if isinstance(node, ast.Import):
-            found += [(node.lineno, a.name) for a in node.names
-                      if a.name.split(".")[0] == "testbed"]
+            found += [(node.lineno, a.name) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
                 anchor = here.split(".")[: len(here.split(".")) - (node.level - 1)]
                 base = ".".join([*anchor, *([base] if base else [])])
-            if base.split(".")[0] != "testbed":
-                continue
             for alias in node.names:
                 sub = f"{base}.{alias.name}"
                 found.append((node.lineno, sub if _is_module(sub) else base))
     return found
 
 
-def _graph() -> dict[str, set[str]]:
-    return {name: {m for _, m in imports_of(path) if m != name} for name, path in MODULES.items()}
+def imports_of(path: Path, source: str | None = None, root: str = "testbed"
+               ) -> list[tuple[int, str]]:
+    """``(line, module)`` of every module of the package ``root`` that ``path`` imports
+    (:func:`all_imports`)."""
+    return [(line, m) for line, m in all_imports(path, source) if m.split(".")[0] == root]
+
+
+def _graph(modules: dict[str, Path], root: str) -> dict[str, set[str]]:
+    return {name: {m for _, m in imports_of(path, root=root) if m != name}
+            for name, path in modules.items()}
 
 
 def test_the_walker_sees_every_kind_of_import():
@@ -151,15 +161,35 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
 
 
-def test_no_import_cycle():
-    cycle = _cycle(_graph())
+@pytest.mark.parametrize("root", ["testbed", "observer"])
+def test_no_import_cycle(root):
+    cycle = _cycle(_graph(MODULES if root == "testbed" else OBSERVER_MODULES, root))
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
 
 
-@pytest.mark.parametrize("name", sorted(MODULES))
+#: What the mathematics must never import (docs/architecture.md).
+OBSERVER_FORBIDDEN = ("mujoco", "testbed")
+
+
+def test_the_walker_sees_an_observer_import_of_mujoco():
+    source = "import numpy\ndef f():\n    import mujoco.viewer\nfrom testbed.run import x\n"
+    got = {m.split(".")[0] for _, m in all_imports(OBSERVER / "model.py", source)}
+    assert got & set(OBSERVER_FORBIDDEN) == {"mujoco", "testbed"}
+
+
+@pytest.mark.parametrize("name", sorted(OBSERVER_MODULES))
+def test_observer_imports_no_mujoco_and_no_testbed(name):
+    path = OBSERVER_MODULES[name]
+    bad = [f"{path.relative_to(ROOT)}:{line}: imports {m}" for line, m in all_imports(path)
+           if m.split(".")[0] in OBSERVER_FORBIDDEN]
+    assert not bad, "observer/ is plain mathematics:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("name", sorted([*MODULES, *OBSERVER_MODULES]))
 def test_module_length(name):
-    lines = MODULES[name].read_text().count("\n")
-    assert lines <= MAX_MODULE_LINES, (f"{MODULES[name].relative_to(ROOT)}: {lines} lines, at "
+    path = MODULES.get(name) or OBSERVER_MODULES[name]
+    lines = path.read_text().count("\n")
+    assert lines <= MAX_MODULE_LINES, (f"{path.relative_to(ROOT)}: {lines} lines, at "
                                        f"most {MAX_MODULE_LINES}: split it by what it does")
 
 
@@ -177,7 +207,7 @@ def function_lengths(path: Path) -> list[tuple[str, int, int]]:
 
 
 def test_function_length():
-    files = [*TESTBED.rglob("*.py"), *(ROOT / "tests").rglob("*.py"),
+    files = [*TESTBED.rglob("*.py"), *OBSERVER.rglob("*.py"), *(ROOT / "tests").rglob("*.py"),
              *(ROOT / "benchmarks").rglob("*.py")]
     long = [f"{p.relative_to(ROOT)}:{line}: {name} has {n} lines"
             for p in sorted(files) for name, line, n in function_lengths(p)
