@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from observer.exceptions import ArgumentTypeError, ParameterError, SynthesisError
+from observer.solver_output import solver_output_silenced
 
 if TYPE_CHECKING:
     from observer.synthesis_build import LmiProblem
@@ -57,9 +58,10 @@ GAMMA_SLACK = 1.02
 
 def run_solver(problem, solver: str, options: dict[str, Any] | None = None) -> bool:
     """Solve with ``solver`` (Clarabel with ``options``, retried with its defaults if those
-    raise); False when it raised SolverError."""
+    raise); False when it raised SolverError.  The solver's own console output is
+    silenced (:mod:`observer.solver_output`)."""
     kwargs = {"canon_backend": "SCIPY"}
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), solver_output_silenced():
         # cvxpy warns "Solution may be inaccurate"; the status is reported and every
         # returned point is verified here, so the warning adds nothing.
         warnings.simplefilter("ignore", UserWarning)

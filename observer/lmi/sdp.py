@@ -22,6 +22,7 @@ import numpy as np
 
 from observer.exceptions import SynthesisError
 from observer.lmi.core import Var, affine_map, unpack
+from observer.solver_output import solver_output_silenced
 
 __all__ = ["CLARABEL_RETRIES", "REPEAT_TOL", "SdpOutcome", "solve_lmi"]
 
@@ -108,7 +109,7 @@ def _solve(problem, solver: str) -> str:
     tries.append(("SCS", {"use_indirect": True, "max_iters": 5000, "eps": 1e-7}))
     for name, options in tries:
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), solver_output_silenced():
                 warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate"
                 problem.solve(solver=name, canon_backend="SCIPY", **options)
             return name
