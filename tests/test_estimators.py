@@ -8,6 +8,7 @@
 """
 
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -313,3 +314,16 @@ def test_the_summary_records_each_filter_s_settings():
     assert est["ekf"].settings_source.endswith(" + given")
     assert est["kalman_rule"].settings_source == "rule"
     assert est["ts"].settings is None
+
+
+def test_a_shipped_tuned_file_is_named_relative_to_the_package(tmp_path, monkeypatch):
+    """The same run names the same source in every checkout and from every directory; a
+    user's own file stays as given."""
+    from testbed.estimators.presets import PACKAGE_DIR, source_name
+
+    monkeypatch.chdir(tmp_path)
+    assert make("ekf", _context()).settings_source == "testbed/estimators/tuned/ekf.toml"
+    assert source_name(PACKAGE_DIR / "estimators" / "tuned" / "kalman.toml") == \
+        "testbed/estimators/tuned/kalman.toml"
+    assert source_name(Path("mine/ekf.toml")) == "mine/ekf.toml"
+    assert source_name(tmp_path / "ekf.toml") == str(tmp_path / "ekf.toml")

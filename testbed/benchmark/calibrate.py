@@ -263,11 +263,9 @@ def calibrate(cal: Calibration, out: Path, work_dir: Path, *, executor: str = "l
         "windows": int(next(iter(next(iter(fits.values())).values()))["n"]),
         "fault_free_hours": seconds / 3600.0,
         "cpu_s": round(sum(r.get("cpu_s", 0.0) for r in results.values()), 1),
-        # the settings the thresholds belong to (recalibrate when the defaults change)
-        "estimator_settings": {
-            name: {**e, "source": display_path(e["source"]) if "/" in e["source"]
-                   else e["source"]}
-            for name, e in results[min(results)].get("settings", {}).items()},
+        # the settings the thresholds belong to (recalibrate when the defaults change);
+        # a shipped file's source is package-relative already (presets.source_name)
+        "estimator_settings": dict(results[min(results)].get("settings", {})),
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "fit": fits,
     }

@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
-from testbed.estimators.presets import tuned_settings
+from testbed.estimators.presets import source_name, tuned_settings
 from testbed.robot.parameters import RobotParameters
 
 __all__ = [
@@ -223,7 +223,9 @@ class FilterEstimator(EstimatorBase):
     noise : NoiseSettings
         The settings the filter runs with.
     settings_source : str
-        ``"rule"`` or the tuned file's path (plus ``" + given"`` when settings were given).
+        ``"rule"`` or the tuned file's name (package-relative when shipped,
+        :func:`~testbed.estimators.presets.source_name`; plus ``" + given"`` when settings
+        were given).
 
     Raises
     ------
@@ -268,7 +270,7 @@ class FilterEstimator(EstimatorBase):
     @classmethod
     def default_settings(cls) -> tuple[dict, str]:
         """The defaults of every setting, and where they come from (``"rule"`` or the
-        tuned file's path)."""
+        tuned file's :func:`~testbed.estimators.presets.source_name`)."""
         defaults = dataclasses.asdict(RULE)
         if cls.preset is None:
             return defaults, "rule"
@@ -279,7 +281,7 @@ class FilterEstimator(EstimatorBase):
             if key not in defaults:
                 raise EstimatorError(f"{path}: settings.{key}: unknown setting of "
                                      f"{cls.preset}; expected one of {sorted(defaults)}")
-        return {**defaults, **tuned}, str(path)
+        return {**defaults, **tuned}, source_name(path)
 
     def _build(self) -> None:
         """Build the filter from ``self.noise`` and ``self.setup`` (subclasses)."""

@@ -32,11 +32,14 @@ from testbed.estimators.base import EstimatorError
 __all__ = [
     "PROVENANCE_KEYS",
     "TUNED_DIR",
+    "source_name",
     "tuned_settings",
 ]
 
 #: Where the shipped tuned settings files lie (one ``<name>.toml`` per estimator).
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
+#: The testbed package's directory: a file inside it is named relative to its parent.
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: The keys a tuned file's ``[provenance]`` table must have.
 PROVENANCE_KEYS = ("tune_file", "design_set", "budget", "objective", "best_trial", "date")
 
@@ -85,3 +88,13 @@ def tuned_settings(name: str, directory: Path | None = None
     if not isinstance(settings, dict):
         raise EstimatorError(f"{path}: settings: expected a table")
     return dict(settings), dict(provenance), path
+
+
+def source_name(path: Path) -> str:
+    """``path`` as a summary names it: a file inside the testbed package relative to the
+    package's parent (``testbed/estimators/tuned/ekf.toml``, the same in every checkout and
+    installation), any other file as it was given."""
+    resolved = Path(path).resolve()
+    if resolved.is_relative_to(PACKAGE_DIR):
+        return resolved.relative_to(PACKAGE_DIR.parent).as_posix()
+    return str(path)
