@@ -32,6 +32,7 @@ from testbed.control.feedback import FaultFeedback
 from testbed.control.law import TrackingLaw, accommodated, corrected, feedforward
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.plant.signals import FaultSchedule, SensorSampler
+from testbed.plant.trace import PlantTrace
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
 from testbed.scenario import Scenario
 
@@ -41,14 +42,15 @@ __all__ = [
 ]
 
 
-@dataclass
-class LoopTrace:
-    """One closed loop, one row per sample (the plant's fields as ``PlantTrace``'s).
+@dataclass(kw_only=True)
+class LoopTrace(PlantTrace):
+    """One closed loop, one row per sample: the plant's fields (:class:`PlantTrace`, the
+    per-sample ``path = "loop"``) and the controller's.
 
     Attributes
     ----------
     t, u, z_true, y, f_true, qpos, faults, warnings, simulate_s, noise_std, quantisation :
-        As :class:`testbed.run.simulate.PlantTrace`; ``u`` (N, 1) is the voltage sent to
+        As :class:`testbed.plant.trace.PlantTrace`; ``u`` (N, 1) is the voltage sent to
         the motor, ``u_k`` of (C5), which the estimators are told; ``y`` the outputs as
         delivered (delayed, NaN before).
     reference : (N,) ``r_k`` (C1).
@@ -62,17 +64,6 @@ class LoopTrace:
         An estimator stepped between the physics samples.
     """
 
-    t: np.ndarray
-    u: np.ndarray
-    z_true: np.ndarray
-    y: np.ndarray
-    f_true: np.ndarray
-    qpos: np.ndarray
-    faults: FaultSchedule
-    warnings: list[str]
-    simulate_s: float
-    noise_std: np.ndarray
-    quantisation: np.ndarray
     reference: np.ndarray
     u_cmd: np.ndarray
     fa_hat: np.ndarray

@@ -2,8 +2,9 @@
 
 :mod:`~testbed.plant.mujoco_plant` (the flexible joint robot in MuJoCo),
 :mod:`~testbed.plant.perturb` (what makes the plant differ from the observer's model) and
-:mod:`~testbed.plant.signals` (input, faults, the sensors' sampling). The public names
-are re-exported here.
+:mod:`~testbed.plant.signals` (input, faults, the sensors' sampling) and
+:mod:`~testbed.plant.trace` (what a simulation produces, :class:`PlantTrace`). The public
+names are re-exported here.
 """
 
 from testbed.plant.mujoco_plant import DEFAULT_MJCF, INTEGRATORS, FlexibleJointPlant
@@ -15,6 +16,7 @@ from testbed.plant.signals import (
     InputSignal,
     SensorSampler,
 )
+from testbed.plant.trace import PlantTrace
 
 __all__ = [
     "DEFAULT_MJCF",
@@ -24,6 +26,7 @@ __all__ = [
     "FaultWindow",
     "FlexibleJointPlant",
     "InputSignal",
+    "PlantTrace",
     "SensorSampler",
     "apply_perturbation",
     "plant_parameters",

@@ -2,7 +2,7 @@
 
 :func:`control_runs` runs the accommodated loop and every compared one
 (``control.compare``) on the same plant, seed and schedule, and returns the accommodated
-loop as the run's :class:`~testbed.run.simulate.PlantTrace` (what the estimators and the
+loop as the run's :class:`~testbed.plant.trace.PlantTrace` (what the estimators and the
 record read), its metrics beside the compared loops' (the summary's ``control``), and
 each loop's signals for the record (:attr:`ControlOutcome.signals`).
 """
@@ -26,8 +26,8 @@ from testbed.control.metrics import control_summary, run_metrics
 from testbed.control.summary import ControlSummary
 from testbed.errors import RunFailedError
 from testbed.estimators.registry import estimator_name, make
+from testbed.plant.trace import PlantTrace
 from testbed.run.build import Built
-from testbed.run.simulate import PlantTrace
 from testbed.scenario import Scenario
 from testbed.scenario.control import ACCOMMODATE_NONE, ACCOMMODATE_TRUE
 
@@ -126,8 +126,7 @@ def control_runs(scenario: Scenario, built: Built, synthesis: SynthesisResult
                                  windows, interleaved=loop.interleaved)
                for name, loop in loops.items()}
     main = loops[cfg.accommodate]
-    trace = PlantTrace(**{f.name: getattr(main, f.name) for f in fields(PlantTrace)
-                          if f.name != "path"}, path="loop")  # the per-sample loop
+    trace = PlantTrace(**{f.name: getattr(main, f.name) for f in fields(PlantTrace)})
     return ControlOutcome(
         trace=trace,
         summary=control_summary(cfg, scenario.sampling.sensor_fault_output, metrics,

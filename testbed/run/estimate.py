@@ -17,9 +17,9 @@ from observer.decomposition import AugmentedModel
 from testbed.estimators.base import EstimatorFailure, EstimatorTrace
 from testbed.estimators.registry import make, run_estimator
 from testbed.estimators.setup import estimator_context
+from testbed.plant.trace import PlantTrace
 from testbed.robot.premise import premise_from_estimate
 from testbed.run.build import Built
-from testbed.run.simulate import PlantTrace
 from testbed.scenario import Scenario
 
 __all__ = [

@@ -24,6 +24,7 @@ from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
 from testbed.plant.perturb import plant_parameters, relative_mismatch
+from testbed.plant.trace import PlantTrace
 from testbed.robot.certificates import (
     region_check,
 )
@@ -38,7 +39,7 @@ from testbed.run.detect import detect_run
 from testbed.run.estimate import estimate, estimator_settings
 from testbed.run.metrics import estimators_metrics, judge
 from testbed.run.record import RunRecord
-from testbed.run.simulate import PlantTrace, Simulation
+from testbed.run.simulate import Simulation
 from testbed.run.summary import (
     CertificateSummary,
     EstimatorSummary,

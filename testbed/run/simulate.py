@@ -34,6 +34,7 @@ import numpy as np
 
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.plant.signals import FaultSchedule, InputSignal, SensorSampler
+from testbed.plant.trace import PlantTrace  # defined with the plant; importable from here
 from testbed.robot.parameters import STATE_NAMES
 from testbed.scenario import Scenario
 
@@ -42,24 +43,6 @@ __all__ = [
     "Simulation",
     "simulate",
 ]
-
-
-@dataclass
-class PlantTrace:
-    """What :func:`simulate` produced, one row per sample (see :class:`RunRecord`)."""
-
-    t: np.ndarray
-    u: np.ndarray
-    z_true: np.ndarray
-    y: np.ndarray
-    f_true: np.ndarray
-    qpos: np.ndarray
-    faults: FaultSchedule
-    warnings: list[str]
-    simulate_s: float
-    noise_std: np.ndarray
-    quantisation: np.ndarray
-    path: str = "loop"  # "rollout" or "loop": which of simulate's two paths ran
 
 
 def _progress_printer(stream) -> Callable[[float], None]:
