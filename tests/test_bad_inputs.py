@@ -280,6 +280,12 @@ def test_the_corpus_is_large_and_every_id_is_unique():
                          ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_exit_2_and_nothing_changes(tmp_path, monkeypatch, capsys,
                                                           files, argv, needles):
+    assert_one_line_exit_2(tmp_path, monkeypatch, capsys, files, argv, needles)
+
+
+def assert_one_line_exit_2(tmp_path, monkeypatch, capsys, files, argv, needles) -> None:
+    """``testbed argv`` over ``files`` written in ``tmp_path``: exit 2, one line on stderr
+    holding every needle, no traceback, nothing written (the test of every corpus)."""
     _write(tmp_path, files)
     monkeypatch.chdir(tmp_path)
     before = _snapshot(tmp_path)

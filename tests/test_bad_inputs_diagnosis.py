@@ -9,9 +9,7 @@ nothing in the working directory written, removed or changed.
 from __future__ import annotations
 
 import pytest
-from test_bad_inputs import BASE, _snapshot, _write, scenario
-
-from testbed.cli import main
+from test_bad_inputs import BASE, assert_one_line_exit_2, scenario
 
 #: A [detection] whose thresholds the scenario gives (the 4 s base cannot be armed at the
 #: default thresholds' 5 s).
@@ -178,18 +176,4 @@ def test_every_id_is_unique():
                          ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_exit_2_and_nothing_changes(tmp_path, monkeypatch, capsys,
                                                           files, argv, needles):
-    _write(tmp_path, files)
-    monkeypatch.chdir(tmp_path)
-    before = _snapshot(tmp_path)
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse exits itself, with our one-line message
-        rc = exc.code
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert rc == 2, (rc, captured.err)
-    assert len(lines) == 1, captured.err
-    assert "Traceback" not in captured.err
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    assert _snapshot(tmp_path) == before
+    assert_one_line_exit_2(tmp_path, monkeypatch, capsys, files, argv, needles)
