@@ -20,6 +20,7 @@ import scipy.linalg
 
 from observer.decomposition import AugmentedModel
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
+from testbed.robot.ts_model import continuous_matrices
 from testbed.scenario.control import ControlConfig
 
 __all__ = ["loop_matrix", "loop_radius", "plant_zoh"]
@@ -29,18 +30,10 @@ _N = 4  # [thm, thl, wm, wl]
 
 def plant_zoh(params: RobotParameters, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
     """``(Phi, Gamma)``: the ODE linearised at rest, exact over ``T`` with ``u`` held."""
-    p = params
-    a = np.array([
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [-p.stiffness / p.motor_inertia, p.stiffness / p.motor_inertia,
-         -p.damping / p.motor_inertia, 0.0],
-        [p.stiffness / p.link_inertia, -(p.stiffness + p.mgh) / p.link_inertia, 0.0,
-         -p.link_damping / p.link_inertia],
-    ])
+    a, b = continuous_matrices(params, 1.0)  # at rest sin(thl) / thl = 1
     big = np.zeros((_N + 1, _N + 1))
     big[:_N, :_N] = a
-    big[2, _N] = p.gear / p.motor_inertia
+    big[:_N, _N] = b[:, 0]
     e = scipy.linalg.expm(big * sample_time)
     return e[:_N, :_N], e[:_N, _N]
 

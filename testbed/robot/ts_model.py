@@ -69,8 +69,9 @@ def continuous_dynamics(
     return np.stack(np.broadcast_arrays(wm, wl, am, al), axis=-1)
 
 
-def _continuous_matrices(params: RobotParameters, rho: float) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous ``A_c`` (4x4) and ``B_c`` (4x1) on ``Z1 = [thm, thl, wm, wl]`` for one rule."""
+def continuous_matrices(params: RobotParameters, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous ``A_c`` (4x4) and ``B_c`` (4x1) on ``Z1 = [thm, thl, wm, wl]`` for one rule
+    (``rho``: the sector value of ``sin(thl) / thl``; 1 is the ODE linearised at rest)."""
     p = params
     a_c = np.array([
         [0.0, 0.0, 1.0, 0.0],
@@ -157,7 +158,7 @@ def robot_ts_model(
     A = np.zeros((len(RHO), n, n))
     B = np.zeros((len(RHO), n, 1))
     for i, rho in enumerate(RHO):
-        a_c, b_c = _continuous_matrices(p, rho)
+        a_c, b_c = continuous_matrices(p, rho)
         # Algebraic rows 5-6 (both discretisations): 0 = T (accel(Z1, u)) - T Z2.
         A[i, r:, :r] = T * a_c[2:, :]
         A[i, r:, r:] = -T * np.eye(n - r)
