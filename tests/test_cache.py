@@ -9,12 +9,14 @@ import dataclasses
 import multiprocessing
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from model_factory import random_model
 
 import observer.synthesis as synthesis
+import observer.synthesis_solve as synthesis_solve
 from observer import augmented_model
 from observer.cache import (
     SynthesisCache,
@@ -42,13 +44,13 @@ def aug():
 def solves(monkeypatch):
     """Counts the solver calls of the synthesis (and of the certificates)."""
     calls = []
-    solve = synthesis._solve
+    solve = synthesis_solve.run_solver
 
     def counted(problem, solver, options=None):
         calls.append(solver)
         return solve(problem, solver, options)
 
-    monkeypatch.setattr(synthesis, "_solve", counted)
+    monkeypatch.setattr(synthesis_solve, "run_solver", counted)
     return calls
 
 
@@ -206,8 +208,8 @@ def test_entries_hold_no_pickle(aug, tmp_cache):
 def test_checking_the_solver_imports_no_cvxpy():
     """Importing observer and the solver check of synthesize (and so a cache hit) import
     neither cvxpy nor scipy: cvxpy is imported only when a problem is built."""
-    code = ("import sys, observer, observer.cache; from observer.synthesis import "
-            "_validate_solver; _validate_solver('clarabel'); _validate_solver('scs'); "
+    code = ("import sys, observer, observer.cache; from observer.synthesis_solve import "
+            "validate_solver; validate_solver('clarabel'); validate_solver('scs'); "
             "print(sorted(m for m in ('cvxpy', 'scipy.stats', 'scipy.sparse') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -220,3 +222,15 @@ def test_solver_table_agrees_with_cvxpy():
     for name in synthesis.SDP_SOLVER_MODULES:
         assert synthesis.solver_available(name) == (name in installed), name
     assert all(synthesis.solver_available(name) for name in installed)
+
+
+def test_every_lmi_source_of_the_key_exists():
+    """The key's source digest reads every named file (a missing one would make it ``""``,
+    a key blind to the LMI code), and every module of the synthesis pipeline is named."""
+    from observer import cache_keys
+
+    root = Path(cache_keys.__file__).parent
+    assert all((root / name).exists() for name in cache_keys.LMI_SOURCES)
+    pipeline = {p.name for p in root.glob("synthesis*.py")}
+    assert pipeline <= set(cache_keys.LMI_SOURCES) and len(pipeline) == 5
+    assert len(cache_keys._source_digest()) == 64
