@@ -35,6 +35,7 @@ DESIGNS = {
                                 "discretisation": "euler", "separation.cross": [3.0, 1.0]},
     "separation b 0.97 [3,1] zoh": {"method": "separation", "beta": 0.97,
                                     "discretisation": "zoh", "separation.cross": [3.0, 1.0]},
+    "separation tuned": read_settings(TUNED / "ts_separation.toml"),
     "kalman_gains tuned": read_settings(TUNED / "ts_kalman_gains.toml"),
 }
 

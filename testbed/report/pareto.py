@@ -59,8 +59,8 @@ def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
     from matplotlib import colormaps
 
     colours = colormaps["tab10"].colors
-    fig, axes = canvas.new_figure((11.0, 4.6), 1, 2, margins={
-        "left": 0.07, "right": 0.98, "bottom": 0.12, "top": 0.88, "wspace": 0.22})
+    fig, axes = canvas.new_figure((12.0, 5.0), 1, 2, margins={
+        "left": 0.08, "right": 0.98, "bottom": 0.11, "top": 0.9, "wspace": 0.24})
     panels = (("cross_fa", "fa peak error after an fs event (V)"),
               ("cross_fs", "fs peak error after an fa event (rad)"))
     xlabel = ("median settle time of the events that settled (s)" if x == "settled_median_s"
@@ -75,8 +75,8 @@ def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
             label = p.label + (f" ({p.settled[0]}/{p.settled[1]})"
                                if x == "settled_median_s" else "")
             ax.plot(px, y, "o", color=colours[i % len(colours)], ms=7)
-            ax.annotate(label, (px, y), textcoords="offset points", xytext=(5, 4),
-                        fontsize=7)
+            ax.annotate(label, (px, y), textcoords="offset points", fontsize=7,
+                        xytext=(5, (4, -11, 12)[i % 3]))  # neighbours apart
         if xs:
             ax.set_xlim(0.0, max(xs) * 1.6)
         ax.set_yscale("log")
