@@ -7,20 +7,24 @@ robot's (``bench_synthesis.near_model(robot=True)``, q = 2 and 4), it prints the
 the number of solves kept (the first and each refinement) and whether the certificate was
 verified.  Target: q = 2 under 2 s (build + compile + solve, on a 2-core machine).
 
-Measured 2026-12-16, beta 0.95, on the 2-core machine shared with five other jobs (load
-average 8-12, so every figure is several times an idle machine's), total s:
+Measured 2026-12-16, beta 0.95, best of 2, on the 2-core machine shared with two other
+helpers' jobs (load average 2.5-3), total s:
 
     case       refine 0   refine 8 (solves kept)
-    robot       1.43       12.3 (9)
-    robot+mv    2.60       33.2 (9)
-    near q=2    0.74       16.3 (2)
-    near q=4    1.73        6.3 (1)
-    kalman_gains: 0.15-0.39 s (the DARE and one LMI in P)
+    robot       0.43        2.44 (9)
+    robot+mv    0.72       13.8 (9)
+    near q=2    0.16       10.2 (2)
+    near q=4    0.43        3.2 (1)
+    kalman_gains: 0.02-0.08 s (the DARE, one LMI in P and the two cross-bound LMIs)
 
-The first solve meets the 2 s target at q = 2 (without vertices); each refinement solve
-costs about as much again (its affine map is rebuilt, the slacks change), so the default
-``refine = 8`` does not.  Clarabel's Rust code panicked once on a refinement of
-``near q=2`` (a backtrace on stderr); that step counts as failed and the loop stops.
+The first solve meets the 2 s target at q = 2; the default ``refine = 8`` does not. Since
+the first measurement (refine 8: robot 12.3 s, robot+mv 33.2 s at load 8-12) the affine
+map's build takes about half the time (the triangle indices made once per size, repeated
+blocks found by hashing) and each refinement's minimum is solved first with the Clarabel
+settings that succeed on it (robot: 28 solver calls to 20, the same points); what is left
+is Clarabel's own time, about 20 solves of 0.05-0.45 s (more with the vertices). Clarabel's
+Rust code panics on some refinements of ``near q=2`` (a backtrace on stderr); that try
+counts as failed and the next settings are tried.
 
 Run: ``python benchmarks/bench_separation.py [--refine 8] [--beta 0.95] [--repeats 1]``.
 """

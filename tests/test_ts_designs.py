@@ -120,14 +120,17 @@ def test_pareto_points_are_the_medians_and_the_figure_is_written(tmp_path):
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_the_shipped_kalman_gains_settings_say_where_they_come_from():
+@pytest.mark.parametrize(("name", "tune"), [("ts_kalman_gains", "ts_designs"),
+                                            ("ts_separation", "ts_separation")])
+def test_the_shipped_design_settings_say_where_they_come_from(name, tune):
     from testbed.estimators.registry import resolve
 
-    data = tomllib.loads(TUNED.read_text())
+    data = tomllib.loads((TUNED.parent / f"{name}.toml").read_text())
     prov, settings = data["provenance"], data["settings"]
     for key in ("tune_file", "design_set", "budget", "objective", "best_trial", "best_value"):
         assert key in prov, key
-    assert prov["tune_file"] == "scenarios/tune/ts_designs.toml"
+    assert prov["tune_file"] == f"scenarios/tune/{tune}.toml"
+    assert settings["method"] == name.removeprefix("ts_")
     assert (REPO / prov["tune_file"]).is_file() and (REPO / prov["design_set"]).is_file()
     assert prov["trials"] == 40 and prov["design_members"] == 8  # default.toml's budget
     assert set(settings) <= set(resolve("ts").tunables)
@@ -181,3 +184,25 @@ def test_given_gains_without_a_bound_say_so():
     aug = augmented_model(built.model)
     W = np.zeros((aug.q, aug.n1, aug.p))  # open loop: the faults are never corrected
     assert all(b.bound is None for b in cross_bounds(aug, W, (0.3, 0.05)))
+
+
+def test_the_tuned_separation_is_certified_and_keeps_its_own_cross_bounds():
+    """The shipped tuned ``separation`` settings through the run's design path: the decay
+    blocks hold at the returned ``(P, L = P W)``, and the cross-coupling of its gains on
+    the observer's own model stays below the bound certified for those gains."""
+    from observer.lmi.channel_bounds import cross_bounds
+
+    s = _scenario(tomllib.loads((TUNED.parent / "ts_separation.toml").read_text())["settings"])
+    built = build(s)
+    aug = augmented_model(built.model)
+    r = design_observer(s, built.model, aug=aug, params=built.params)
+    assert r.feasible, r.reason
+    P = r.lyapunov["P"]
+    blocks, _ = lmi_blocks("decay", aug, s.observer.beta, {"P": P, "L": P @ r.gains})
+    assert np.linalg.eigvalsh(blocks)[:, -1].max() <= -s.observer.margin / 2
+    scale = np.array([0.3, 0.05])
+    mu = np.random.default_rng(4).dirichlet(np.ones(aug.q) * 0.3, size=600)
+    for i, b in enumerate(cross_bounds(aug, r.gains, scale, margin=s.observer.margin)):
+        assert b.bound is not None
+        other = _error_run(aug, r.gains, i, mu)[:, aug.r + 1 - i] * scale[i] / scale[1 - i]
+        assert 1e-12 < float(np.sum(other**2)) <= b.bound**2
