@@ -7,12 +7,15 @@ peak cross-coupling, both directions) and writes the points and the comparison t
 
     python docs/studies/pareto_test_set.py [--workers 2]
 
-Outputs: ``docs/figures/pareto_test_set.png``, ``docs/figures/pareto_test_set.md``.
+Outputs: ``docs/figures/pareto_test_set.png``, ``.md`` (the points and the tables) and
+``.json`` (the points).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import time
 from pathlib import Path
@@ -60,6 +63,8 @@ def main() -> None:
     tables.append("**tuned filters**\n\n" + markdown_table(summarise(
         [{k: r[k] for k in ("ekf", "kalman")} for r in filters], obj)))
     points = pareto_points(results, obj)
+    (OUT / "pareto_test_set.json").write_text(json.dumps(
+        [dataclasses.asdict(p) for p in points], indent=1) + "\n")
     pareto_figure(points, OUT / "pareto_test_set.png",
                   f"held-out test set ({len(test.members)} members): medians; in brackets "
                   "the events that settled", x="settled_median_s")

@@ -51,7 +51,9 @@ class ParetoPoint:
 
 def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
                   x: str = "settle_s") -> Path:
-    """Both panels (module docstring), each point labelled; written to ``path``.
+    """Both panels (module docstring), each point numbered and named in the legend below
+    (numbers, not names, beside the points: close points stay readable); written to
+    ``path``.
 
     ``x = "settled_median_s"`` puts the median settle time of the events that settled on
     the x axis instead (for a set where most events never settle, as the test set), the
@@ -59,8 +61,8 @@ def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
     from matplotlib import colormaps
 
     colours = colormaps["tab10"].colors
-    fig, axes = canvas.new_figure((12.0, 5.0), 1, 2, margins={
-        "left": 0.08, "right": 0.98, "bottom": 0.11, "top": 0.9, "wspace": 0.24})
+    fig, axes = canvas.new_figure((12.0, 5.6), 1, 2, margins={
+        "left": 0.08, "right": 0.98, "bottom": 0.27, "top": 0.92, "wspace": 0.24})
     panels = (("cross_fa", "fa peak error after an fs event (V)"),
               ("cross_fs", "fs peak error after an fa event (rad)"))
     xlabel = ("median settle time of the events that settled (s)" if x == "settled_median_s"
@@ -72,17 +74,18 @@ def pareto_figure(points: list[ParetoPoint], path: Path, title: str = "", *,
             if not (math.isfinite(px) and math.isfinite(y) and y > 0):
                 continue
             xs.append(px)
-            label = p.label + (f" ({p.settled[0]}/{p.settled[1]})"
-                               if x == "settled_median_s" else "")
-            ax.plot(px, y, "o", color=colours[i % len(colours)], ms=7)
-            ax.annotate(label, (px, y), textcoords="offset points", fontsize=7,
-                        xytext=(5, (4, -11, 12)[i % 3]))  # neighbours apart
+            label = f"{i + 1} {p.label}" + (f" ({p.settled[0]}/{p.settled[1]} settled)"
+                                             if x == "settled_median_s" else "")
+            ax.plot(px, y, "o", color=colours[i % len(colours)], ms=8, label=label)
+            ax.annotate(str(i + 1), (px, y), textcoords="offset points", xytext=(5, 3),
+                        fontsize=8, fontweight="bold")
         if xs:
-            ax.set_xlim(0.0, max(xs) * 1.6)
+            ax.set_xlim(0.0, max(xs) * 1.15)
         ax.set_yscale("log")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
+    canvas.figure_legend(fig, axes, ncols=3, fixed=True)
     if title:
         fig.suptitle(title, fontsize=10)
     canvas.save(fig, path)
