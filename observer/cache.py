@@ -18,6 +18,9 @@ read with ``allow_pickle=False``.
 * Disabled by ``TESTBED_NO_CACHE=1`` (any value but ``""`` and ``"0"``) or
   ``SynthesisCache(enabled=False)`` (the CLI's ``--no-cache``).
 
+The storage (location, atomic writes, ``TESTBED_NO_CACHE``) is
+:mod:`observer.cache_store`'s, shared with :mod:`observer.numeric_cache`.
+
 Typical use::
 
     from observer.cache import cached_synthesize
@@ -28,18 +31,20 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.metadata
 import json
-import os
-import sys
-import tempfile
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from observer.cache_store import (
+    SynthesisCache,
+    _resolve,
+    cache_directory,
+    default_cache,
+    distribution_version,
+)
 from observer.certify import Certificate, certified_decay
 from observer.decomposition import AugmentedModel
 from observer.synthesis import SynthesisResult, _validate, synthesize
@@ -61,129 +66,10 @@ __all__ = [
 #: written before then is a miss.  (The digest of the LMI code's source, also in the key,
 #: catches edits that forget it.)
 LMI_CODE_VERSION = 1
-#: The entry format (the layout of the ``.npz`` file).
-FORMAT = "ts-observer-cache/1"
-APP_NAME = "ts-observer-testbed"
 #: Modules whose source decides an answer, relative to the ``observer`` package.
 _LMI_SOURCES = ("lmi", "synthesis.py", "certificate.py", "certify.py", "diagnosis.py")
 _SOLVER_DISTRIBUTIONS = {"CLARABEL": "clarabel", "SCS": "scs", "MOSEK": "Mosek",
                          "CVXOPT": "cvxopt", "COPT": "coptpy", "SDPA": "sdpa-python"}
-
-
-def cache_directory() -> Path:
-    """``$TESTBED_CACHE_DIR``, else the platform's user cache directory for this package."""
-    given = os.environ.get("TESTBED_CACHE_DIR")
-    if given:
-        return Path(given).expanduser()
-    home = Path.home()
-    if sys.platform == "win32":
-        base = Path(os.environ.get("LOCALAPPDATA") or home / "AppData" / "Local")
-        return base / APP_NAME / "Cache"
-    if sys.platform == "darwin":
-        return home / "Library" / "Caches" / APP_NAME
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg and Path(xdg).is_absolute() else home / ".cache") / APP_NAME
-
-
-def _disabled_by_environment() -> bool:
-    return os.environ.get("TESTBED_NO_CACHE", "") not in ("", "0")
-
-
-@dataclass
-class SynthesisCache:
-    """One cache directory; ``hits`` and ``misses`` count the look-ups of this object.
-
-    Parameters
-    ----------
-    directory : path, optional
-        Where the entries live (:func:`cache_directory` by default).
-    enabled : bool, optional
-        False: every look-up misses and nothing is written.  By default enabled unless
-        ``TESTBED_NO_CACHE`` is set.
-    """
-
-    directory: Path | None = None
-    enabled: bool | None = None
-    hits: int = field(default=0, init=False)
-    misses: int = field(default=0, init=False)
-
-    def __post_init__(self) -> None:
-        self.directory = cache_directory() if self.directory is None else Path(self.directory)
-        if self.enabled is None:
-            self.enabled = not _disabled_by_environment()
-
-    def path(self, kind: str, key: str) -> Path:
-        """The file of entry ``key`` of ``kind`` (``"synthesis"``, ``"certificate"``)."""
-        return self.directory / kind / f"{key}.npz"
-
-    def get(self, kind: str, key: str, cls: type | None = None) -> Any:
-        """The entry's arrays and JSON document (``cls``: the result they encode), or None:
-        a miss (absent, unreadable, or not a ``cls``)."""
-        entry = _read(self.path(kind, key), key) if self.enabled else None
-        if entry is not None and cls is not None:
-            try:
-                entry = decode(cls, *entry)
-            except (KeyError, TypeError, ValueError):
-                entry = None
-        if entry is None:
-            self.misses += 1
-        else:
-            self.hits += 1
-        return entry
-
-    def put(self, kind: str, key: str, arrays: Mapping[str, np.ndarray], meta: dict) -> bool:
-        """Write the entry atomically; False (and nothing written) when disabled or the
-        directory is not writable."""
-        if not self.enabled:
-            return False
-        target = self.path(kind, key)
-        document = json.dumps({"format": FORMAT, "key": key, **meta}, sort_keys=True)
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            _write_atomically(target, {**arrays, "__meta__": np.frombuffer(
-                document.encode(), dtype=np.uint8)})
-        except OSError:
-            return False
-        return True
-
-
-def _write_atomically(target: Path, arrays: Mapping[str, np.ndarray]) -> None:
-    """``np.savez`` to a temporary file beside ``target``, then :func:`os.replace`."""
-    handle, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _read(path: Path, key: str) -> tuple[dict[str, np.ndarray], dict] | None:
-    """The entry at ``path`` if it is a whole entry of this format for ``key``."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(z["__meta__"].tobytes().decode())
-            arrays = {name: z[name] for name in z.files if name != "__meta__"}
-    except Exception:  # absent, truncated, not a zip, not JSON...: a miss, rewritten later
-        return None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("key") != key:
-        return None
-    return arrays, meta
-
-
-def default_cache() -> SynthesisCache:
-    """A :class:`SynthesisCache` at :func:`cache_directory`, enabled unless
-    ``TESTBED_NO_CACHE`` says otherwise."""
-    return SynthesisCache()
-
-
-def _resolve(cache: SynthesisCache | bool | None) -> SynthesisCache:
-    if isinstance(cache, SynthesisCache):
-        return cache
-    return SynthesisCache(enabled=False) if cache is False else default_cache()
 
 
 # --------------------------------------------------------------------------------- keys
@@ -211,21 +97,12 @@ def file_digest(path: str | Path) -> str:
         return ""
 
 
-def _version(distribution: str | None) -> str | None:
-    if distribution is None:
-        return None
-    try:
-        return importlib.metadata.version(distribution)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
 def solver_versions(solver: str) -> dict[str, str | None]:
     """Versions of cvxpy, of ``solver`` and of SCS (the fallback), from package metadata
     (nothing is imported)."""
     names = {"cvxpy": "cvxpy", solver: _SOLVER_DISTRIBUTIONS.get(solver, solver.lower()),
              "SCS": "scs"}
-    return {name: _version(dist) for name, dist in names.items()}
+    return {name: distribution_version(dist) for name, dist in names.items()}
 
 
 def _scalar(value: Any) -> Any:
@@ -313,7 +190,7 @@ def cached(kind: str, arrays: Mapping[str, np.ndarray | None], settings: Mapping
 
 def _memo(cache: SynthesisCache, kind: str, key: str, cls: type, compute: Callable[[], Any]):
     """The cached value of ``key``, or ``compute()`` stored under it."""
-    value = cache.get(kind, key, cls)
+    value = cache.get(kind, key, functools.partial(decode, cls))
     if value is not None:
         return value
     value = compute()

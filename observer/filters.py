@@ -22,7 +22,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from observer.ekf_fused import FusedLinearStep
 from observer.exceptions import (
@@ -285,6 +284,11 @@ class SteadyStateKalmanFilter:
         ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)``.
     process_cov, measurement_cov : array_like
         ``Q`` (n, n) positive semidefinite, ``R`` (p, p) positive definite.
+    dare_solver : callable, optional
+        ``(a, b, q, r) -> X`` with the signature and the answer of
+        ``scipy.linalg.solve_discrete_are`` (the default, imported when called), e.g.
+        :func:`observer.numeric_cache.cached_solve_discrete_are`, which reads the answer
+        of the same inputs from the on-disk cache.
 
     Attributes
     ----------
@@ -307,7 +311,8 @@ class SteadyStateKalmanFilter:
     Anderson and Moore, *Optimal Filtering*, Prentice-Hall 1979, section 4.4.
     """
 
-    def __init__(self, A, B, C, D, process_cov, measurement_cov):
+    def __init__(self, A, B, C, D, process_cov, measurement_cov, *,
+                 dare_solver: Callable | None = None):
         self.A = _matrix("A", A)
         self.B = _matrix("B", B)
         self.C = _matrix("C", C)
@@ -324,7 +329,7 @@ class SteadyStateKalmanFilter:
                 f"{self.B.shape}, {self.C.shape}, {self.D.shape}"
             )
         self.n, self.m, self.p = n, m, p
-        self.P = _dare(self.A, self.C, self.Q, self.R)
+        self.P = _dare(self.A, self.C, self.Q, self.R, dare_solver)
         self.gain = self._subset_gain(np.ones(p, dtype=bool))
         self._gains = {tuple(np.ones(p, dtype=bool)): self.gain}
 
@@ -400,11 +405,20 @@ class SteadyStateKalmanFilter:
         return x
 
 
-def _dare(A, C, Q, R) -> np.ndarray:
-    """The stabilising solution of the filter DARE; ``ParameterError`` when none exists."""
+def _scipy_dare(a, b, q, r) -> np.ndarray:
+    """``scipy.linalg.solve_discrete_are`` (scipy imported on first use)."""
+    import scipy.linalg
+
+    return scipy.linalg.solve_discrete_are(a, b, q, r)
+
+
+def _dare(A, C, Q, R, solver: Callable | None = None) -> np.ndarray:
+    """The stabilising solution of the filter DARE by ``solver`` (default: scipy's);
+    ``ParameterError`` when none exists."""
+    solver = _scipy_dare if solver is None else solver
     try:
         with np.errstate(all="ignore"):
-            P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+            P = solver(A.T, C.T, Q, R)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ParameterError(f"A, C, process_cov: the filter DARE has no stabilising "
                              f"solution (is (A, C) detectable?): {exc}") from None

@@ -18,7 +18,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from observer.decomposition import AugmentedModel
 from observer.exceptions import ParameterError
@@ -93,6 +92,8 @@ def kalman_gains(aug: AugmentedModel, noise: KalmanNoise) -> np.ndarray:
         The DARE of a rule has no stabilising solution (a mode on or outside the circle
         of radius ``alpha`` that the outputs do not see or the noise does not excite).
     """
+    import scipy.linalg  # here, not at import: a run without this method needs no scipy
+
     alpha = 1.0 if noise.alpha is None else noise.alpha
     gains = np.empty((aug.q, aug.n1, aug.p))
     for j in range(aug.q):

@@ -16,9 +16,9 @@ State ``s = [thm, thl, wm, wl, thl~_{k-1}, X1h]`` (``4 + 1 + n1``).
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from observer.decomposition import AugmentedModel
+from observer.numeric_cache import cached_expm
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
 from testbed.scenario.control import ControlConfig
 
@@ -41,7 +41,7 @@ def plant_zoh(params: RobotParameters, sample_time: float) -> tuple[np.ndarray, 
     big = np.zeros((_N + 1, _N + 1))
     big[:_N, :_N] = a
     big[2, _N] = p.gear / p.motor_inertia
-    e = scipy.linalg.expm(big * sample_time)
+    e = cached_expm(big * sample_time)
     return e[:_N, :_N], e[:_N, _N]
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from observer.filters import SteadyStateKalmanFilter
+from observer.numeric_cache import cached_solve_discrete_are
 from testbed.estimators.noise_rule import (
     _N_MECH,
     RULE,
@@ -66,10 +67,12 @@ def kalman_matrices(params: RobotParameters, setup: RobotFilterSetup
 def robot_kalman(params: RobotParameters, setup: RobotFilterSetup,
                  noise: NoiseSettings = RULE) -> SteadyStateKalmanFilter:
     """The robot's steady-state Kalman filter (linearised at ``thl = 0``, exact ZOH), with
-    the ``Q`` and ``R`` of ``noise`` (default: the rule)."""
+    the ``Q`` and ``R`` of ``noise`` (default: the rule); its DARE and ``expm`` through the
+    on-disk cache (:mod:`observer.numeric_cache`: scipy's answers, read back bit for bit)."""
     A, B, C, D = kalman_matrices(params, setup)
     return SteadyStateKalmanFilter(A, B, C, D, _process_cov(params, setup, noise),
-                                   _measurement_cov(setup, noise))
+                                   _measurement_cov(setup, noise),
+                                   dare_solver=cached_solve_discrete_are)
 
 
 class Kalman(FilterEstimator):

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-import scipy.linalg
 
+from observer.numeric_cache import cached_expm
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
 from testbed.estimators.presets import tuned_settings
 from testbed.robot.parameters import RobotParameters
@@ -162,7 +162,7 @@ def _zoh(a_c: np.ndarray, b_c: np.ndarray, T: float) -> tuple[np.ndarray, np.nda
     n, m = b_c.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = a_c, b_c
-    phi = scipy.linalg.expm(big * T)
+    phi = cached_expm(big * T)
     return phi[:n, :n], phi[:n, n:]
 
 

@@ -21,9 +21,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.linalg
 
 from observer.model import DescriptorTSModel
+from observer.numeric_cache import cached_expm
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
 
 __all__ = [
@@ -170,7 +170,7 @@ def robot_ts_model(
             aug = np.zeros((r + 1, r + 1))
             aug[:r, :r] = a_c
             aug[:r, r:] = b_c
-            phi = scipy.linalg.expm(aug * T)
+            phi = cached_expm(aug * T)
             A[i, :r, :r] = phi[:r, :r]
             B[i, :r, :] = phi[:r, r:]
 
