@@ -136,3 +136,19 @@ def test_the_simulation_thread_is_simulate_and_raises_its_error(monkeypatch):
     simulation = sim.Simulation(scenario, build(scenario).plant)
     with pytest.raises(ValueError, match="must be finite"):
         simulation.trace()
+
+
+def test_a_simulation_the_caller_started_gives_the_same_run():
+    """``testbed run`` starts the physics on the opened plant before building the rest;
+    run_scenario then uses that simulation: every array of the record is the same."""
+    from testbed.run.pipeline import run_scenario
+
+    scenario = load_scenario("paper", horizon_s=3.0, faults=FAULTS, bounds=SHORT)
+    plant = sim.open_plant(scenario)
+    started = sim.Simulation(scenario, plant)
+    early = run_scenario(scenario, built=build(scenario, plant), simulation=started)
+    plain = run_scenario(scenario)
+    assert early.summary.timing.simulate_s > 0
+    for name, value in vars(plain.record).items():
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(getattr(early.record, name), value, equal_nan=True), name

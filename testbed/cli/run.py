@@ -212,21 +212,48 @@ def _print_detection(summary, w) -> None:
           + (f"; delays ms: {delays}" if delays else "") + "\n")
 
 
-def command(args) -> int:
-    from testbed.run.build import build, paper_theorem_check
-    from testbed.run.pipeline import run_scenario
+def _start(scenario, progress: bool, record: bool):
+    """The plant and its :class:`~testbed.run.simulate.Simulation`, started before the
+    heavy imports (the estimators, the LMI code, Rerun in a thread of its own when
+    ``record``): MuJoCo steps without the GIL while they load.  No simulation for a
+    ``[control]`` run (its loop needs the gains)."""
+    from testbed.run.simulate import Simulation, open_plant
 
-    if not args.no_rrd:
+    plant = open_plant(scenario)
+    simulation = None if scenario.control is not None else Simulation(scenario, plant,
+                                                                      progress=progress)
+    if record:
         _prefetch("testbed.recording.log")
+    return plant, simulation
+
+
+def _built(scenario, plant, simulation):
+    """:func:`~testbed.run.build.build` on the started plant (everything that can fail on
+    bad input: nothing is written yet) and the paper's theorem's check; on an error the
+    simulation is let finish first."""
+    from testbed.run.build import build, paper_theorem_check
+
+    try:
+        built = build(scenario, plant)
+        return built, paper_theorem_check(scenario, built.model)
+    except BaseException:
+        if simulation is not None:
+            simulation.wait()
+        raise
+
+
+def command(args) -> int:
     scenario = load_scenario_arg(args.scenario, args.method, args.beta)
     out_dir = args.out if args.out is not None else default_out(scenario.name, args)
     output = OutputDirectory(out_dir, "--out", is_previous_run_entry)
-    # Build everything that can fail on bad input before anything is written.
-    built = build(scenario)
+    progress = not args.quiet and sys.stderr.isatty()
+    plant, simulation = _start(scenario, progress, not args.no_rrd)
+    built, paper_theorem = _built(scenario, plant, simulation)
+    from testbed.run.pipeline import run_scenario
+
     try:
-        result = run_scenario(scenario, progress=not args.quiet and sys.stderr.isatty(),
-                              built=built,
-                              paper_theorem=paper_theorem_check(scenario, built.model))
+        result = run_scenario(scenario, progress=progress, built=built, simulation=simulation,
+                              paper_theorem=paper_theorem)
     except (ValueError, ArithmeticError) as exc:  # the run itself broke: not bad input
         raise RunFailed(f"{scenario.name}: the run failed: {exc}") from None
     with output as tmp:  # a temporary sibling, moved into place once everything is written

@@ -29,6 +29,7 @@ from testbed.robot.certificates import (
 from testbed.robot.parameters import SCALED_FIELD, RobotParameters
 from testbed.robot.ts_model import robot_ts_model
 from testbed.run.observer_options import method_options
+from testbed.run.simulate import open_plant
 from testbed.scenario import Scenario, detection_thresholds
 
 __all__ = [
@@ -48,7 +49,7 @@ class Built:
     Attributes
     ----------
     plant : FlexibleJointPlant
-        The "true" plant, simulated by MuJoCo.
+        The "true" plant, simulated by MuJoCo (:func:`~testbed.run.simulate.open_plant`).
     params : RobotParameters
         The physical parameters the observer's model was derived from.
     model : DescriptorTSModel
@@ -69,25 +70,6 @@ class Built:
     feedback: dict[str, FeedbackSpec] = field(default_factory=dict)
 
 
-def _open_plant(scenario: Scenario) -> FlexibleJointPlant:
-    """The MuJoCo plant of ``[plant]``, with its ``[plant.perturb]`` applied."""
-    try:
-        return FlexibleJointPlant(
-            scenario.mjcf_path(),
-            integrator=scenario.plant.integrator,
-            timestep=scenario.plant.timestep_s,
-            perturbation=scenario.plant.perturb,
-        )
-    except PlantModelError as exc:
-        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
-                              f"{exc}") from None
-    except BadInputError as exc:  # a refused perturbation; its message names the field
-        raise BadInputError(f"{scenario.path}: {exc}") from None
-    except ValueError as exc:  # MuJoCo's XML parser
-        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
-            from None
-
-
 def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     """The plant and the observer's T-S model, each from its own compiled MJCF.
 
@@ -106,7 +88,7 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
         ``[detection]`` has no threshold for; an estimator ``[control]`` feeds back that
         cannot be (:func:`testbed.control.specs.feedback_specs`).
     """
-    plant = _open_plant(scenario) if plant is None else plant
+    plant = open_plant(scenario) if plant is None else plant
     field = "plant.mjcf" if scenario.model.mjcf is None else "model.mjcf"
     try:
         params = RobotParameters.from_mjcf(scenario.model_mjcf_path())

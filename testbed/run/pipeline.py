@@ -196,7 +196,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
                  paper_theorem: SynthesisResult | None = None,
-                 trace: PlantTrace | None = None) -> RunResult:
+                 trace: PlantTrace | None = None,
+                 simulation: Simulation | None = None) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -217,6 +218,9 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         :func:`simulate` of this scenario already done (``testbed tune`` scores many
         estimator settings on one simulated member); default: simulated here. Not used
         with ``[control]``: the closed loop on the estimates simulates the plant itself.
+    simulation : Simulation, optional
+        This scenario's :class:`Simulation` on ``built.plant``, started by the caller (``testbed
+        run``: before its heavy imports); default: started here.  Not with ``trace``.
 
     Returns
     -------
@@ -228,8 +232,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
     if built is None:
         built = build(scenario)
     # open loop: the plant steps beside the design; a controller needs the gains first
-    simulation = (Simulation(scenario, built.plant, progress=progress)
-                  if scenario.control is None and trace is None else None)
+    if simulation is None and scenario.control is None and trace is None:
+        simulation = Simulation(scenario, built.plant, progress=progress)
     aug = augmented_model(built.model)
     synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
                                                   simulation, wall0)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from testbed.errors import BadInputError, PlantModelError
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.plant.signals import FaultSchedule, InputSignal, SensorSampler
 from testbed.robot.parameters import STATE_NAMES
@@ -40,6 +41,7 @@ from testbed.scenario import Scenario
 __all__ = [
     "PlantTrace",
     "Simulation",
+    "open_plant",
     "simulate",
 ]
 
@@ -60,6 +62,33 @@ class PlantTrace:
     noise_std: np.ndarray
     quantisation: np.ndarray
     path: str = "loop"  # "rollout" or "loop": which of simulate's two paths ran
+
+
+def open_plant(scenario: Scenario) -> FlexibleJointPlant:
+    """The MuJoCo plant of ``[plant]``, with its ``[plant.perturb]`` applied.
+
+    Raises
+    ------
+    PlantModelError
+        The MJCF cannot be compiled (one line naming the scenario file and the MJCF).
+    BadInputError
+        A perturbation the plant refuses (its message names the field).
+    """
+    try:
+        return FlexibleJointPlant(
+            scenario.mjcf_path(),
+            integrator=scenario.plant.integrator,
+            timestep=scenario.plant.timestep_s,
+            perturbation=scenario.plant.perturb,
+        )
+    except PlantModelError as exc:
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: "
+                              f"{exc}") from None
+    except BadInputError as exc:  # a refused perturbation; its message names the field
+        raise BadInputError(f"{scenario.path}: {exc}") from None
+    except ValueError as exc:  # MuJoCo's XML parser
+        raise PlantModelError(f"{scenario.path}: plant.mjcf: {scenario.mjcf_path()}: {exc}") \
+            from None
 
 
 def _progress_printer(stream) -> Callable[[float], None]:
