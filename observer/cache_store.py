@@ -20,6 +20,7 @@ pickled, and it is read with ``allow_pickle=False``.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import json
 import os
@@ -164,9 +165,11 @@ def _resolve(cache: SynthesisCache | bool | None) -> SynthesisCache:
     return SynthesisCache(enabled=False) if cache is False else default_cache()
 
 
+@functools.cache
 def distribution_version(distribution: str | None) -> str | None:
     """The installed version of ``distribution`` from its package metadata (nothing is
-    imported); None when it is not installed (or ``distribution`` is None)."""
+    imported); None when it is not installed (or ``distribution`` is None).  Read once
+    per process (a metadata look-up costs milliseconds; a run asks a dozen times)."""
     if distribution is None:
         return None
     try:
