@@ -114,7 +114,11 @@ class RunRecord:
         return None
 
     def save_npz(self, path) -> None:
-        """Write the arrays and labels to ``path`` (``.npz``), for the report and tests."""
+        """Write the arrays and labels to ``path`` (``.npz``), for the report and tests.
+
+        Stored, not deflated: the float signals do not compress (2.17 MB deflated against
+        2.46 MB stored for the paper scenario) and deflating them took 0.1 s of a 1.5 s
+        run (measured 2026-12-16); :meth:`load_npz` reads either."""
         labels = _Labels(
             **{name: list(getattr(self, name)) for name in _NAME_LABELS},
             windows=[_WindowLabel(**w.__dict__) for w in self.windows],
@@ -132,7 +136,7 @@ class RunRecord:
             arrays.update({f"control_{i}_{key}": signals[key] for key in CONTROL_SIGNALS})
         for name, a in self.alarms.items():
             arrays[f"{name}_alarms"] = np.asarray(a, dtype=bool)
-        np.savez_compressed(path, **arrays, labels=json.dumps(labels.to_dict()))
+        np.savez(path, **arrays, labels=json.dumps(labels.to_dict()))
 
     @classmethod
     def load_npz(cls, path) -> RunRecord:
