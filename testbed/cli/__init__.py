@@ -10,6 +10,7 @@ One module per command (:mod:`testbed.cli.run`, ...), in :data:`_COMMANDS`.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import tomllib
@@ -28,6 +29,7 @@ from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exi
 from testbed.errors import RunFailedError as RunFailed
 
 __all__ = [
+    "entry",
     "main",
 ]
 
@@ -82,6 +84,21 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"testbed {args.command}: {label}{_one_line(exc)}", file=sys.stderr)
         return code
+
+
+def entry() -> int:
+    """The console script ``testbed`` and ``python -m testbed``: :func:`main`, then the
+    process exits.
+
+    Before it does, every object alive is moved out of the garbage collector's reach
+    (``gc.freeze()``): the interpreter's shutdown otherwise runs the collector over every
+    object of every module the command imported, 0.2 s of a 1.5 s ``testbed run``
+    (measured 2026-12-16, 0.02 s after the freeze); the memory goes back to the system
+    with the process.  Not in :func:`main`, which tests call in a process that lives on.
+    """
+    code = main()
+    gc.freeze()
+    return code
 
 
 def _quiet_libraries() -> None:
