@@ -21,6 +21,10 @@ import tomllib
 # OpenBLAS (no command module imports them at import time); a user's own setting wins, and
 # a sweep's worker processes inherit it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# No command renders with MuJoCo's OpenGL (the recordings are Rerun's): without this, importing
+# mujoco loads GLFW, whose import runs a subprocess to read the library's version (~0.08 s of
+# every command that steps the robot, measured 2026-12-16).  A user's own setting wins.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 from testbed.cli import benchmark, calibrate, certify, report, run, sweep, synth, tune
 from testbed.cli import list as list_command

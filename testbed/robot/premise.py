@@ -7,12 +7,14 @@ constant of the premise mismatch (:func:`premise_mismatch_lipschitz`).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from testbed.robot.parameters import STATE_NAMES
 
 __all__ = [
-    "SINC_LIPSCHITZ",
+    "SINC_LIPSCHITZ",  # noqa: F822 (the module's __getattr__, computed on first use)
     "premise_from_estimate",
     "premise_mismatch_lipschitz",
     "sector_ok",
@@ -81,6 +83,7 @@ def sector_ok(link_angle) -> bool:
     return bool(np.all(np.abs(x) <= np.pi))
 
 
+@functools.cache
 def _sinc_lipschitz() -> float:
     """``max_x |d/dx (sin x / x)|``, the global Lipschitz constant of ``mu_2`` (~0.4362).
 
@@ -92,7 +95,12 @@ def _sinc_lipschitz() -> float:
     return float(np.max(np.abs((x * np.cos(x) - np.sin(x)) / x**2)))
 
 
-SINC_LIPSCHITZ = _sinc_lipschitz()
+def __getattr__(name: str) -> float:
+    """:data:`SINC_LIPSCHITZ`, computed on first use (a 400 001-point grid: not at import,
+    which every run pays and few runs need)."""
+    if name == "SINC_LIPSCHITZ":
+        return _sinc_lipschitz()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def premise_mismatch_lipschitz(aug, link_angle_bound: float) -> float:
@@ -134,4 +142,4 @@ def premise_mismatch_lipschitz(aug, link_angle_bound: float) -> float:
         )
     if not link_angle_bound > 0:
         raise ValueError(f"link_angle_bound: must be positive, got {link_angle_bound!r}")
-    return SINC_LIPSCHITZ * float(np.linalg.norm(dQ[:, col])) * float(link_angle_bound)
+    return _sinc_lipschitz() * float(np.linalg.norm(dQ[:, col])) * float(link_angle_bound)
