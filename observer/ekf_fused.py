@@ -139,7 +139,11 @@ class FusedLinearStep:
 
     def run(self, u: np.ndarray, y: np.ndarray, x: np.ndarray, P: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(X, Y, Pd, x_N)`` over a record: :meth:`step` sample by sample, bit for bit."""
+        """``(X, Y, Pd, x_N)`` over a record: :meth:`step` sample by sample, bit for bit.
+
+        The loop is :meth:`gain` (all channels sampled: written out here) and
+        :meth:`advance` with their attribute look-ups and calls taken out of it: the same
+        numpy operations on the same arrays, in the same order (a test)."""
         N, n = y.shape[0], self.n
         sampled = np.isfinite(y)
         full = sampled.all(axis=1).tolist()
@@ -147,14 +151,35 @@ class FusedLinearStep:
         XY[:N, n:] = np.where(sampled, y, 0.0)
         XY[0, :n] = x
         Pd = np.empty((N, n))
-        gain, advance, priors = self.gain, self.advance, []
+        H, Ht, R, Zc, Hz, B, Q = self.H, self._Ht, self.R, self._Zc, self._Hz, self._B, self.Q
+        transition, (x_shape, F_shape), priors = self.transition, self._shapes, []
         for k in range(N):
             priors.append(P)  # their diagonals in blocks, below: not one copy a sample
             if len(priors) == _BLOCK:
                 Pd[k + 1 - _BLOCK : k + 1] = np.diagonal(np.array(priors), axis1=1, axis2=2)
                 priors = []
-            Z = gain(P, None if full[k] else sampled[k])
-            x, P = advance(Z, XY[k], P, u[k])
+            if full[k]:  # gain(P, None)
+                HP = H.dot(P)
+                S = HP.dot(Ht)
+                S += R
+                Z = Zc - HP.T.dot(small_inverse(S)).dot(Hz)
+            else:
+                Z = self.gain(P, sampled[k])
+            result = transition(Z.dot(XY[k]), u[k])  # advance(Z, XY[k], P, u[k])
+            try:
+                x, F = result
+                checked = (type(x) is np.ndarray and type(F) is np.ndarray
+                           and x.shape == x_shape and F.shape == F_shape)
+            except (TypeError, ValueError):
+                checked = False
+            if not checked:
+                x, F = _linearised("transition", result, n, n)
+            M = F.dot(Z)
+            B[:n, :n] = P
+            P = M.dot(B).dot(M.T)
+            P += Q
+            P = P + P.T
+            P *= 0.5
             XY[k + 1, :n] = x
         if priors:
             Pd[N - len(priors):] = np.diagonal(np.array(priors), axis1=1, axis2=2)
