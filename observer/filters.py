@@ -398,10 +398,20 @@ class SteadyStateKalmanFilter:
         return self.A @ x + self.B @ u_k, y_pred
 
     def _loop(self, u, y, x, X, Y) -> np.ndarray:
-        """:meth:`_step` over the record, into ``X`` and ``Y``."""
+        """:meth:`_step` over the record, into ``X`` and ``Y``; a sample with every channel
+        (known for the whole record at once) is :meth:`_step`'s first branch written out:
+        the same operations in the same order, bit for bit (a test)."""
+        A, B, C, D, gain = self.A, self.B, self.C, self.D, self.gain
+        full = np.isfinite(y).all(axis=1).tolist()
         for k in range(y.shape[0]):
             X[k] = x
-            x, Y[k] = self._step(x, u[k], y[k])
+            if full[k]:
+                u_k = u[k]
+                y_pred = C @ x + D @ u_k
+                x = x + gain @ (y[k] - y_pred)
+                x, Y[k] = A @ x + B @ u_k, y_pred
+            else:
+                x, Y[k] = self._step(x, u[k], y[k])
         return x
 
 
