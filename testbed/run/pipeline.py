@@ -197,8 +197,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
                  synthesis: SynthesisResult | None = None,
                  certificate: Certificate | None = None,
                  paper_theorem: SynthesisResult | None = None,
-                 trace: PlantTrace | None = None,
-                 simulation: Simulation | None = None) -> RunResult:
+                 trace: PlantTrace | None = None, simulation: Simulation | None = None
+                 ) -> RunResult:
     """Run a scenario end to end and evaluate it against its bounds.
 
     Parameters
@@ -220,8 +220,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         estimator settings on one simulated member); default: simulated here. Not used
         with ``[control]``: the closed loop on the estimates simulates the plant itself.
     simulation : Simulation, optional
-        This scenario's :class:`Simulation` on ``built.plant``, started by the caller (``testbed
-        run``: before its heavy imports); default: started here.  Not with ``trace``.
+        This scenario's on ``built.plant``, started by ``testbed run`` before its heavy imports.
 
     Returns
     -------
