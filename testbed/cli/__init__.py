@@ -94,12 +94,18 @@ def entry() -> int:
     """The console script ``testbed`` and ``python -m testbed``: :func:`main`, then the
     process exits.
 
-    Before it does, every object alive is moved out of the garbage collector's reach
-    (``gc.freeze()``): the interpreter's shutdown otherwise runs the collector over every
-    object of every module the command imported, 0.2 s of a 1.5 s ``testbed run``
-    (measured 2026-12-16, 0.02 s after the freeze); the memory goes back to the system
-    with the process.  Not in :func:`main`, which tests call in a process that lives on.
+    The cyclic garbage collector runs less often (a young generation of 200 000 objects
+    instead of 700, as mypy does): a command imports a few hundred thousand objects
+    (pydantic, the LMI code, Rerun) that live as long as the process, and the collector
+    went over them in about 205 collections, 90-145 ms of a default ``testbed run``
+    (measured 2026-12-16 with ``gc.callbacks``; none at this threshold).  Garbage without
+    cycles is freed at once as always.  After the command every object alive is moved
+    out of the collector's reach (``gc.freeze()``): the interpreter's shutdown otherwise
+    runs it over all of them once more, 0.2 s (0.02 s after the freeze); the memory goes
+    back to the system with the process.  Neither in :func:`main`, which tests call in a
+    process that lives on.
     """
+    gc.set_threshold(200_000, 30, 30)
     code = main()
     gc.freeze()
     return code
