@@ -63,36 +63,56 @@ def _load() -> str:
     return "load " + "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def _seconds(argv: list[str]) -> tuple[float, float]:
+def _seconds(argv: list[str], env: dict | None = None) -> tuple[float, float]:
     """Wall time and CPU time (user + system) of a child process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def processes(scenario, repeats: int = 3) -> None:
-    """``testbed run`` (default scenario, recording on) against the bare-loop process."""
+    """``testbed run`` (default scenario, recording on) against the bare-loop process.
+
+    The processes alternate; best of ``repeats``.  ``testbed run`` imports MuJoCo with
+    ``MUJOCO_GL=disable`` (no GLFW: it renders nothing), so the bare loop is also timed so
+    (the stricter ratio).  Once more at the end: ``testbed run`` on an empty cache
+    directory (every LMI solved, scipy imported: the cold figure)."""
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    bare, run = [], []
+    bare_argv = [sys.executable, "-c", BARE_PROCESS, str(scenario.mjcf_path()), str(n_steps)]
+    no_gl = {**os.environ, "MUJOCO_GL": "disable"}
+    rows: dict[str, list] = {"bare": [], "bare, MUJOCO_GL=disable": [], "testbed run": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            bare.append((*_seconds([sys.executable, "-c", BARE_PROCESS,
-                                    str(scenario.mjcf_path()), str(n_steps)]), _load()))
-            run.append((*_seconds([sys.executable, "-m", "testbed", "run", "--quiet",
-                                   "--out", f"{tmp}/run{i}"]), _load()))
-    b, r = min(bare), min(run)
-    bc, rc = min(c for _, c, _ in bare), min(c for _, c, _ in run)
-    print(f"bare-loop process ({n_steps} steps), best of {repeats}: {b[0]:.3f} s wall, "
-          f"{bc:.3f} s CPU  ({b[2]})")
-    print(f"testbed run process, best of {repeats}          : {r[0]:.3f} s wall, {rc:.3f} s "
-          f"CPU  ({r[2]})")
-    print(f"  ratio: wall {r[0] / b[0]:.2f}, CPU {rc / bc:.2f} (target <= 2)")
-    print("  every process (wall/CPU s): bare "
-          + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in bare)
-          + "; run " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in run))
+            rows["bare"].append((*_seconds(bare_argv), _load()))
+            rows["bare, MUJOCO_GL=disable"].append((*_seconds(bare_argv, no_gl), _load()))
+            rows["testbed run"].append((*_seconds([sys.executable, "-m", "testbed", "run",
+                                                   "--quiet", "--out", f"{tmp}/run{i}"]),
+                                        _load()))
+        cold_env = {**os.environ, "TESTBED_CACHE_DIR": f"{tmp}/cold-cache"}
+        cold = (*_seconds([sys.executable, "-m", "testbed", "run", "--quiet", "--out",
+                           f"{tmp}/cold"], cold_env), _load())
+    _print_processes(rows, cold, n_steps, repeats)
+
+
+def _print_processes(rows: dict[str, list], cold: tuple, n_steps: int, repeats: int) -> None:
+    best = {name: (min(r[0] for r in v), min(r[1] for r in v), min(v)[2])
+            for name, v in rows.items()}
+    for name, (wall, cpu, load) in best.items():
+        print(f"{name + ' process':34s} best of {repeats}: {wall:.3f} s wall, {cpu:.3f} s CPU"
+              f"  ({load})")
+    run_wall, run_cpu, _ = best["testbed run"]
+    for name in ("bare", "bare, MUJOCO_GL=disable"):
+        wall, cpu, _ = best[name]
+        print(f"  run / {name}: wall {run_wall / wall:.2f}, CPU {run_cpu / cpu:.2f} "
+              "(target <= 2)")
+    print(f"testbed run, empty cache (cold)   : {cold[0]:.3f} s wall, {cold[1]:.3f} s CPU  "
+          f"({cold[2]}); ratio {cold[0] / best['bare'][0]:.2f} to the bare loop")
+    print(f"  ({n_steps} steps) every process (wall/CPU s): " + "; ".join(
+        f"{name} " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in v) for name, v in rows.items()))
 
 
 def best_of_3(run) -> tuple[float, object]:
@@ -108,10 +128,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-processes", action="store_true",
                         help="only the in-process figures")
+    parser.add_argument("--repeats", type=int, default=3, help="processes of each kind")
     args = parser.parse_args()
     scenario = load_scenario("paper")
     if not args.no_processes:
-        processes(scenario)
+        processes(scenario, args.repeats)
     in_process(scenario)
 
 

@@ -66,3 +66,27 @@ def test_the_cli_runs_openblas_on_one_thread_unless_told_otherwise(given, expect
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                           check=True, env=env)
     assert done.stdout.split() == [expected]
+
+
+def test_a_second_run_needs_neither_scipy_nor_cvxpy_nor_glfw(tmp_path):
+    """``testbed run`` with its EKF and Kalman filter: the first run solves its LMIs and
+    scipy's expm and DARE (cvxpy, scipy imported) and caches them; the second reads them
+    back and imports neither; neither run imports GLFW (MUJOCO_GL=disable: nothing is
+    rendered)."""
+    import os
+
+    path = tmp_path / "short.toml"
+    path.write_text('name = "short"\nhorizon_s = 1.0\nbaselines = ["ekf", "kalman"]\n')
+    env = {**os.environ, "TESTBED_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("TESTBED_NO_CACHE", None)
+    env.pop("MUJOCO_GL", None)
+    runs = []
+    for i in range(2):
+        argv = ["run", str(path), "--quiet", "--no-rrd", "--out", str(tmp_path / f"out{i}")]
+        done = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True,
+                              text=True, check=True, env=env)
+        runs.append(json.loads(done.stdout.splitlines()[-1]))
+    assert [r["code"] for r in runs] == [0, 0]
+    assert {"cvxpy", "scipy"} <= set(runs[0]["modules"])
+    assert not set(runs[1]["modules"]) & {"cvxpy", "scipy", "glfw"}
+    assert "glfw" not in runs[0]["modules"]
