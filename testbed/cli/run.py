@@ -7,12 +7,20 @@ import importlib
 import sys
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from observer.vocabulary import METHODS  # no cvxpy: --help stays fast
 from testbed.cli.common import add_no_cache, load_scenario_arg
 from testbed.errors import EXIT_FAIL, EXIT_OK
 from testbed.errors import RunFailedError as RunFailed
 from testbed.outdir import OutputDirectory, is_previous_run_entry
+
+if TYPE_CHECKING:  # annotations only: the command imports these when it runs
+    from observer.synthesis import SynthesisResult
+    from testbed.plant.mujoco_plant import FlexibleJointPlant
+    from testbed.run.build import Built
+    from testbed.run.simulate import Simulation
+    from testbed.scenario import Scenario
 
 __all__ = [
     "add_parser",
@@ -212,7 +220,8 @@ def _print_detection(summary, w) -> None:
           + (f"; delays ms: {delays}" if delays else "") + "\n")
 
 
-def _start(scenario, progress: bool, record: bool):
+def _start(scenario: Scenario, progress: bool, record: bool
+           ) -> tuple[FlexibleJointPlant, Simulation | None]:
     """The plant and its :class:`~testbed.run.simulate.Simulation`, started before the
     heavy imports (the estimators, the LMI code, Rerun in a thread of its own when
     ``record``): MuJoCo steps without the GIL while they load.  No simulation for a
@@ -227,7 +236,8 @@ def _start(scenario, progress: bool, record: bool):
     return plant, simulation
 
 
-def _built(scenario, plant, simulation):
+def _built(scenario: Scenario, plant: FlexibleJointPlant, simulation: Simulation | None
+           ) -> tuple[Built, SynthesisResult]:
     """:func:`~testbed.run.build.build` on the started plant (everything that can fail on
     bad input: nothing is written yet) and the paper's theorem's check; on an error the
     simulation is let finish first."""
