@@ -47,8 +47,8 @@ def load_scenario_arg(scenario_arg, method=None, beta=None, relaxation=None, reg
 def add_no_cache(parser) -> None:
     """The ``--no-cache`` flag of the commands that solve LMIs (run, synth, certify, sweep)."""
     parser.add_argument("--no-cache", action="store_true",
-                        help="solve every LMI afresh: neither read nor write the on-disk "
-                        "synthesis cache ($TESTBED_CACHE_DIR, default "
+                        help="solve every LMI (and scipy's expm and DARE) afresh: neither "
+                        "read nor write the on-disk cache ($TESTBED_CACHE_DIR, default "
                         "~/.cache/ts-observer-testbed)")
 
 
