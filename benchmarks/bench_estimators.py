@@ -9,6 +9,16 @@ and the median wall time per sample (``time.perf_counter``, what the summary's
 (``time.process_time``), the EKF's ratios to the T-S observer, and the load average.
 
     python benchmarks/bench_estimators.py [--rounds 7]
+
+Measured 2026-12-16, 9 rounds, load 3.1-3.3 (us per sample, best wall): ts 11.5, ekf
+21.8, kalman 5.0; ekf / ts 1.89 (best CPU 1.83).  main at d7aec22 + merges in the next
+minute: ts 12.8, ekf 24.4, kalman 6.3 (1.91).  The EKF's loop is its update and
+prediction written out (no per-sample method calls); the Kalman filter's fully sampled
+step likewise.  Both keep every numpy operation of before in its order: their estimates
+are the same bit for bit.  What is left of the EKF is its twelve small matrix products
+(BLAS, ~0.5 us each with numpy's call overhead) and the RK4 in Python floats (~5 us);
+a product written out in Python floats would not give OpenBLAS's sums (its kernels use
+FMA), so they stay.
 """
 
 from __future__ import annotations

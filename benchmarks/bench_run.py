@@ -13,7 +13,17 @@ each figure:
   baselines, and a sweep member (synthesis and certificate given), with and without the
   baselines, against the bare loop in this process.
 
-    python benchmarks/bench_run.py [--no-processes]
+    python benchmarks/bench_run.py [--no-processes] [--repeats 3]
+
+Measured 2026-12-16 on the shared 2-core machine (load 1.6-2.8, other jobs running), best
+of 5: bare-loop process 0.683 s (0.618 s with ``MUJOCO_GL=disable``), ``testbed run``
+1.460 s wall = 2.14x (2.36x the no-GLFW bare loop), 1.84 s CPU (the simulation thread
+overlaps the imports); the same run from an empty cache (LMIs solved, cvxpy and scipy
+imported) 2.99 s.  Alternating with main (d7aec22 + the other helpers' merges) at load
+1.7: main 1.98 s = 2.65x, this 1.36 s = 1.82x.  In one process (load 2.6): bare loop
+0.462 s, default run 0.743 s = 1.61x (simulation 0.466 s, ts 10.8, ekf 21.3, kalman
+4.9 us/sample), a sweep member with baselines 0.778 s = 1.68x (missed: the simulation
+alone is 1.0x and the three estimators 0.25 s).
 """
 
 from __future__ import annotations

@@ -8,6 +8,13 @@ first actuator fault's magnitude (seeded samples): one nominal model, one synthe
 The paper scenario's baselines (EKF, Kalman) are off unless ``--with-baselines``.
 
     python benchmarks/bench_sweep.py [--members 100] [--workers 2] [--executor local]
+
+Measured 2026-12-16, ``--with-baselines``, 100 members on 2 local workers of the shared
+2-core machine: 47.7 s (load 2.5-3.2; member median 0.96 s = 2.0x the bare loop under
+that contention), against 85.7 s for main at d7aec22 + merges (load 3.3-4.1) and 82.1 s
+measured before (load 3.6).  What went: per member a dozen package-metadata look-ups of
+the cache keys (~3 ms each, now once per process), scipy's expm and DARE (read from the
+numeric cache), part of the EKF's and the Kalman filter's per-sample overhead.
 """
 
 from __future__ import annotations
