@@ -45,13 +45,14 @@ from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
 
-def bare_loop(scenario) -> float:
-    """The scenario's physics steps with a constant ctrl, one ``mj_step`` each, best of 3."""
+def bare_loop(scenario, repeats: int = 3) -> float:
+    """The scenario's physics steps with a constant ctrl, one ``mj_step`` each, best of
+    ``repeats``."""
     model = mujoco.MjModel.from_xml_path(str(scenario.mjcf_path()))
     data = mujoco.MjData(model)
     n_steps = scenario.n_samples * scenario.steps_per_sample
     best = float("inf")
-    for _ in range(3):
+    for _ in range(repeats):
         mujoco.mj_resetData(model, data)
         data.ctrl[:] = 0.3
         t0 = time.perf_counter()
@@ -125,54 +126,57 @@ def _print_processes(rows: dict[str, list], cold: tuple, n_steps: int, repeats: 
         f"{name} " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in v) for name, v in rows.items()))
 
 
-def best_of_3(run) -> tuple[float, object]:
-    best = (float("inf"), None)
-    for _ in range(3):
-        t0 = time.perf_counter()
-        result = run()
-        best = min(best, (time.perf_counter() - t0, result), key=lambda p: p[0])
-    return best
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-processes", action="store_true",
                         help="only the in-process figures")
-    parser.add_argument("--repeats", type=int, default=3, help="processes of each kind")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="processes of each kind, and rounds in process")
     args = parser.parse_args()
     scenario = load_scenario("paper")
     if not args.no_processes:
         processes(scenario, args.repeats)
-    in_process(scenario)
+    in_process(scenario, args.repeats)
 
 
-def in_process(scenario) -> None:
-    """The run's parts in this process against the bare loop in this process."""
+def in_process(scenario, rounds: int = 3) -> None:
+    """The run's parts in this process against the bare loop in this process: ``rounds``
+    rounds, each timing every variant once in turn (a shared machine's load falls on all
+    alike), the best of each kept."""
     alone = load_scenario("paper", baselines=[])
-    bare = bare_loop(scenario)
     first = run_scenario(alone)  # warm-up (imports, solver first call); its design is reused
-    whole, result = best_of_3(lambda: run_scenario(scenario))
-    no_baselines, _ = best_of_3(lambda: run_scenario(alone))
     given = {"synthesis": first.synthesis, "certificate": first.certificate}
-    member, _ = best_of_3(lambda: run_scenario(alone, **given))
-    member_b, _ = best_of_3(lambda: run_scenario(scenario, **given))
+    variants = {"default run (ts + ekf + kalman)": lambda: run_scenario(scenario),
+                "the same without baselines": lambda: run_scenario(alone),
+                "a sweep member (design reused, ts)": lambda: run_scenario(alone, **given),
+                "a sweep member with baselines": lambda: run_scenario(scenario, **given)}
+    best = dict.fromkeys(["bare", *variants], float("inf"))
+    for _ in range(rounds):
+        best["bare"] = min(best["bare"], bare_loop(scenario, repeats=1))
+        for name, run in variants.items():
+            t0 = time.perf_counter()
+            result = run()
+            seconds = time.perf_counter() - t0
+            if name.startswith("default") and seconds < best[name]:
+                whole = result  # the best round's summary: its simulation and estimators
+            best[name] = min(best[name], seconds)
+    bare = best.pop("bare")
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    print(f"bare MuJoCo loop in process, {n_steps} RK4 steps: {bare:.3f} s  ({_load()})")
-    print(f"default run (ts + ekf + kalman)      : {whole:.3f} s  ratio {whole / bare:.2f}  "
-          f"({_load()})")
-    print(f"  simulation                         : {result.summary.timing.simulate_s:.3f} s  "
-          f"ratio {result.summary.timing.simulate_s / bare:.2f}")
-    print(f"  synthesis (decay)                  : {result.summary.timing.synthesis_s:.3f} s")
-    for name, e in result.summary.estimators.items():
-        cost = e.cost_per_sample_us * scenario.n_samples * 1e-6
-        print(f"  estimator {name:6s}                   : {cost:.3f} s "
-              f"({e.cost_per_sample_us:.1f} us/sample)")
-    print(f"the same without baselines           : {no_baselines:.3f} s  ratio "
-          f"{no_baselines / bare:.2f}  ({_load()})")
-    print(f"a sweep member (design reused, ts)   : {member:.3f} s  ratio {member / bare:.2f}  "
-          f"({_load()})")
-    print(f"a sweep member with baselines        : {member_b:.3f} s  ratio "
-          f"{member_b / bare:.2f} (target <= 1.5)  ({_load()})")
+    print(f"bare MuJoCo loop in process, {n_steps} RK4 steps: {bare:.3f} s  ({_load()}); "
+          f"best of {rounds} rounds")
+    timing = whole.summary.timing
+    for name, seconds in best.items():
+        target = " (target <= 1.5)" if name.endswith("with baselines") else ""
+        print(f"{name:37s}: {seconds:.3f} s  ratio {seconds / bare:.2f}{target}")
+        if name.startswith("default"):
+            print(f"  simulation                         : {timing.simulate_s:.3f} s  "
+                  f"ratio {timing.simulate_s / bare:.2f}")
+            print(f"  synthesis (decay)                  : {timing.synthesis_s:.3f} s")
+            for est, e in whole.summary.estimators.items():
+                cost = e.cost_per_sample_us * scenario.n_samples * 1e-6
+                print(f"  estimator {est:6s}                   : {cost:.3f} s "
+                      f"({e.cost_per_sample_us:.1f} us/sample)")
+    print(f"({_load()})")
 
 
 if __name__ == "__main__":
