@@ -47,6 +47,10 @@ CPU time, the figure to compare (before -> after, total wall s / cpu s):
     robot  8   l2      10.9 / 2.38      2.49 / 0.52
     robot  8   robust  10.4 / 2.28      2.10 / 0.49
 
+Measured again 2026-12-16 in the evening at load 3.3-3.9 (``--rules 8 --methods l2
+robust --family near``, total wall / cpu s): l2 8.02 / 7.89, robust 9.57 / 9.18 (the
+10 s target met at this load, robust not by much).
+
 The kappa agree within 0.1 % (l2 0.2369 -> 0.2367, robust 0.7288 -> 0.7287: the same
 optimum to the solver's tolerance).  Other things tried and measured on the full
 problem: looser Clarabel tolerances (fewer iterations, kappa 0.1-0.3 % off), ``faer``
