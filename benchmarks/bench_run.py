@@ -13,7 +13,17 @@ each figure:
   baselines, and a sweep member (synthesis and certificate given), with and without the
   baselines, against the bare loop in this process.
 
-    python benchmarks/bench_run.py [--no-processes]
+    python benchmarks/bench_run.py [--no-processes] [--repeats 3]
+
+Measured 2026-12-16 on the shared 2-core machine (load 1.6-2.8, other jobs running), best
+of 5: bare-loop process 0.683 s (0.618 s with ``MUJOCO_GL=disable``), ``testbed run``
+1.460 s wall = 2.14x (2.36x the no-GLFW bare loop), 1.84 s CPU (the simulation thread
+overlaps the imports); the same run from an empty cache (LMIs solved, cvxpy and scipy
+imported) 2.99 s.  Alternating with main (d7aec22 + the other helpers' merges) at load
+1.7: main 1.98 s = 2.65x, this 1.36 s = 1.82x.  In one process (load 2.6): bare loop
+0.462 s, default run 0.743 s = 1.61x (simulation 0.466 s, ts 10.8, ekf 21.3, kalman
+4.9 us/sample), a sweep member with baselines 0.778 s = 1.68x (missed: the simulation
+alone is 1.0x and the three estimators 0.25 s).
 """
 
 from __future__ import annotations
@@ -35,13 +45,14 @@ from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
 
 
-def bare_loop(scenario) -> float:
-    """The scenario's physics steps with a constant ctrl, one ``mj_step`` each, best of 3."""
+def bare_loop(scenario, repeats: int = 3) -> float:
+    """The scenario's physics steps with a constant ctrl, one ``mj_step`` each, best of
+    ``repeats``."""
     model = mujoco.MjModel.from_xml_path(str(scenario.mjcf_path()))
     data = mujoco.MjData(model)
     n_steps = scenario.n_samples * scenario.steps_per_sample
     best = float("inf")
-    for _ in range(3):
+    for _ in range(repeats):
         mujoco.mj_resetData(model, data)
         data.ctrl[:] = 0.3
         t0 = time.perf_counter()
@@ -63,85 +74,109 @@ def _load() -> str:
     return "load " + "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def _seconds(argv: list[str]) -> tuple[float, float]:
+def _seconds(argv: list[str], env: dict | None = None) -> tuple[float, float]:
     """Wall time and CPU time (user + system) of a child process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def processes(scenario, repeats: int = 3) -> None:
-    """``testbed run`` (default scenario, recording on) against the bare-loop process."""
+    """``testbed run`` (default scenario, recording on) against the bare-loop process.
+
+    The processes alternate; best of ``repeats``.  ``testbed run`` imports MuJoCo with
+    ``MUJOCO_GL=disable`` (no GLFW: it renders nothing), so the bare loop is also timed so
+    (the stricter ratio).  Once more at the end: ``testbed run`` on an empty cache
+    directory (every LMI solved, scipy imported: the cold figure)."""
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    bare, run = [], []
+    bare_argv = [sys.executable, "-c", BARE_PROCESS, str(scenario.mjcf_path()), str(n_steps)]
+    no_gl = {**os.environ, "MUJOCO_GL": "disable"}
+    rows: dict[str, list] = {"bare": [], "bare, MUJOCO_GL=disable": [], "testbed run": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            bare.append((*_seconds([sys.executable, "-c", BARE_PROCESS,
-                                    str(scenario.mjcf_path()), str(n_steps)]), _load()))
-            run.append((*_seconds([sys.executable, "-m", "testbed", "run", "--quiet",
-                                   "--out", f"{tmp}/run{i}"]), _load()))
-    b, r = min(bare), min(run)
-    bc, rc = min(c for _, c, _ in bare), min(c for _, c, _ in run)
-    print(f"bare-loop process ({n_steps} steps), best of {repeats}: {b[0]:.3f} s wall, "
-          f"{bc:.3f} s CPU  ({b[2]})")
-    print(f"testbed run process, best of {repeats}          : {r[0]:.3f} s wall, {rc:.3f} s "
-          f"CPU  ({r[2]})")
-    print(f"  ratio: wall {r[0] / b[0]:.2f}, CPU {rc / bc:.2f} (target <= 2)")
-    print("  every process (wall/CPU s): bare "
-          + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in bare)
-          + "; run " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in run))
+            rows["bare"].append((*_seconds(bare_argv), _load()))
+            rows["bare, MUJOCO_GL=disable"].append((*_seconds(bare_argv, no_gl), _load()))
+            rows["testbed run"].append((*_seconds([sys.executable, "-m", "testbed", "run",
+                                                   "--quiet", "--out", f"{tmp}/run{i}"]),
+                                        _load()))
+        cold_env = {**os.environ, "TESTBED_CACHE_DIR": f"{tmp}/cold-cache"}
+        cold = (*_seconds([sys.executable, "-m", "testbed", "run", "--quiet", "--out",
+                           f"{tmp}/cold"], cold_env), _load())
+    _print_processes(rows, cold, n_steps, repeats)
 
 
-def best_of_3(run) -> tuple[float, object]:
-    best = (float("inf"), None)
-    for _ in range(3):
-        t0 = time.perf_counter()
-        result = run()
-        best = min(best, (time.perf_counter() - t0, result), key=lambda p: p[0])
-    return best
+def _print_processes(rows: dict[str, list], cold: tuple, n_steps: int, repeats: int) -> None:
+    best = {name: (min(r[0] for r in v), min(r[1] for r in v), min(v)[2])
+            for name, v in rows.items()}
+    for name, (wall, cpu, load) in best.items():
+        print(f"{name + ' process':34s} best of {repeats}: {wall:.3f} s wall, {cpu:.3f} s CPU"
+              f"  ({load})")
+    run_wall, run_cpu, _ = best["testbed run"]
+    for name in ("bare", "bare, MUJOCO_GL=disable"):
+        wall, cpu, _ = best[name]
+        print(f"  run / {name}: wall {run_wall / wall:.2f}, CPU {run_cpu / cpu:.2f} "
+              "(target <= 2)")
+    print(f"testbed run, empty cache (cold)   : {cold[0]:.3f} s wall, {cold[1]:.3f} s CPU  "
+          f"({cold[2]}); ratio {cold[0] / best['bare'][0]:.2f} to the bare loop")
+    print(f"  ({n_steps} steps) every process (wall/CPU s): " + "; ".join(
+        f"{name} " + ", ".join(f"{w:.2f}/{c:.2f}" for w, c, _ in v) for name, v in rows.items()))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-processes", action="store_true",
                         help="only the in-process figures")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="processes of each kind, and rounds in process")
     args = parser.parse_args()
     scenario = load_scenario("paper")
     if not args.no_processes:
-        processes(scenario)
-    in_process(scenario)
+        processes(scenario, args.repeats)
+    in_process(scenario, args.repeats)
 
 
-def in_process(scenario) -> None:
-    """The run's parts in this process against the bare loop in this process."""
+def in_process(scenario, rounds: int = 3) -> None:
+    """The run's parts in this process against the bare loop in this process: ``rounds``
+    rounds, each timing every variant once in turn (a shared machine's load falls on all
+    alike), the best of each kept."""
     alone = load_scenario("paper", baselines=[])
-    bare = bare_loop(scenario)
     first = run_scenario(alone)  # warm-up (imports, solver first call); its design is reused
-    whole, result = best_of_3(lambda: run_scenario(scenario))
-    no_baselines, _ = best_of_3(lambda: run_scenario(alone))
     given = {"synthesis": first.synthesis, "certificate": first.certificate}
-    member, _ = best_of_3(lambda: run_scenario(alone, **given))
-    member_b, _ = best_of_3(lambda: run_scenario(scenario, **given))
+    variants = {"default run (ts + ekf + kalman)": lambda: run_scenario(scenario),
+                "the same without baselines": lambda: run_scenario(alone),
+                "a sweep member (design reused, ts)": lambda: run_scenario(alone, **given),
+                "a sweep member with baselines": lambda: run_scenario(scenario, **given)}
+    best = dict.fromkeys(["bare", *variants], float("inf"))
+    for _ in range(rounds):
+        best["bare"] = min(best["bare"], bare_loop(scenario, repeats=1))
+        for name, run in variants.items():
+            t0 = time.perf_counter()
+            result = run()
+            seconds = time.perf_counter() - t0
+            if name.startswith("default") and seconds < best[name]:
+                whole = result  # the best round's summary: its simulation and estimators
+            best[name] = min(best[name], seconds)
+    bare = best.pop("bare")
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    print(f"bare MuJoCo loop in process, {n_steps} RK4 steps: {bare:.3f} s  ({_load()})")
-    print(f"default run (ts + ekf + kalman)      : {whole:.3f} s  ratio {whole / bare:.2f}  "
-          f"({_load()})")
-    print(f"  simulation                         : {result.summary.timing.simulate_s:.3f} s  "
-          f"ratio {result.summary.timing.simulate_s / bare:.2f}")
-    print(f"  synthesis (decay)                  : {result.summary.timing.synthesis_s:.3f} s")
-    for name, e in result.summary.estimators.items():
-        cost = e.cost_per_sample_us * scenario.n_samples * 1e-6
-        print(f"  estimator {name:6s}                   : {cost:.3f} s "
-              f"({e.cost_per_sample_us:.1f} us/sample)")
-    print(f"the same without baselines           : {no_baselines:.3f} s  ratio "
-          f"{no_baselines / bare:.2f}  ({_load()})")
-    print(f"a sweep member (design reused, ts)   : {member:.3f} s  ratio {member / bare:.2f}  "
-          f"({_load()})")
-    print(f"a sweep member with baselines        : {member_b:.3f} s  ratio "
-          f"{member_b / bare:.2f} (target <= 1.5)  ({_load()})")
+    print(f"bare MuJoCo loop in process, {n_steps} RK4 steps: {bare:.3f} s  ({_load()}); "
+          f"best of {rounds} rounds")
+    timing = whole.summary.timing
+    for name, seconds in best.items():
+        target = " (target <= 1.5)" if name.endswith("with baselines") else ""
+        print(f"{name:37s}: {seconds:.3f} s  ratio {seconds / bare:.2f}{target}")
+        if name.startswith("default"):
+            print(f"  simulation                         : {timing.simulate_s:.3f} s  "
+                  f"ratio {timing.simulate_s / bare:.2f}")
+            print(f"  synthesis (decay)                  : {timing.synthesis_s:.3f} s")
+            for est, e in whole.summary.estimators.items():
+                cost = e.cost_per_sample_us * scenario.n_samples * 1e-6
+                print(f"  estimator {est:6s}                   : {cost:.3f} s "
+                      f"({e.cost_per_sample_us:.1f} us/sample)")
+    print(f"({_load()})")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.metadata
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from observer.cache_store import distribution_version
 from observer.decomposition import AugmentedModel
 
 __all__ = ["LMI_CODE_VERSION", "LMI_SOURCES", "file_digest", "key_of", "model_arrays",
@@ -59,21 +59,12 @@ def file_digest(path: str | Path) -> str:
         return ""
 
 
-def _version(distribution: str | None) -> str | None:
-    if distribution is None:
-        return None
-    try:
-        return importlib.metadata.version(distribution)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
 def solver_versions(solver: str) -> dict[str, str | None]:
     """Versions of cvxpy, of ``solver`` and of SCS (the fallback), from package metadata
     (nothing is imported)."""
     names = {"cvxpy": "cvxpy", solver: _SOLVER_DISTRIBUTIONS.get(solver, solver.lower()),
              "SCS": "scs"}
-    return {name: _version(dist) for name, dist in names.items()}
+    return {name: distribution_version(dist) for name, dist in names.items()}
 
 
 def _scalar(value: Any) -> Any:

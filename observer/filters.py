@@ -13,7 +13,7 @@ only (the observer's ``X1h_k`` of eq. (17) has seen the same).  A NaN in ``y_k``
 that channel was not sampled: only the sampled channels enter the update, and a fully
 missing sample is a pure prediction (as in :class:`observer.FuzzyObserver`).
 
-Plain numpy and scipy; the models are the caller's.
+Plain numpy (scipy for the DARE, imported when it is solved); the models are the caller's.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ One module per command (:mod:`testbed.cli.run`, ...), in :data:`_COMMANDS`.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import tomllib
@@ -20,6 +21,10 @@ import tomllib
 # OpenBLAS (no command module imports them at import time); a user's own setting wins, and
 # a sweep's worker processes inherit it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# No command renders with MuJoCo's OpenGL (the recordings are Rerun's): without this, importing
+# mujoco loads GLFW, whose import runs a subprocess to read the library's version (~0.08 s of
+# every command that steps the robot, measured 2026-12-16).  A user's own setting wins.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 from testbed.cli import benchmark, calibrate, certify, report, run, sweep, synth, tune
 from testbed.cli import list as list_command
@@ -28,6 +33,7 @@ from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, TestbedError, exi
 from testbed.errors import RunFailedError as RunFailed
 
 __all__ = [
+    "entry",
     "main",
 ]
 
@@ -82,6 +88,27 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"testbed {args.command}: {label}{_one_line(exc)}", file=sys.stderr)
         return code
+
+
+def entry() -> int:
+    """The console script ``testbed`` and ``python -m testbed``: :func:`main`, then the
+    process exits.
+
+    The cyclic garbage collector runs less often (a young generation of 200 000 objects
+    instead of 700, as mypy does): a command imports a few hundred thousand objects
+    (pydantic, the LMI code, Rerun) that live as long as the process, and the collector
+    went over them in about 205 collections, 90-145 ms of a default ``testbed run``
+    (measured 2026-12-16 with ``gc.callbacks``; none at this threshold).  Garbage without
+    cycles is freed at once as always.  After the command every object alive is moved
+    out of the collector's reach (``gc.freeze()``): the interpreter's shutdown otherwise
+    runs it over all of them once more, 0.2 s (0.02 s after the freeze); the memory goes
+    back to the system with the process.  Neither in :func:`main`, which tests call in a
+    process that lives on.
+    """
+    gc.set_threshold(200_000, 30, 30)
+    code = main()
+    gc.freeze()
+    return code
 
 
 def _quiet_libraries() -> None:
