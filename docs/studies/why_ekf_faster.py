@@ -16,6 +16,9 @@ rules of ``SCENARIO`` this prints, as markdown:
    and the spectral radius of ``F (I - K H)`` at a few samples, against the DARE of the
    Jacobian ``F`` at the same state; the smallest and largest radius over the samples
    after 5 s;
+   Two alternatives to ``alpha``: a larger link torque noise with ``alpha = 1``, and
+   re-placing only the plain DARE's modes outside ``alpha`` (the DARE of their modal
+   subsystem for ``Lambda_s / alpha``; every other mode and its left eigenvector kept);
 4. why no ``P`` certifies them: the slow mode's frequency in each rule, and the largest
    ``rho(psi_1^a psi_2^b)^(1/(a+b))`` over ``a, b <= 150`` (a lower bound of the joint
    spectral radius of the rules' error matrices: above 1, no common ``P`` exists for any
@@ -32,6 +35,7 @@ Usage (a few seconds plus one run of the scenario)::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -103,6 +107,52 @@ def linear_table(aug, Q, R, T: float) -> list[str]:
     return rows
 
 
+def modal_gain(A: np.ndarray, C: np.ndarray, Q, R, alpha: float) -> np.ndarray:
+    """The plain DARE gain plus ``V_s G``: ``V_s`` spans the invariant subspace of the
+    predictor's modes outside ``alpha`` (ordered real Schur form), ``G`` the predictor gain
+    of the DARE of their modal subsystem ``(Lambda_s / alpha, C V_s)`` with ``L_s' Q L_s``;
+    the other modes' eigenvalues and left eigenvectors are unchanged."""
+    W0 = kalman_gains_one(A, C, Q, R)
+    psi0 = A - W0 @ C
+    _, Zs, m = scipy.linalg.schur(psi0, output="real", sort=lambda x, y: np.hypot(x, y) > alpha)
+    _, Zf, _ = scipy.linalg.schur(psi0, output="real", sort=lambda x, y: np.hypot(x, y) <= alpha)
+    Vs = Zs[:, :m]
+    Ls = np.linalg.inv(np.hstack([Vs, Zf[:, :A.shape[0] - m]]))[:m]
+    lam, Cs = Ls @ psi0 @ Vs, C @ Vs
+    S = scipy.linalg.solve_discrete_are((lam / alpha).T, Cs.T, Ls @ Q @ Ls.T, R)
+    return W0 + Vs @ (lam @ S @ Cs.T @ np.linalg.inv(Cs @ S @ Cs.T + R))
+
+
+def kalman_gains_one(A: np.ndarray, C: np.ndarray, Q, R) -> np.ndarray:
+    """The plain DARE's predictor gain ``A S C' (C S C' + R)^-1`` of one model."""
+    S = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+    return A @ S @ C.T @ np.linalg.inv(C @ S @ C.T + R)
+
+
+def alternatives(aug, params, setup, noise, R, T: float) -> list[str]:
+    """Part 2b: rule 2's linear fault-step figures and the switching bound of both rules
+    for the two alternatives to ``alpha``."""
+    n1, out = aug.n1, []
+    cases = [(f"link torque {lt:g} N m, alpha 1", lt, None)
+             for lt in (1e-5, 2e-5, 1e-4, 1e-3)]
+    cases += [(f"modal shift, alpha {a:g}", noise.link_torque_std, a) for a in (0.97, 0.95)]
+    for name, link, alpha in cases:
+        Q = _process_cov(params, setup, dataclasses.replace(noise, link_torque_std=link))
+        psi = []
+        for A, C in zip(aug.Qt, aug.Tt, strict=True):
+            W = kalman_gains_one(A, C, Q, R) if alpha is None else modal_gain(A, C, Q, R,
+                                                                              alpha)
+            psi.append(A - W @ C)
+        ea, es = step_response(psi[1], 0, STEPS["fa"]), step_response(psi[1], 1, STEPS["fs"])
+        out.append(f"{name}: radius {np.abs(np.linalg.eigvals(psi[1])).max():.5f}, "
+                   f"switching bound {switch_bound(psi)[0]:.5f}; settle fa "
+                   f"{settle_s(ea[:, n1 - 2], STEPS['fa'], T):.3f} s, fs "
+                   f"{settle_s(es[:, n1 - 1], STEPS['fs'], T):.3f} s, fa after fs "
+                   f"{np.abs(es[:, n1 - 2]).max():.3g} V, fs after fa "
+                   f"{np.abs(ea[:, n1 - 1]).max():.3g} rad")
+    return out
+
+
 def slow_modes(aug, Q, R, params) -> list[str]:
     """Part 2: the plain DARE's slowest modes, their excitation by a fault step and their
     direction in ``[thl, wl, fa, fs]``."""
@@ -120,9 +170,20 @@ def slow_modes(aug, Q, R, params) -> list[str]:
     return out
 
 
-def switching(aug, Q, R, T: float, n: int = 150) -> list[str]:
-    """Part 4: per alpha, the slow mode's frequency in each rule and the largest
-    ``rho(psi_1^a psi_2^b)^(1/(a+b))``, ``1 <= a, b <= n``."""
+def switch_bound(psi: list[np.ndarray], n: int = 150) -> tuple[float, int, int]:
+    """The largest ``rho(psi_1^a psi_2^b)^(1/(a+b))`` over ``1 <= a, b <= n``, and its
+    ``a, b``: a lower bound of the joint spectral radius of the two error matrices."""
+    powers = [[np.eye(psi[0].shape[0])] for _ in psi]
+    for _ in range(n):
+        for j, p in enumerate(psi):
+            powers[j].append(p @ powers[j][-1])
+    return max((np.abs(np.linalg.eigvals(powers[0][a] @ powers[1][b])).max()
+                ** (1.0 / (a + b)), a, b)
+               for a in range(1, n + 1) for b in range(1, n + 1))
+
+
+def switching(aug, Q, R, T: float) -> list[str]:
+    """Part 4: per alpha, the slow mode's frequency in each rule and :func:`switch_bound`."""
     out = []
     for alpha in ALPHAS:
         W = kalman_gains(aug, KalmanNoise(Q, R, alpha))
@@ -131,13 +192,7 @@ def switching(aug, Q, R, T: float, n: int = 150) -> list[str]:
         for p in psi:
             w = np.linalg.eigvals(p)
             freq.append(abs(np.angle(w[np.argmax(np.abs(w))])) / T)
-        powers = [[np.eye(aug.n1)] for _ in psi]
-        for _ in range(n):
-            for j, p in enumerate(psi):
-                powers[j].append(p @ powers[j][-1])
-        best = max((np.abs(np.linalg.eigvals(powers[0][a] @ powers[1][b])).max()
-                    ** (1.0 / (a + b)), a, b)
-                   for a in range(1, n + 1) for b in range(1, n + 1))
+        best = switch_bound(psi)
         out.append(f"alpha {alpha:g}: slowest mode at {freq[0]:.2f} rad/s (rule 1), "
                    f"{freq[1]:.2f} rad/s (rule 2); max rho(psi_1^a psi_2^b)^(1/(a+b)) = "
                    f"{best[0]:.5f} at a = {best[1]}, b = {best[2]}")
@@ -162,8 +217,10 @@ def ekf_along(u: np.ndarray, y: np.ndarray, aug, Q, R, params, setup, noise, T: 
             out.append(f"t = {k * T:.1f} s: radius EKF {radii[-1]:.5f}, DARE of F "
                        f"{np.abs(np.linalg.eigvals(F - Wd @ H)).max():.5f}; P[thl], P[wl] "
                        f"{P[1, 1]:.3g}, {P[3, 3]:.3g} (DARE {S[1, 1]:.3g}, {S[3, 3]:.3g}); "
-                       f"gain fs<-y2 {(F @ K)[-1, 1]:.4f} (DARE {Wd[-1, 1]:.4f}), wl<-y2 "
-                       f"{(F @ K)[3, 1]:.4f} (DARE {Wd[3, 1]:.4f})")
+                       f"gain fs<-y2 {(F @ K)[-1, 1]:.4f} (DARE {Wd[-1, 1]:.4f}), fa<-y3 "
+                       f"{(F @ K)[-2, 2]:.4f} (DARE {Wd[-2, 2]:.4f}), wl<-y2 "
+                       f"{(F @ K)[3, 1]:.4f} (DARE {Wd[3, 1]:.4f}); max |F - Qt_2| "
+                       f"{np.abs(F - aug.Qt[1]).max():.2g}")
         x, P = ekf.step(x, P, u[k], y[k])
     late = np.array(radii[int(round(5.0 / T)):])
     out.append(f"radius of F (I - K H) over the samples after 5 s: {late.min():.5f} .. "
@@ -209,6 +266,8 @@ def main(argv: list[str] | None = None) -> None:
     T = scenario.sampling.sample_time_s
     print(f"## {args.scenario}: per-rule DARE gains of the tuned EKF's noise model (ZOH)\n")
     print("\n".join(linear_table(aug, Q, R, T)))
+    print("\n## Alternatives to alpha (rule 2, linear error)\n")
+    print("\n".join(f"* {line}" for line in alternatives(aug, params, setup, noise, R, T)))
     print("\n## The plain DARE's slowest modes (rule 2)\n")
     print("\n".join(f"* {line}" for line in slow_modes(aug, Q, R, params)))
     print("\n## Switching between the rules (why no P certifies the plain gains)\n")
@@ -216,6 +275,9 @@ def main(argv: list[str] | None = None) -> None:
     plain, record = plain_gains_run(scenario, aug, Q, R, args.out)
     print(f"\n## The EKF along {args.scenario}'s samples\n")
     lines = ekf_along(record.u, record.y, aug, Q, R, params, setup, noise, T)
+    thl = np.abs(record.z_true[:, 1]).max()
+    lines.append(f"max |thl| {thl:.3f} rad: cos thl >= {np.cos(thl):.4f}, sin thl / thl >= "
+                 f"{np.sin(thl) / thl:.4f}, mu_1 <= {1 - np.sin(thl) / thl:.4f}")
     print("\n".join(f"* {line}" for line in lines))
     print("\n## On the MuJoCo plant: T-S with the plain DARE gains (not certified)\n")
     print("| estimator | settle fa (s) | settle fs (s) | fa peak after fs (V) | "
