@@ -8,19 +8,10 @@ digest of the LMI code's source.  Its value is one ``.npz`` file: the arrays of 
 result plus its scalars as a JSON document (``__meta__``); nothing is pickled, and it is
 read with ``allow_pickle=False``.
 
-* Writes are atomic: a temporary file in the entry's directory, then :func:`os.replace`.
-  Two processes writing the same key leave one whole entry (the last one wins; both are
-  the same answer).
-* An entry that cannot be read, is not of this format or is not the key's is a miss, and
-  the next write replaces it.
-* Location: ``$TESTBED_CACHE_DIR``, else the user cache directory
-  (``$XDG_CACHE_HOME/ts-observer-testbed``, by default ``~/.cache/ts-observer-testbed``;
-  ``~/Library/Caches`` on macOS, ``%LOCALAPPDATA%`` on Windows).
-* Disabled by ``TESTBED_NO_CACHE=1`` (any value but ``""`` and ``"0"``) or
-  ``SynthesisCache(enabled=False)`` (the CLI's ``--no-cache``).
-
-The storage (location, atomic writes, ``TESTBED_NO_CACHE``) is
-:mod:`observer.cache_store`'s, shared with :mod:`observer.numeric_cache`.
+The storage (atomic writes, what counts as a miss, the location ``$TESTBED_CACHE_DIR``,
+and ``TESTBED_NO_CACHE=1`` or ``SynthesisCache(enabled=False)``, the CLI's ``--no-cache``)
+is described once, in :mod:`observer.cache_store`, which it shares with
+:mod:`observer.numeric_cache`.
 
 Typical use::
 
