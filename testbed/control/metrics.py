@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from dataclasses import fields
+
 import numpy as np
 
 from testbed.control.summary import ControlBound, ControlRun, ControlSummary, ControlWindow
@@ -116,10 +118,7 @@ def control_summary(cfg: ControlConfig, sensor_fault_output: str | None,
     windows = _with_ratios(main, compared)
     checks = _bounds(main, windows, bounds)
     return ControlSummary(
-        accommodate=cfg.accommodate, actuator=cfg.actuator,
-        correct=list(cfg.corrected(sensor_fault_output)), interleaved=main.interleaved,
-        tracking_rmse_rad=main.tracking_rmse_rad,
-        tracking_max_abs_rad=main.tracking_max_abs_rad,
-        effort_max_abs_v=main.effort_max_abs_v, effort_max_time_s=main.effort_max_time_s,
-        windows=windows, compare=compared, bounds=checks,
+        **{f.name: getattr(main, f.name) for f in fields(ControlRun)} | {"windows": windows},
+        actuator=cfg.actuator,
+        correct=list(cfg.corrected(sensor_fault_output)), compare=compared, bounds=checks,
         passed=all(b.passed for b in checks))

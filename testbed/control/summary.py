@@ -65,8 +65,9 @@ class ControlBound(JsonSection):
 
 
 @dataclass
-class ControlSummary(JsonSection):
-    """The accommodated run's metrics, the compared runs', and the control bounds.
+class ControlSummary(ControlRun):
+    """The accommodated run's metrics (those of :class:`ControlRun`), the compared runs',
+    and the control bounds.
 
     ``accommodate``: what fed back; ``actuator``: whether ``fa_hat`` was subtracted;
     ``correct``: the channels read as ``y - fs_hat``; ``interleaved``: an estimator
@@ -74,15 +75,8 @@ class ControlSummary(JsonSection):
     run; ``passed`` is False when a control bound is exceeded.
     """
 
-    accommodate: str
     actuator: bool
     correct: list[str]
-    interleaved: bool
-    tracking_rmse_rad: float
-    tracking_max_abs_rad: float
-    effort_max_abs_v: float
-    effort_max_time_s: float
-    windows: list[ControlWindow]
     compare: dict[str, ControlRun]
     bounds: list[ControlBound]
     passed: bool = field(metadata={"key": "pass"})
