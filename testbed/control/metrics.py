@@ -8,7 +8,6 @@ accommodated run beside the compared ones, the ratios per fault window and the b
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-
 from dataclasses import fields
 
 import numpy as np
