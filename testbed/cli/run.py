@@ -93,7 +93,7 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
         w(f"  {mark} {name}: max error after settling "
           f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
     if not summary.sector_ok:
-        w(f"  FAIL the link angle left the sector |thl| <= pi "
+        w(f"  FAIL the link angle left the sector |thl| <= {summary.model.sector_text()} "
           f"(max {summary.max_abs_link_angle:.3f} rad)\n")
     if summary.failure is not None and syn.feasible:
         w(f"  {summary.failure}\n")

@@ -17,6 +17,7 @@ Rows of ``x`` are ``[thm, thl, wm, wl, fa, (fs)]``, the layout of ``X1`` in eq. 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -80,6 +81,9 @@ class EstimatorContext:
     discretisation : str
         How ``model``'s rules were discretised (``"euler"`` or ``"zoh"``); an addition to
         the agreed contract, with a default.
+    sector_rad : float
+        The sector ``|thl| <= R`` ``model``'s rules describe (``[model] sector_rad``,
+        :func:`testbed.robot.premise.sector_rho`); an addition with a default, ``pi``.
     """
 
     sample_time: float
@@ -92,6 +96,7 @@ class EstimatorContext:
     quantisation: np.ndarray
     initial_estimate: np.ndarray
     discretisation: str = "euler"
+    sector_rad: float = math.pi
 
     @property
     def n_state(self) -> int:

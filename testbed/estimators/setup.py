@@ -58,7 +58,8 @@ def estimator_context(scenario: Scenario, params: RobotParameters, model: Descri
         outputs=outputs, sensor_fault_output=sampling.sensor_fault_output,
         fault_names=tuple(scenario.fault_names), noise_std=noise, quantisation=quant,
         initial_estimate=np.zeros(n) if ie is None else np.asarray(ie, dtype=float),
-        discretisation=scenario.observer.discretisation)
+        discretisation=scenario.observer.discretisation,
+        sector_rad=scenario.model.sector_rad)
 
 
 def _fail(scenario: Scenario, exc: EstimatorError, field: str) -> EstimatorError:

@@ -1,7 +1,8 @@
 """The T-S observer as one of a run's estimators: observer (17) behind the estimator protocol.
 
 :class:`TSObserver` (the registry's ``ts``) runs :class:`observer.FuzzyObserver` with the
-premise from the estimate (:func:`testbed.robot.premise.premise_from_estimate`) or, with
+premise from the estimate (:func:`testbed.robot.premise.premise_from_estimate` on the
+context's sector) or, with
 given ``weights`` (the scenario's ``observer.premise = "measured"``), those weights.  Its
 gains are given (the run's design, or a user's) or designed from its settings by
 :func:`design_gains`, the one place the robot's LMI design is called.
@@ -26,7 +27,7 @@ from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFa
 from testbed.estimators.noise_rule import NOISE_TUNABLES, filter_setup
 from testbed.estimators.ts_options import synthesis_options
 from testbed.robot.certificates import method_data
-from testbed.robot.premise import premise_from_estimate, premise_mismatch_lipschitz
+from testbed.robot.premise import premise_mismatch_lipschitz, sector_premise
 from testbed.robot.ts_model import robot_ts_model
 from testbed.scenario.schema import KalmanGainsConfig, SeparationConfig
 
@@ -36,6 +37,7 @@ __all__ = [
     "design_gains",
     "given_gains",
     "load_gains",
+    "narrow_sector_check",
 ]
 
 #: The key of the gains ``W_i`` (q, n1, p) in a gains file (``observer.gains``).
@@ -125,6 +127,28 @@ def design_gains(aug: AugmentedModel, *, method: str = "decay", beta: float = 0.
                              relaxation=relaxation, lipschitz_constant=ell, **extra)
 
 
+def narrow_sector_check(method: str, sector_rad: float, *, mean_value: bool = False) -> None:
+    """Refuse the methods derived for the rules ``rho = 0, 1`` on a narrower sector.
+
+    ``meanvalue``, ``lipschitz`` and ``separation`` with its mean-value vertices
+    (:mod:`testbed.robot.certificates`, :func:`testbed.robot.premise.premise_mismatch_lipschitz`)
+    assume the rules of the sector ``|thl| <= pi`` (``mean_value``: separation's setting).
+
+    Raises
+    ------
+    BadInputError
+        One line naming ``model.sector_rad``.
+    """
+    if sector_rad == math.pi:
+        return
+    mean_value = method == "separation" and mean_value
+    if method in ("meanvalue", "lipschitz") or mean_value:
+        raise BadInputError(f"model.sector_rad = {sector_rad:g}: method {method!r} "
+                            f"{'with mean_value ' if mean_value else ''}is derived for the "
+                            "rules rho = 0, 1 of |thl| <= pi only; leave sector_rad out or "
+                            "use decay, l2, noise or kalman_gains")
+
+
 class TSObserver(EstimatorBase):
     """The fuzzy observer (17) as the estimator ``ts``.
 
@@ -178,9 +202,12 @@ class TSObserver(EstimatorBase):
             model = robot_ts_model(context.params, sample_time=context.sample_time,
                                    outputs=context.outputs,
                                    sensor_fault_output=context.sensor_fault_output,
-                                   actuator_fault=True, discretisation=discretisation)
+                                   actuator_fault=True, discretisation=discretisation,
+                                   sector_rad=context.sector_rad)
         self.aug = augmented_model(model)
         if gains is None:
+            narrow_sector_check(method, context.sector_rad,
+                                mean_value=SeparationConfig(**(separation or {})).mean_value)
             extra = synthesis_options(
                 method, self.aug, filter_setup(context), context.params,
                 separation=SeparationConfig(**(separation or {})),
@@ -191,7 +218,7 @@ class TSObserver(EstimatorBase):
             if not result.feasible:
                 raise EstimatorFailure(f"ts: synthesis infeasible: {result.reason}")
             gains = result.gains
-        self.observer = FuzzyObserver(self.aug, gains, premise_from_estimate)
+        self.observer = FuzzyObserver(self.aug, gains, sector_premise(context.sector_rad))
         self.weights = None if weights is None else np.asarray(weights, dtype=float)
         self.trajectory: ObserverTrajectory | None = None
         self._x = np.asarray(context.initial_estimate, dtype=float).copy()

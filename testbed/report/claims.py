@@ -162,7 +162,8 @@ def premise_claim(run: RunEvidence) -> ClaimRow:
     s, mismatch = run.summary, run.weight_mismatch
     proof = certificate_finding(s)
     measured = (f"weights computed from the estimate; max |μ_true - μ_est| = {fmt(mismatch)}; "
-                f"run {verdict(s.passed)}; sector |θ_l| ≤ π held: {fmt(s.sector_ok)}")
+                f"run {verdict(s.passed)}; sector |θ_l| ≤ {s.model.sector_text('π')} held: "
+                f"{fmt(s.sector_ok)}")
     if proof.status != "absent":
         measured += f"; certificate: {proof.text}"
     if not s.synthesis.feasible or mismatch is None:

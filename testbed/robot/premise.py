@@ -3,11 +3,17 @@
 :func:`sector_weights` (from the true link angle), :func:`premise_from_estimate` (eq. 17,
 from the estimate, projected onto the convex set), :func:`sector_ok` and the Lipschitz
 constant of the premise mismatch (:func:`premise_mismatch_lipschitz`).
+
+The sector is ``|x| <= R`` (``[model] sector_rad``, default ``pi``): there
+``rho(x) = sin(x)/x`` lies in ``[sinc R, 1]`` (``sinc R = sin(R)/R``, taken as exactly 0 at
+``R = pi``), the two rules are ``rho = sinc R`` and ``rho = 1`` (:func:`sector_rho`) and
+``mu_2 = (rho(x) - sinc R) / (1 - sinc R)`` (docs/method.md section 8).
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -18,22 +24,46 @@ __all__ = [
     "premise_from_estimate",
     "premise_mismatch_lipschitz",
     "sector_ok",
+    "sector_premise",
+    "sector_rho",
     "sector_weights",
 ]
 
 
-def sector_weights(link_angle) -> np.ndarray:
+def sector_rho(sector_rad: float = math.pi) -> tuple[float, float]:
+    """The rule values ``(rho_1, rho_2) = (sin(R)/R, 1)`` of the sector ``|thl| <= R``.
+
+    ``rho(x) = sin(x)/x`` decreases from 1 to ``sin(R)/R`` on ``[0, R]`` (``0 < R <= pi``),
+    so ``sin(x) = rho(x) x`` with ``rho(x)`` in ``[rho_1, 1]`` there.  At ``R = pi``
+    ``rho_1`` is exactly 0 (the paper's rules), not the rounding ``sin(pi)/pi ~ 4e-17``.
+
+    Raises
+    ------
+    ValueError
+        ``R`` not in ``(0, pi]``.
+    """
+    R = float(sector_rad)
+    if not 0.0 < R <= math.pi:
+        raise ValueError(f"model.sector_rad: must lie in (0, pi], got {sector_rad!r}")
+    return (0.0 if R == math.pi else math.sin(R) / R, 1.0)
+
+
+def sector_weights(link_angle, sector_rad: float = math.pi) -> np.ndarray:
     """Membership functions of the sector nonlinearity ``sin(x) = rho(x) x``.
 
-    ``mu_2 = sin(x)/x`` (1 at ``x = 0``, computed as ``np.sinc(x/pi)``) and
-    ``mu_1 = 1 - mu_2``, so ``(mu_1 rho_1 + mu_2 rho_2) x = sin(x)`` exactly with
-    ``rho_1 = 0``, ``rho_2 = 1``.  The weights are convex (each in ``[0, 1]``) only while
-    ``|x| <= pi`` (see :func:`sector_ok`); outside they are returned unclipped.
+    ``mu_2 = (sin(x)/x - rho_1) / (1 - rho_1)`` (``sin(x)/x`` computed as
+    ``np.sinc(x/pi)``, 1 at ``x = 0``; ``rho_1`` of :func:`sector_rho`, 0 for the default
+    ``R = pi``, when ``mu_2 = sin(x)/x``) and ``mu_1 = 1 - mu_2``, so
+    ``(mu_1 rho_1 + mu_2 rho_2) x = sin(x)`` exactly.  The weights are convex (each in
+    ``[0, 1]``) only while ``|x| <= R`` (see :func:`sector_ok`); outside they are returned
+    unclipped.
 
     Parameters
     ----------
     link_angle : float or array_like
         Premise variable ``thl`` (rad), any shape.
+    sector_rad : float
+        The sector's half-width ``R`` (``[model] sector_rad``).
 
     Returns
     -------
@@ -41,11 +71,12 @@ def sector_weights(link_angle) -> np.ndarray:
         ``[mu_1, mu_2]`` along the last axis.
     """
     x = np.asarray(link_angle, dtype=float)
-    mu2 = np.sinc(x / np.pi)
+    lo = sector_rho(sector_rad)[0]
+    mu2 = (np.sinc(x / np.pi) - lo) / (1.0 - lo)  # exact (x - 0) / 1 at R = pi
     return np.stack([1.0 - mu2, mu2], axis=-1)
 
 
-def premise_from_estimate(x1, u=None) -> np.ndarray:
+def premise_from_estimate(x1, u=None, sector_rad: float = math.pi) -> np.ndarray:
     """Rule weights from the augmented estimate ``X1 = [Z1; f]`` (eq. 17: ``mu_i(wh_k)``).
 
     The premise is the link angle, the second entry of ``X1``; ``u`` does not enter it (it
@@ -58,29 +89,44 @@ def premise_from_estimate(x1, u=None) -> np.ndarray:
     ----------
     x1 : array_like, shape (..., r + n_f)
     u : array_like, optional
+    sector_rad : float
+        The sector's half-width ``R`` (:func:`sector_rho`; bind it with
+        :func:`sector_premise`).
 
     Returns
     -------
     ndarray, shape (..., 2)
-        ``[1 - mu_2, mu_2]`` with ``mu_2 = clip(sin(x)/x, 0, 1)``, ``x = x1[..., 1]``.
+        ``[1 - mu_2, mu_2]`` with ``mu_2 = clip((sin(x)/x - rho_1) / (1 - rho_1), 0, 1)``,
+        ``x = x1[..., 1]``.
     """
     x1 = np.asarray(x1, dtype=float)
+    lo = 0.0 if sector_rad == math.pi else sector_rho(sector_rad)[0]  # once per step: cheap
     if x1.ndim == 1:  # one estimate per observer step: the same operations on a scalar
         y = x1[1] / np.pi
         t = np.pi * (y if y != 0 else 1.0e-20)  # as np.sinc: sin(pi y) / (pi y)
-        mu2 = min(max(np.sin(t) / t, 0.0), 1.0)
+        mu2 = min(max((np.sin(t) / t - lo) / (1.0 - lo), 0.0), 1.0)
         return np.array((1.0 - mu2, mu2))
-    mu2 = np.clip(np.sinc(x1[..., 1] / np.pi), 0.0, 1.0)
+    mu2 = np.clip((np.sinc(x1[..., 1] / np.pi) - lo) / (1.0 - lo), 0.0, 1.0)
     return np.stack([1.0 - mu2, mu2], axis=-1)
 
 
-def sector_ok(link_angle) -> bool:
-    """Whether the sector ``rho(thl) in [0, 1]`` holds: ``|thl| <= pi`` everywhere.
+def sector_premise(sector_rad: float = math.pi):
+    """``premise(x1, u)`` of :func:`premise_from_estimate` on the sector ``|thl| <= R``
+    (the function itself at ``R = pi``)."""
+    sector_rho(sector_rad)  # checked now, not at the first step
+    if float(sector_rad) == math.pi:
+        return premise_from_estimate
+    return functools.partial(premise_from_estimate, sector_rad=float(sector_rad))
+
+
+def sector_ok(link_angle, sector_rad: float = math.pi) -> bool:
+    """Whether the sector ``rho(thl) in [rho_1, 1]`` holds: ``|thl| <= R`` everywhere
+    (``R = sector_rad``, default ``pi``).
 
     ``NaN`` counts as outside the sector.
     """
     x = np.asarray(link_angle, dtype=float)
-    return bool(np.all(np.abs(x) <= np.pi))
+    return bool(np.all(np.abs(x) <= sector_rad))
 
 
 @functools.cache

@@ -12,7 +12,9 @@ The continuous-time model (docs/method.md section 8, the robot of the paper's se
 eq. (43) is its Euler discretisation at ``T = 0.012 s`` written as a singular model with
 ``r = 4`` differential and 2 algebraic variables, and ``sin(thl)`` handled by the sector
 nonlinearity ``sin(x) = rho(x) x``, ``rho(x) = sin(x)/x`` in ``[0, 1]`` for ``|x| <= pi``
-(two rules: ``rho = 0`` and ``rho = 1``).
+(two rules: ``rho = 0`` and ``rho = 1``), or on a narrower sector ``|x| <= R``
+(``[model] sector_rad``) in ``[sin(R)/R, 1]`` (rules ``rho = sin(R)/R`` and ``rho = 1``,
+:func:`testbed.robot.premise.sector_rho`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from observer.model import DescriptorTSModel
 from observer.numeric_cache import cached_expm
 from testbed.robot.parameters import STATE_NAMES, RobotParameters
+from testbed.robot.premise import sector_rho
 
 __all__ = [
     "RHO",
@@ -33,8 +36,8 @@ __all__ = [
 ]
 
 
-#: Rule values of the sector variable ``rho = sin(thl)/thl``: rule 1 ``rho = 0``,
-#: rule 2 ``rho = 1``.
+#: Rule values of the sector variable ``rho = sin(thl)/thl`` on the default sector
+#: ``|thl| <= pi``: rule 1 ``rho = 0``, rule 2 ``rho = 1`` (``sector_rho(pi)``).
 RHO = (0.0, 1.0)
 
 _DISCRETISATIONS = ("euler", "zoh")
@@ -93,11 +96,13 @@ def robot_ts_model(
     sensor_fault_output: str | None = "link_angle",
     actuator_fault: bool = True,
     discretisation: str = "euler",
+    sector_rad: float = math.pi,
 ) -> DescriptorTSModel:
     """The robot as a two-rule discrete-time T-S singular model, eq. (43) of the paper.
 
     ``E = diag(I_4, 0_2)``.  With ``"euler"`` (the paper's discretisation) rule ``i``
-    (``rho_1 = 0``, ``rho_2 = 1``) reads, for ``z = [thm, thl, wm, wl, am, al]``:
+    (``rho_1 = 0``, ``rho_2 = 1``; ``rho_1 = sin(R)/R`` on a sector ``R < pi``) reads, for
+    ``z = [thm, thl, wm, wl, am, al]``:
 
     * rows 1-4: ``z1+ = z1 + T z3``, ``z2+ = z2 + T z4``, ``z3+ = z3 + T z5``,
       ``z4+ = z4 + T z6``;
@@ -127,6 +132,10 @@ def robot_ts_model(
     actuator_fault : bool
         Include the actuator fault ``fa`` with ``Fa = B``.
     discretisation : {"euler", "zoh"}
+    sector_rad : float
+        The sector ``|thl| <= R`` the rules describe, ``0 < R <= pi``: rule values
+        ``rho_1 = sin(R)/R`` (0 at the default ``pi``) and ``rho_2 = 1``
+        (:func:`testbed.robot.premise.sector_rho`; ``[model] sector_rad``).
 
     Returns
     -------
@@ -138,7 +147,8 @@ def robot_ts_model(
     ------
     ValueError
         Unknown output name, repeated output, ``sensor_fault_output`` not among the
-        outputs, unknown ``discretisation``, or a non-positive ``sample_time``.
+        outputs, unknown ``discretisation``, a non-positive ``sample_time``, or
+        ``sector_rad`` outside ``(0, pi]``.
 
     References
     ----------
@@ -151,13 +161,14 @@ def robot_ts_model(
         raise ValueError(f"discretisation must be one of {_DISCRETISATIONS}, got "
                          f"{discretisation!r}")
     outputs = _checked_outputs(outputs, sensor_fault_output)
+    rhos = sector_rho(sector_rad)
 
     p = params
     n, r = 6, 4
     E = np.diag([1.0] * r + [0.0] * (n - r))
-    A = np.zeros((len(RHO), n, n))
-    B = np.zeros((len(RHO), n, 1))
-    for i, rho in enumerate(RHO):
+    A = np.zeros((len(rhos), n, n))
+    B = np.zeros((len(rhos), n, 1))
+    for i, rho in enumerate(rhos):
         a_c, b_c = continuous_matrices(p, rho)
         # Algebraic rows 5-6 (both discretisations): 0 = T (accel(Z1, u)) - T Z2.
         A[i, r:, :r] = T * a_c[2:, :]

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +22,7 @@ from testbed.errors import BadInputError, PlantModelError
 from testbed.estimators.base import EstimatorContext
 from testbed.estimators.noise_rule import RobotFilterSetup
 from testbed.estimators.setup import EstimatorSpec, estimator_context, scenario_estimators
-from testbed.estimators.ts import design_gains, given_gains, load_gains
+from testbed.estimators.ts import design_gains, given_gains, load_gains, narrow_sector_check
 from testbed.estimators.ts_options import synthesis_options
 from testbed.plant.mujoco_plant import FlexibleJointPlant
 from testbed.robot.certificates import (
@@ -110,12 +111,13 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
 
 def model_options(scenario: Scenario) -> dict:
     """The keyword arguments of :func:`robot_ts_model` a scenario asks for (besides the
-    parameters): sample time, outputs, fault channels, discretisation."""
+    parameters): sample time, outputs, fault channels, discretisation, sector."""
     return {"sample_time": scenario.sampling.sample_time_s,
             "outputs": tuple(scenario.sampling.outputs),
             "sensor_fault_output": scenario.sampling.sensor_fault_output,
             "actuator_fault": True,
-            "discretisation": scenario.observer.discretisation}
+            "discretisation": scenario.observer.discretisation,
+            "sector_rad": scenario.model.sector_rad}
 
 
 def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str | None = None,
@@ -138,6 +140,11 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
     if method == "robust":
         plant = _robust_plant(scenario, params)
+    try:
+        narrow_sector_check(method, scenario.model.sector_rad,
+                            mean_value=obs.separation.mean_value)
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: {exc}") from None
     try:
         return design_gains(aug, method=method, beta=obs.beta if beta is None else beta,
                             margin=obs.margin, relaxation=obs.relaxation,
@@ -192,11 +199,12 @@ def certify_design(scenario: Scenario, aug: AugmentedModel, synthesis: Synthesis
     premise from the estimate (mean-value certificate, :mod:`testbed.robot.certificates`).
 
     None when the model is not of the structure the certificate needs (e.g. ZOH rules, which
-    are not affine in ``sin thl``) or there are no gains. It depends on the gains only, so
+    are not affine in ``sin thl``, or a narrow ``model.sector_rad``, whose rules are not
+    ``rho = 0, 1``) or there are no gains. It depends on the gains only, so
     a sweep computes it once per synthesis, like the gains. Both go through the on-disk
     cache (:mod:`observer.cache`), shared by every process and worker.
     """
-    if not synthesis.feasible:
+    if not synthesis.feasible or scenario.model.sector_rad != math.pi:  # rules rho = 0, 1 only
         return None
     try:
         vertices = mean_value_vertices(aug, scenario.observer.region_rad)

@@ -72,7 +72,7 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
                          failures)
     # measured premise: weights from the true link angle, projected onto the convex set
     # like the estimate's (outside the sector they are not convex)
-    weights = (premise_from_estimate(trace.z_true[:, :4])
+    weights = (premise_from_estimate(trace.z_true[:, :4], sector_rad=context.sector_rad)
                if scenario.observer.premise == "measured" else None)
     ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
     cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us

@@ -13,6 +13,7 @@ MuJoCo steps without the GIL, so the two overlap on a second core.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -84,7 +85,7 @@ def _record(scenario: Scenario, aug: AugmentedModel, trace: PlantTrace, x1, x2, 
         f_est=x1[:, aug.r :],
         y=trace.y,
         y_est=y_hat,
-        mu_true=sector_weights(trace.z_true[:, 1]),
+        mu_true=sector_weights(trace.z_true[:, 1], scenario.model.sector_rad),
         mu_est=mu,
         qpos=trace.qpos,
         state_names=STATE_NAMES,
@@ -129,11 +130,12 @@ def _uncovered_reason(certificate: CertificateSummary | None) -> str:
 def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, record: RunRecord,
             warnings: list[str], certificate: CertificateSummary | None = None) -> Verdict:
     """A run passes when an observer exists, every bound holds, the link stayed in the
-    sector ``|thl| <= pi`` (unless the scenario waives it), in the lipschitz certificate's
-    region for that method, in the mean-value certificate's region when the scenario asks
-    (``bounds.require_certified_region``), and MuJoCo raised no warning."""
+    sector ``|thl| <= R`` (``model.sector_rad``, default pi; unless the scenario waives
+    it), in the lipschitz certificate's region for that method, in the mean-value
+    certificate's region when the scenario asks (``bounds.require_certified_region``), and
+    MuJoCo raised no warning."""
     thl_max = float(np.max(np.abs(record.z_true[:, 1])))
-    in_sector = sector_ok(record.z_true[:, 1])
+    in_sector = sector_ok(record.z_true[:, 1], scenario.model.sector_rad)
     bound = scenario.observer.link_angle_bound_rad
     in_region = synthesis.method != "lipschitz" or thl_max <= bound
     covered = None if certificate is None else bool(
@@ -151,7 +153,9 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
     elif need_cover and not covered:
         failure = _uncovered_reason(certificate)
     elif not in_sector and scenario.bounds.require_sector:
-        failure = (f"the link angle left the sector |thl| <= pi (max {thl_max:.3f} rad): "
+        R = scenario.model.sector_rad
+        failure = (f"the link angle left the sector |thl| <= "
+                   f"{'pi' if R == math.pi else f'{R:g} rad'} (max {thl_max:.3f} rad): "
                    "the T-S model is not valid there")
     elif warnings:
         failure = f"the simulation is not trustworthy: MuJoCo warned {'; '.join(warnings)}"
@@ -383,6 +387,7 @@ def _model_summary(scenario: Scenario, built: Built, plant: dict[str, float]
         discretisation=scenario.observer.discretisation,
         parameters=built.params.to_dict(),
         mismatch=relative_mismatch(plant, built.params),
+        sector_rad=None if scenario.model.sector_rad == math.pi else scenario.model.sector_rad,
     )
 
 

@@ -175,13 +175,20 @@ class ModelSummary(JsonSection):
     """The observer's nominal model: the MJCF it was derived from and its parameters.
 
     ``mismatch`` is ``(plant - model) / |model|`` per parameter (None where the model's
-    value is zero and the plant's is not).
+    value is zero and the plant's is not).  ``sector_rad``: the sector ``|thl| <= R`` of a
+    narrow ``[model] sector_rad`` (left out for the default ``pi``); the summary's
+    ``sector_ok`` and every certificate of the rules cover ``|thl| <= R`` only.
     """
 
     mjcf: str
     discretisation: str
     parameters: dict[str, float]
     mismatch: dict[str, float | None]
+    sector_rad: float | None = field(default=None, metadata=OPTIONAL)
+
+    def sector_text(self, pi: str = "pi") -> str:
+        """The sector's bound ``R`` of ``|thl| <= R`` as text: ``pi`` or ``"0.3 rad"``."""
+        return pi if self.sector_rad is None else f"{self.sector_rad:g} rad"
 
 
 #: A relative mismatch below this is zero: both sides read the same MJCF numbers, and the

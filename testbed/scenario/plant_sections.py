@@ -6,6 +6,7 @@ whole :class:`~testbed.scenario.schema.Scenario`); the same one-line errors.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -81,13 +82,26 @@ class PlantConfig(Strict):
 
 
 class ModelConfig(Strict):
-    """Where the observer's nominal model comes from: an MJCF (default: the plant's file).
+    """Where the observer's nominal model comes from: an MJCF (default: the plant's file),
+    and the sector its two T-S rules describe.
 
     The path is relative to the scenario file. Only this model must be of the form the
     T-S builder assumes; the plant may hold friction, link damping and the like.
+    ``sector_rad = R`` (``0 < R <= pi``, default ``pi``): the rules are the sector values
+    ``rho = sin(R)/R`` and ``rho = 1`` of ``sin(thl) = rho thl``, exact on ``|thl| <= R``
+    only; the run's sector check is then ``|thl| <= R`` (docs/method.md section 8).
     """
 
     mjcf: str | None = None
+    sector_rad: float = math.pi
+
+    @field_validator("sector_rad")
+    @classmethod
+    def _in_half_turn(cls, v: float) -> float:
+        if not 0.0 < v <= math.pi:
+            raise ValueError(f"must lie in (0, pi] (the sector |thl| <= R of the T-S rules), "
+                             f"got {v!r}")
+        return v
 
 
 class SensorConfig(Strict):
