@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -58,6 +59,10 @@ def command(args) -> int:
     from testbed.run.build import build, design_observer
 
     scenario = load_scenario_arg(args.scenario, region_rad=args.region_rad)
+    if scenario.model.sector_rad != math.pi:  # the vertices are those of rho = 0, 1
+        raise BadInput(f"{scenario.path}: model.sector_rad = {scenario.model.sector_rad:g}: "
+                       "the mean-value certificate is derived for the rules rho = 0, 1 of "
+                       "|thl| <= pi only; leave sector_rad out")
     model = build(scenario).model
     aug = augmented_model(model)
     if args.gains is not None:

@@ -4,7 +4,9 @@ Structure assumed (docs/method.md section 9), and checked by :func:`check_mean_v
 on the model actually built (from the MJCF), never taken as constants:
 
 * two rules, the sector values ``rho = 0`` and ``rho = 1`` of ``sin(thl) = rho thl``
-  (:data:`testbed.robot.ts_model.RHO`);
+  (:data:`testbed.robot.ts_model.RHO`; a narrower ``[model] sector_rad`` has other rules,
+  which the augmented model does not show: the callers refuse it,
+  :func:`testbed.estimators.ts.narrow_sector_check`, ``certify_design``, ``testbed certify``);
 * ``Rt``, ``Tt``, ``U`` the same in both rules, and ``Qt_2 - Qt_1`` non-zero only in the
   link angle's column (so ``Qt(rho) = Qt_1 + rho (Qt_2 - Qt_1)`` is affine in ``rho`` and
   the rules reproduce ``sin`` exactly: true for the Euler discretisation, not for ZOH).
