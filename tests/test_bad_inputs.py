@@ -145,6 +145,18 @@ CASES = [
      ["run", "s.toml"], ["s.toml", "slide.xml", "joint 'link'"]),
     ("model-with-friction", {"s.toml": scenario(f"[model]\nmjcf = '{WORN}'\n")},
      ["run", "s.toml"], ["s.toml", "model.mjcf", "friction"]),
+    ("model-sector-zero", {"s.toml": scenario("[model]\nsector_rad = 0.0\n")},
+     ["run", "s.toml"], ["s.toml", "model.sector_rad", "(0, pi]"]),
+    ("model-sector-beyond-pi", {"s.toml": scenario("[model]\nsector_rad = 3.2\n")},
+     ["run", "s.toml"], ["s.toml", "model.sector_rad", "(0, pi]"]),
+    ("model-sector-meanvalue", {"s.toml": scenario(
+        "[model]\nsector_rad = 0.3\n[observer]\nmethod = 'meanvalue'\n")},
+     ["run", "s.toml"], ["s.toml", "model.sector_rad", "meanvalue"]),
+    ("model-sector-lipschitz", {"s.toml": scenario(
+        "[model]\nsector_rad = 0.3\n[observer]\nmethod = 'lipschitz'\n")},
+     ["run", "s.toml"], ["s.toml", "model.sector_rad", "lipschitz"]),
+    ("model-sector-certify", {"s.toml": scenario("[model]\nsector_rad = 0.3\n")},
+     ["certify", "s.toml"], ["s.toml", "model.sector_rad", "mean-value"]),
     # ------------------------------------------------------------------ model files
     ("model-sample-time-nan", {"m.toml": OWN_MODEL.replace("0.01\n", "nan\n", 1)},
      ["synth", "--model", "m.toml"], ["m.toml", "sample_time"]),

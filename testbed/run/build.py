@@ -87,7 +87,8 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
         An MJCF cannot be compiled, or the model's is not of the assumed form (one line
         naming the scenario file, the field and the MJCF).
     BadInputError
-        A perturbation the plant refuses; a baseline that cannot be resolved or one of
+        A perturbation the plant refuses; a method the sector ``model.sector_rad`` does
+        not support; a baseline that cannot be resolved or one of
         its settings (:func:`testbed.estimators.setup.scenario_estimators`); an estimator
         ``[detection]`` has no threshold for; an estimator ``[control]`` feeds back that
         cannot be (:func:`testbed.control.specs.feedback_specs`).
@@ -99,6 +100,7 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     except PlantModelError as exc:
         raise PlantModelError(f"{scenario.path}: {field}: {exc}") from None
     model = robot_ts_model(params, **model_options(scenario))
+    _sector_check(scenario, scenario.observer.method)  # bad input before anything runs
     if scenario.gains_path() is not None:  # checked now: bad input before anything runs
         _given_gains(scenario, augmented_model(model))
     context = estimator_context(scenario, params, model)
@@ -140,11 +142,7 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
         params = RobotParameters.from_mjcf(scenario.model_mjcf_path())
     if method == "robust":
         plant = _robust_plant(scenario, params)
-    try:
-        narrow_sector_check(method, scenario.model.sector_rad,
-                            mean_value=obs.separation.mean_value)
-    except BadInputError as exc:
-        raise BadInputError(f"{scenario.path}: {exc}") from None
+    _sector_check(scenario, method)
     try:
         return design_gains(aug, method=method, beta=obs.beta if beta is None else beta,
                             margin=obs.margin, relaxation=obs.relaxation,
@@ -153,6 +151,15 @@ def design_observer(scenario: Scenario, model: DescriptorTSModel, *, method: str
                             extra=method_options(scenario, aug, method, params))
     except BadInputError as exc:
         raise BadInputError(f"{scenario.path}: observer.method: {exc}") from None
+
+
+def _sector_check(scenario: Scenario, method: str) -> None:
+    """:func:`~testbed.estimators.ts.narrow_sector_check`, the scenario file named."""
+    try:
+        narrow_sector_check(method, scenario.model.sector_rad,
+                            mean_value=scenario.observer.separation.mean_value)
+    except BadInputError as exc:
+        raise BadInputError(f"{scenario.path}: {exc}") from None
 
 
 def method_options(scenario: Scenario, aug: AugmentedModel, method: str,
