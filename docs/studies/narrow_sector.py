@@ -43,8 +43,9 @@ from testbed.scenario import load_scenario
 #: (discretisation, R, alpha) of the table.
 CASES = [("euler", math.pi, 1.0), ("euler", 0.3, 1.0), ("euler", 1.0, 1.0),
          ("zoh", math.pi, 1.0), ("zoh", math.pi, 0.999), ("zoh", 0.1, 1.0),
-         ("zoh", 0.2, 1.0), ("zoh", 0.26, 1.0), ("zoh", 0.3, 1.0), ("zoh", 0.26, 0.999),
-         ("zoh", 0.3, 0.999), ("zoh", 0.5, 0.999), ("zoh", 0.3, 0.9995), ("zoh", 0.5, 0.9995)]
+         ("zoh", 0.2, 1.0), ("zoh", 0.22, 1.0), ("zoh", 0.24, 1.0), ("zoh", 0.26, 1.0),
+         ("zoh", 0.3, 1.0), ("zoh", 0.26, 0.999), ("zoh", 0.3, 0.999), ("zoh", 0.5, 0.999),
+         ("zoh", 0.3, 0.9995), ("zoh", 0.5, 0.9995)]
 
 
 def noise_model(scenario):
