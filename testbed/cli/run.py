@@ -63,7 +63,7 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
 
     ``summary`` is a :class:`~testbed.run.summary.RunSummary` (or its ``summary.json`` dict).
     """
-    from testbed.run.summary import RunSummary
+    from testbed.run.summary import RunSummary, sector_text
 
     if not isinstance(summary, RunSummary):
         summary = RunSummary.from_dict(summary, source="run summary")
@@ -93,7 +93,7 @@ def _print_summary(summary, out_dir: Path, stream) -> None:
         w(f"  {mark} {name}: max error after settling "
           f"{_fmt(s.max_abs_error_after_settling, '.3g')} (bound {_fmt(s.bound, '.3g')})\n")
     if not summary.sector_ok:
-        w(f"  FAIL the link angle left the sector |thl| <= {summary.model.sector_text()} "
+        w(f"  FAIL the link angle left the sector |thl| <= {sector_text(summary)} "
           f"(max {summary.max_abs_link_angle:.3f} rad)\n")
     if summary.failure is not None and syn.feasible:
         w(f"  {summary.failure}\n")

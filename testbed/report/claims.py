@@ -20,7 +20,7 @@ import numpy as np
 
 from testbed.report.certificate import certificate_finding
 from testbed.report.text import fmt, missing, verdict
-from testbed.run.summary import RunSummary, SynthesisSummary
+from testbed.run.summary import RunSummary, SynthesisSummary, sector_text
 
 __all__ = [
     "ABOUT_FACTOR",
@@ -162,7 +162,7 @@ def premise_claim(run: RunEvidence) -> ClaimRow:
     s, mismatch = run.summary, run.weight_mismatch
     proof = certificate_finding(s)
     measured = (f"weights computed from the estimate; max |μ_true - μ_est| = {fmt(mismatch)}; "
-                f"run {verdict(s.passed)}; sector |θ_l| ≤ {s.model.sector_text('π')} held: "
+                f"run {verdict(s.passed)}; sector |θ_l| ≤ {sector_text(s, 'π')} held: "
                 f"{fmt(s.sector_ok)}")
     if proof.status != "absent":
         measured += f"; certificate: {proof.text}"

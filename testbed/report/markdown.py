@@ -20,7 +20,7 @@ from testbed.report.claims import (
 from testbed.report.runs import ReportRun, overview_runs
 from testbed.report.sections import fault_units, summary_lines
 from testbed.report.text import cell, fmt, method_text, table, verdict
-from testbed.run.summary import RunSummary, SynthesisSummary
+from testbed.run.summary import RunSummary, SynthesisSummary, sector_text
 
 __all__ = ["report_markdown", "run_section"]
 
@@ -73,7 +73,7 @@ def _overview_rows(run: ReportRun, out_dir: Path) -> list[list[str]]:
         ["scenario", fmt(s.scenario)],
         ["scenario file", f"`{s.scenario_file}`" if s.scenario_file else "n/a"],
         ["overall result", verdict(s.passed)],
-        [f"sector |θ_l| ≤ {s.model.sector_text('π')} held", fmt(s.sector_ok)],
+        [f"sector |θ_l| ≤ {sector_text(s, 'π')} held", fmt(s.sector_ok)],
         ["samples", str(rec.n_samples)],
         ["horizon", fmt(float(rec.t[-1]) if rec.n_samples else None, unit="s")],
         ["max |μ_true - μ_est|", fmt(max_weight_mismatch(rec.mu_true, rec.mu_est))],

@@ -13,7 +13,6 @@ MuJoCo steps without the GIL, so the two overlap on a second core.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -130,10 +129,9 @@ def _uncovered_reason(certificate: CertificateSummary | None) -> str:
 def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, record: RunRecord,
             warnings: list[str], certificate: CertificateSummary | None = None) -> Verdict:
     """A run passes when an observer exists, every bound holds, the link stayed in the
-    sector ``|thl| <= R`` (``model.sector_rad``, default pi; unless the scenario waives
-    it), in the lipschitz certificate's region for that method, in the mean-value
-    certificate's region when the scenario asks (``bounds.require_certified_region``), and
-    MuJoCo raised no warning."""
+    sector ``|thl| <= model.sector_rad`` (unless the scenario waives it), in the lipschitz
+    certificate's region for that method, in the mean-value certificate's region when the
+    scenario asks (``bounds.require_certified_region``), and MuJoCo raised no warning."""
     thl_max = float(np.max(np.abs(record.z_true[:, 1])))
     in_sector = sector_ok(record.z_true[:, 1], scenario.model.sector_rad)
     bound = scenario.observer.link_angle_bound_rad
@@ -153,10 +151,8 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
     elif need_cover and not covered:
         failure = _uncovered_reason(certificate)
     elif not in_sector and scenario.bounds.require_sector:
-        R = scenario.model.sector_rad
-        failure = (f"the link angle left the sector |thl| <= "
-                   f"{'pi' if R == math.pi else f'{R:g} rad'} (max {thl_max:.3f} rad): "
-                   "the T-S model is not valid there")
+        failure = (f"the link angle left the sector |thl| <= {scenario.model.sector_text} "
+                   f"(max {thl_max:.3f} rad): the T-S model is not valid there")
     elif warnings:
         failure = f"the simulation is not trustworthy: MuJoCo warned {'; '.join(warnings)}"
     return Verdict(passed=bool(passed), in_sector=bool(in_sector), in_region=bool(in_region),
@@ -378,16 +374,15 @@ def _plant_summary(scenario: Scenario, built: Built) -> PlantSummary:
     )
 
 
-def _model_summary(scenario: Scenario, built: Built, plant: dict[str, float]
-                   ) -> ModelSummary:
-    """What the observer was designed on, and how far the plant (``plant``: its
-    parameters as read back) is from it."""
+def _model_summary(scenario: Scenario, built: Built, plant: dict[str, float]) -> ModelSummary:
+    """What the observer was designed on (its sector when narrow), and how far the plant
+    (``plant``: its parameters as read back) is from it."""
     return ModelSummary(
         mjcf=_display_path(scenario.model_mjcf_path()),
         discretisation=scenario.observer.discretisation,
         parameters=built.params.to_dict(),
         mismatch=relative_mismatch(plant, built.params),
-        sector_rad=None if scenario.model.sector_rad == math.pi else scenario.model.sector_rad,
+        sector_rad=scenario.model.narrow_sector_rad,
     )
 
 

@@ -54,6 +54,7 @@ __all__ = [
     "mismatched_parameters",
     "plant_effects",
     "plant_matches_model",
+    "sector_text",
 ]
 
 
@@ -186,9 +187,12 @@ class ModelSummary(JsonSection):
     mismatch: dict[str, float | None]
     sector_rad: float | None = field(default=None, metadata=OPTIONAL)
 
-    def sector_text(self, pi: str = "pi") -> str:
-        """The sector's bound ``R`` of ``|thl| <= R`` as text: ``pi`` or ``"0.3 rad"``."""
-        return pi if self.sector_rad is None else f"{self.sector_rad:g} rad"
+
+def sector_text(summary: RunSummary, pi: str = "pi") -> str:
+    """The bound ``R`` of the run's sector ``|thl| <= R`` as text: ``pi`` (also for a
+    summary without a ``model`` section) or ``"0.3 rad"``."""
+    model = summary.model
+    return pi if model is None or model.sector_rad is None else f"{model.sector_rad:g} rad"
 
 
 #: A relative mismatch below this is zero: both sides read the same MJCF numbers, and the

@@ -103,6 +103,16 @@ class ModelConfig(Strict):
                              f"got {v!r}")
         return v
 
+    @property
+    def narrow_sector_rad(self) -> float | None:
+        """``sector_rad`` when narrower than ``pi``, else None (the summary's key)."""
+        return None if self.sector_rad == math.pi else self.sector_rad
+
+    @property
+    def sector_text(self) -> str:
+        """The sector's bound as text: ``"pi"`` or ``"0.3 rad"``."""
+        return "pi" if self.narrow_sector_rad is None else f"{self.sector_rad:g} rad"
+
 
 class SensorConfig(Strict):
     """Measurement imperfections of one output channel."""
