@@ -42,18 +42,14 @@ normalised (``>= I``) and each block is asked to be ``<= -margin I``.
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from observer.decomposition import AugmentedModel
-from observer.diagnosis import paper_obstructions, psi_spectral_radii
-from observer.lmi import DRIVERS, family, lmi_blocks
+from observer.lmi import family, lmi_blocks
 from observer.lmi.arguments import FamilyArguments, family_arguments
-from observer.synthesis_build import (
-    LIFT_MIN_BLOCKS,
-    LIFTED_CLARABEL_OPTIONS,
-    LmiProblem,
-    build_problem,
-)
 from observer.synthesis_result import SynthesisResult
 from observer.synthesis_solve import (
     BISECTION_RATIO,
@@ -67,9 +63,31 @@ from observer.synthesis_solve import (
     solver_available,
     validate_solver,
 )
-from observer.synthesis_verify import diagnosed_infeasible, explain, verify
 from observer.validation import positive_number
 from observer.vocabulary import METHODS, Method, Relaxation
+
+if TYPE_CHECKING:  # the names as the tools see them; at run time: __getattr__
+    from observer.diagnosis import psi_spectral_radii
+    from observer.synthesis_build import (
+        LIFT_MIN_BLOCKS,
+        LIFTED_CLARABEL_OPTIONS,
+        LmiProblem,
+        build_problem,
+    )
+    from observer.synthesis_verify import explain, verify
+
+#: The build and verify stages' public names, imported on first use (PEP 562): a cached
+#: synthesis (:func:`observer.cache.cached_synthesize` on a hit) checks its arguments
+#: here and builds, verifies and diagnoses nothing.
+_LAZY = {
+    "LIFT_MIN_BLOCKS": "observer.synthesis_build",
+    "LIFTED_CLARABEL_OPTIONS": "observer.synthesis_build",
+    "LmiProblem": "observer.synthesis_build",
+    "build_problem": "observer.synthesis_build",
+    "explain": "observer.synthesis_verify",
+    "verify": "observer.synthesis_verify",
+    "psi_spectral_radii": "observer.diagnosis",
+}
 
 __all__ = [
     "BISECTION_RATIO",
@@ -178,6 +196,11 @@ def synthesize(
     Theorem, eq. (31)-(42) of the paper; docs/method.md sections 6-7; K. Tanaka, H. O. Wang,
     *Fuzzy Control Systems Design and Analysis* (2001) for the sum relaxation.
     """
+    from observer.diagnosis import paper_obstructions  # the stages: not on a cache hit
+    from observer.lmi import DRIVERS
+    from observer.synthesis_build import build_problem
+    from observer.synthesis_verify import diagnosed_infeasible, explain, verify
+
     args, margin, solver = _validate(aug, method, beta, margin, relaxation, solver,
                                      lipschitz_constant, vertices, plant)
     method, beta, relaxation = args.method, args.beta, args.relaxation
@@ -208,3 +231,13 @@ def synthesize(
     values, problems = verify(lp, outcome, result)
     explain(result, lp, values, problems)
     return result
+
+
+def __getattr__(name: str):
+    """A build or verify stage's public name, imported from its module on first use."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

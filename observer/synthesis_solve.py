@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from observer.exceptions import ArgumentTypeError, ParameterError, SynthesisError
-from observer.solver_output import solver_output_silenced
 
 if TYPE_CHECKING:
     from observer.synthesis_build import LmiProblem
@@ -61,6 +60,8 @@ def run_solver(problem, solver: str, options: dict[str, Any] | None = None) -> b
     raise); False when it raised SolverError.  The solver's own console output is
     silenced (:mod:`observer.solver_output`)."""
     kwargs = {"canon_backend": "SCIPY"}
+    from observer.solver_output import solver_output_silenced  # ctypes: only to solve
+
     with warnings.catch_warnings(), solver_output_silenced():
         # cvxpy warns "Solution may be inaccurate"; the status is reported and every
         # returned point is verified here, so the warning adds nothing.

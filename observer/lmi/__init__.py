@@ -8,47 +8,44 @@ verification from the same function.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping
 
 import numpy as np
 
 from observer.decomposition import AugmentedModel
 from observer.exceptions import ArgumentTypeError, ParameterError
-from observer.lmi import (
-    decay,
-    kalman_gains,
-    l2,
-    lipschitz,
-    meanvalue,
-    noise,
-    paper,
-    robust,
-    separation,
-)
 from observer.lmi.core import LmiFamily, assemble, index_grid
 from observer.validation import real_array
 from observer.vocabulary import METHODS
 
 __all__ = ["DRIVERS", "FAMILIES", "family", "lmi_blocks"]
 
-#: Method name -> LMI family (the order of :data:`observer.vocabulary.METHODS`).
-#: ``separation`` and ``kalman_gains`` are solved by their :data:`DRIVERS`; their families
-#: assemble the certificate at a point (:func:`lmi_blocks`).
-FAMILIES: dict[str, LmiFamily] = {
-    m.FAMILY.name: m.FAMILY for m in (paper, decay, l2, meanvalue, robust, lipschitz, noise,
-                                      separation, kalman_gains)
+#: Method name -> the module of its LMI family (the order of
+#: :data:`observer.vocabulary.METHODS`), imported on first use (:func:`family`): a run
+#: whose design comes from the cache needs none of them but ``decay`` and ``meanvalue``
+#: (the certificate's), and the nine modules with their imports are a third of the LMI
+#: code.  ``separation`` and ``kalman_gains`` are solved by their :data:`DRIVERS`; their
+#: families assemble the certificate at a point (:func:`lmi_blocks`).
+FAMILY_MODULES: dict[str, str] = {
+    m: f"observer.lmi.{m}" for m in ("paper", "decay", "l2", "meanvalue", "robust",
+                                     "lipschitz", "noise", "separation", "kalman_gains")
 }
-assert tuple(FAMILIES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
+assert tuple(FAMILY_MODULES) == METHODS, "observer.vocabulary.METHODS and the registry disagree"
 
 
 def family(method: str) -> LmiFamily:
-    """The registered family of ``method``; ``ParameterError`` naming the field otherwise."""
+    """The registered family of ``method`` (its module imported on first use);
+    ``ParameterError`` naming the field otherwise."""
     try:
-        return FAMILIES[method]
+        module = FAMILY_MODULES[method]
     except KeyError:
         raise ParameterError(
             f"method: unknown LMI method {method!r}; choose from {', '.join(METHODS)}"
         ) from None
+    fam = importlib.import_module(module).FAMILY
+    assert fam.name == method, f"{module} registers {fam.name!r}, not {method!r}"
+    return fam
 
 
 def lmi_blocks(
@@ -115,6 +112,8 @@ def lmi_blocks(
     data = {"ell": args.lipschitz_constant, "vertices": args.vertices, "plant": args.plant,
             "residual": residual}
     if args.method == "separation":
+        from observer.lmi import separation  # its family's own module, on first use
+
         weights = separation.SeparationWeights.from_mapping(options).checked(aug, beta)
         data["channels"] = separation.channels(aug, weights)
     index = index_grid(aug.q, relaxation, fam.outer(aug, data))
@@ -135,8 +134,11 @@ def _checked_values(values) -> dict[str, np.ndarray]:
 
 
 def __getattr__(name: str):
-    """``DRIVERS`` on first use: its solvers import :mod:`observer.certificate`, which
-    imports this package (a cycle if it were imported here)."""
+    """``FAMILIES`` (method name -> family, every family module imported) and ``DRIVERS``
+    on first use: the drivers' solvers import :mod:`observer.certificate`, which imports
+    this package (a cycle if it were imported here)."""
+    if name == "FAMILIES":
+        return {method: family(method) for method in METHODS}
     if name == "DRIVERS":
         from observer.lmi.drivers import DRIVERS
 

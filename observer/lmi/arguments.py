@@ -12,7 +12,6 @@ import numpy as np
 from observer.decomposition import AugmentedModel
 from observer.exceptions import ArgumentTypeError, ModelError, ParameterError
 from observer.lmi.core import outputs_common
-from observer.lmi.robust import PLANT_KEYS
 from observer.validation import positive_number, real_array, unit_interval
 from observer.vocabulary import METHODS, RELAXATIONS
 
@@ -74,6 +73,8 @@ def validate_vertices(aug: AugmentedModel, vertices) -> np.ndarray:
 
 def validate_plant(aug: AugmentedModel, plant) -> dict[str, np.ndarray]:
     """``robust`` needs the plant's rule matrices ``Qt, Rt, Tt, U`` stacked over vertices."""
+    from observer.lmi.robust import PLANT_KEYS  # the family's module: only with a plant
+
     if not isinstance(plant, dict) or set(plant) != set(PLANT_KEYS):
         raise ParameterError("plant: method 'robust' needs a dict of stacked plant matrices "
                          "with keys Qt, Rt, Tt, U (eq. 16)")

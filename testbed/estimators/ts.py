@@ -19,7 +19,6 @@ import numpy as np
 from observer import FuzzyObserver, SynthesisResult, augmented_model
 from observer.cache import cached_synthesize
 from observer.decomposition import AugmentedModel
-from observer.diagnosis import psi_spectral_radii
 from observer.estimator import ObserverTrajectory
 from testbed.errors import BadInputError
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFailure, Tunable
@@ -85,6 +84,8 @@ def given_gains(aug: AugmentedModel, gains: np.ndarray, *, source: str, beta: fl
     it is the run's certificate, :func:`observer.certify.certified_decay`), and
     ``achieved_decay`` the largest spectral radius of ``Qt_j - W_j Tt_h`` (eq. 28).
     """
+    from observer.diagnosis import psi_spectral_radii  # with its assumptions: given gains only
+
     psi = psi_spectral_radii(aug, gains)
     return SynthesisResult(method="given", beta=beta, margin=margin, relaxation=relaxation,
                            feasible=True, status="given", solver="none", gains=gains,

@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from observer import AugmentedModel, augmented_model, steady_state_bias
+from observer import AugmentedModel, augmented_model
 from observer.cache import cached, cached_certified_decay, file_digest, solver_versions
 from observer.certify import ANY_DECAY, Certificate, largest_certified_region
 from testbed.errors import BadInputError
@@ -204,6 +204,8 @@ def worst_steady_bias(aug: AugmentedModel, gains: np.ndarray, plant: dict[str, n
     plant's weights from its link angle, the observer's from its estimate).  Returns
     ``{"bias": per fault, "corner": index, "per_corner": list}``, JSON-ready.
     """
+    from observer.bias import steady_state_bias  # only a scenario with a parameter box
+
     corners = len(plant["Qt"]) // aug.q
     per_corner = []
     for c in range(corners):
