@@ -10,6 +10,8 @@ the :class:`Estimator` protocol, :class:`EstimatorBase`, :class:`EstimatorTrace`
 :mod:`~testbed.estimators.conformance` (:func:`check`: does an estimator keep the contract).
 """
 
+from typing import TYPE_CHECKING
+
 from testbed.estimators.base import (
     Estimator,
     EstimatorBase,
@@ -19,8 +21,10 @@ from testbed.estimators.base import (
     EstimatorTrace,
     Tunable,
 )
-from testbed.estimators.conformance import check
 from testbed.estimators.registry import SHIPPED, make, resolve, run_estimator
+
+if TYPE_CHECKING:  # at run time: __getattr__
+    from testbed.estimators.conformance import check
 
 __all__ = [
     "SHIPPED",
@@ -36,3 +40,12 @@ __all__ = [
     "resolve",
     "run_estimator",
 ]
+
+
+def __getattr__(name: str):
+    """:func:`check` on first use: a run checks no estimator's contract (PEP 562)."""
+    if name == "check":
+        from testbed.estimators.conformance import check
+
+        return check
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,7 +17,6 @@ from observer.cache import cached_certified_decay, cached_synthesize
 from observer.certify import Certificate
 from observer.decomposition import AugmentedModel
 from observer.model import DescriptorTSModel
-from testbed.control.specs import FeedbackSpec, feedback_specs
 from testbed.errors import BadInputError, PlantModelError
 from testbed.estimators.base import EstimatorContext
 from testbed.estimators.noise_rule import RobotFilterSetup
@@ -32,6 +32,9 @@ from testbed.robot.parameters import SCALED_FIELD, RobotParameters
 from testbed.robot.ts_model import robot_ts_model
 from testbed.run.simulate import open_plant
 from testbed.scenario import Scenario, detection_thresholds
+
+if TYPE_CHECKING:  # imported by a scenario with [control] only (build)
+    from testbed.control.specs import FeedbackSpec
 
 __all__ = [
     "Built",
@@ -104,8 +107,13 @@ def build(scenario: Scenario, plant: FlexibleJointPlant | None = None) -> Built:
     estimators = scenario_estimators(scenario, context)
     if scenario.detection is not None:  # every estimator of the run has its thresholds
         detection_thresholds(scenario, ["ts", *(s.name for s in estimators)])
+    feedback = {}
+    if scenario.control is not None:  # testbed.control: imported for a closed loop only
+        from testbed.control.specs import feedback_specs
+
+        feedback = feedback_specs(scenario, context)
     return Built(plant=plant, params=params, model=model, context=context,
-                 estimators=estimators, feedback=feedback_specs(scenario, context))
+                 estimators=estimators, feedback=feedback)
 
 
 def model_options(scenario: Scenario) -> dict:

@@ -10,19 +10,11 @@ each loop's signals for the record (:attr:`ControlOutcome.signals`).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
 from observer import SynthesisResult
-from testbed.control.closed_loop import LoopTrace, closed_loop
-from testbed.control.feedback import (
-    EstimatorFeedback,
-    FaultFeedback,
-    InjectedFaults,
-    NoFeedback,
-)
-from testbed.control.metrics import control_summary, run_metrics
 from testbed.control.summary import ControlSummary
 from testbed.errors import RunFailedError
 from testbed.estimators.registry import estimator_name, make
@@ -30,6 +22,10 @@ from testbed.plant.trace import PlantTrace
 from testbed.run.build import Built
 from testbed.scenario import Scenario
 from testbed.scenario.control import ACCOMMODATE_NONE, ACCOMMODATE_TRUE
+
+if TYPE_CHECKING:  # the loop's modules: imported when a [control] scenario runs them
+    from testbed.control.closed_loop import LoopTrace
+    from testbed.control.feedback import FaultFeedback
 
 __all__ = [
     "ControlOutcome",
@@ -71,6 +67,8 @@ def _feedback(name: str, scenario: Scenario, built: Built,
     An estimator is built by the registry on the run's context (the nominal model); the
     T-S observer with the run's gains.
     """
+    from testbed.control.feedback import EstimatorFeedback, InjectedFaults, NoFeedback
+
     if name == ACCOMMODATE_NONE:
         return NoFeedback()
     if name == ACCOMMODATE_TRUE:
@@ -89,6 +87,8 @@ def _feedback(name: str, scenario: Scenario, built: Built,
 def _loop(name: str, scenario: Scenario, built: Built, synthesis: SynthesisResult
           ) -> LoopTrace:
     """One closed loop; an estimate that overflows is a failed run, named."""
+    from testbed.control.closed_loop import closed_loop  # the law and the feedback with it
+
     feedback = _feedback(name, scenario, built, synthesis)
     try:
         return closed_loop(scenario, built.plant, built.params, feedback)
@@ -119,6 +119,8 @@ def control_runs(scenario: Scenario, built: Built, synthesis: SynthesisResult
     RunFailedError
         A loop diverged, or an estimator cannot feed back (no observer).
     """
+    from testbed.control.metrics import control_summary, run_metrics
+
     cfg = scenario.control
     loops = {name: _loop(name, scenario, built, synthesis) for name in cfg.runs}
     windows = loops[cfg.accommodate].faults.windows

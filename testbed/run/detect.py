@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.diagnosis import judge_detection, run_detection
 from testbed.errors import BadInputError
 from testbed.run.record import RunRecord
 from testbed.run.summary_detection import DetectionSettings
@@ -68,6 +67,8 @@ def detect_run(scenario: Scenario, record: RunRecord, baselines: Mapping[str, ob
     BadInputError
         The thresholds cannot be resolved (checked when the scenario was loaded already).
     """
+    from testbed.diagnosis import judge_detection, run_detection  # [detection] runs only
+
     cfg = scenario.detection
     if cfg is None:
         raise ValueError("detect_run: the scenario has no [detection]")
