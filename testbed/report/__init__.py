@@ -26,11 +26,12 @@ the text (pure), :mod:`~testbed.report.text` formats numbers and tables.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from testbed.errors import BadInputError
-from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND, claim_rows
-from testbed.report.markdown import report_markdown
-from testbed.report.runs import load_runs, overview_runs
+
+if TYPE_CHECKING:  # at run time: __getattr__
+    from testbed.report.claims import CLAIMED_SETTLE_S, SETTLE_BAND
 
 __all__ = ["CLAIMED_SETTLE_S", "SETTLE_BAND", "write_report"]
 
@@ -73,10 +74,13 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     :mod:`testbed.report.claims`; the estimators, certificate, plant-vs-model and control
     sections those of :mod:`testbed.report.sections`.
     """
+    from testbed.report.claims import claim_rows  # the writer's modules: not the recording's
     from testbed.report.control import control_figures
     from testbed.report.detection_figures import detection_figures
     from testbed.report.estimator_figures import estimator_figures
     from testbed.report.figures import main_figure, run_figures
+    from testbed.report.markdown import report_markdown
+    from testbed.report.runs import load_runs, overview_runs
 
     runs = load_runs([Path(d) for d in run_dirs])
     out = Path(out_dir) if out_dir is not None else runs[0].directory
@@ -92,3 +96,13 @@ def write_report(run_dirs: list[Path], out_dir: Path | None = None) -> Path:
     report = out / "report.md"
     report.write_text(report_markdown(runs, claim_rows([r.evidence() for r in runs]), out))
     return report
+
+
+def __getattr__(name: str):
+    """The paper's claimed settling time and band, from :mod:`testbed.report.claims` on
+    first use: ``testbed run``'s recording imports :mod:`testbed.report.sections` only."""
+    if name in ("CLAIMED_SETTLE_S", "SETTLE_BAND"):
+        from testbed.report import claims
+
+        return getattr(claims, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

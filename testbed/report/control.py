@@ -10,11 +10,13 @@ per fault window, the tracking error and the voltage sent to the motor of every 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from testbed.control.summary import ControlRun, ControlSummary, ControlWindow
-from testbed.report import canvas
-from testbed.report.runs import ReportRun
 from testbed.report.text import fmt, table
+
+if TYPE_CHECKING:  # the figures' side: control_lines (the recording's) needs neither
+    from testbed.report.runs import ReportRun
 
 __all__ = ["control_figures", "control_lines"]
 
@@ -67,6 +69,8 @@ def control_lines(summary) -> list[str]:
 
 def _window_figure(path: Path, run: ReportRun, w: ControlWindow) -> None:
     """Tracking error and applied voltage of every loop around one fault window."""
+    from testbed.report import canvas  # figures: testbed report only
+
     t = run.record.t
     mask = (t >= w.start_s - _BEFORE_S) & (t <= w.end_s + _AFTER_S)
     fig, axes = canvas.new_figure((9.0, 5.4), 2, 1, sharex=True,
