@@ -13,7 +13,7 @@ each figure:
   baselines, and a sweep member (synthesis and certificate given), with and without the
   baselines, against the bare loop in this process.
 
-    python benchmarks/bench_run.py [--no-processes] [--repeats 3]
+    python benchmarks/bench_run.py [--no-processes] [--repeats 3] [--against DIR]
 
 Measured 2026-12-16 on the shared 2-core machine (load 1.6-2.8, other jobs running), best
 of 5: bare-loop process 0.683 s (0.618 s with ``MUJOCO_GL=disable``), ``testbed run``
@@ -74,38 +74,47 @@ def _load() -> str:
     return "load " + "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def _seconds(argv: list[str], env: dict | None = None) -> tuple[float, float]:
+def _seconds(argv: list[str], env: dict | None = None, cwd: str | None = None
+             ) -> tuple[float, float]:
     """Wall time and CPU time (user + system) of a child process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(argv, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=env)
+                   env=env, cwd=cwd)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def processes(scenario, repeats: int = 3) -> None:
+def processes(scenario, repeats: int = 3, against: str | None = None) -> None:
     """``testbed run`` (default scenario, recording on) against the bare-loop process.
 
-    The processes alternate; best of ``repeats``.  ``testbed run`` imports MuJoCo with
-    ``MUJOCO_GL=disable`` (no GLFW: it renders nothing), so the bare loop is also timed so
-    (the stricter ratio).  Once more at the end: ``testbed run`` on an empty cache
-    directory (every LMI solved, scipy imported: the cold figure)."""
+    The processes alternate; best of ``repeats``; each ``testbed run`` once before (its
+    design into the cache).  ``testbed run`` imports MuJoCo with ``MUJOCO_GL=disable`` (no
+    GLFW: it renders nothing), so the bare loop is also timed so (the stricter ratio).
+    ``against``: a checkout of another commit (e.g. ``git archive main | tar -x -C DIR``),
+    whose ``testbed run`` (``PYTHONPATH=DIR``) alternates with this one's.  Every
+    ``testbed run`` runs in a temporary directory (``python -m`` would import the package
+    of its working directory first).  Once more at the end: ``testbed run`` on an empty
+    cache directory (every LMI solved, scipy imported: the cold figure)."""
     n_steps = scenario.n_samples * scenario.steps_per_sample
     bare_argv = [sys.executable, "-c", BARE_PROCESS, str(scenario.mjcf_path()), str(n_steps)]
     no_gl = {**os.environ, "MUJOCO_GL": "disable"}
-    rows: dict[str, list] = {"bare": [], "bare, MUJOCO_GL=disable": [], "testbed run": []}
+    runs = {"testbed run": {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}}
+    if against is not None:
+        runs[f"testbed run of {against}"] = {**runs["testbed run"], "PYTHONPATH": against}
+    rows: dict[str, list] = {"bare": [], "bare, MUJOCO_GL=disable": [], **{k: [] for k in runs}}
     with tempfile.TemporaryDirectory() as tmp:
+        run = [sys.executable, "-m", "testbed", "run", "--quiet", "--out"]
+        for j, env in enumerate(runs.values()):  # warm-up: the design into the cache
+            _seconds([*run, f"{tmp}/warm{j}"], env, tmp)
         for i in range(repeats):
             rows["bare"].append((*_seconds(bare_argv), _load()))
             rows["bare, MUJOCO_GL=disable"].append((*_seconds(bare_argv, no_gl), _load()))
-            rows["testbed run"].append((*_seconds([sys.executable, "-m", "testbed", "run",
-                                                   "--quiet", "--out", f"{tmp}/run{i}"]),
-                                        _load()))
-        cold_env = {**os.environ, "TESTBED_CACHE_DIR": f"{tmp}/cold-cache"}
-        cold = (*_seconds([sys.executable, "-m", "testbed", "run", "--quiet", "--out",
-                           f"{tmp}/cold"], cold_env), _load())
+            for j, (name, env) in enumerate(runs.items()):
+                rows[name].append((*_seconds([*run, f"{tmp}/run{i}.{j}"], env, tmp), _load()))
+        cold_env = {**runs["testbed run"], "TESTBED_CACHE_DIR": f"{tmp}/cold-cache"}
+        cold = (*_seconds([*run, f"{tmp}/cold"], cold_env, tmp), _load())
     _print_processes(rows, cold, n_steps, repeats)
 
 
@@ -115,11 +124,12 @@ def _print_processes(rows: dict[str, list], cold: tuple, n_steps: int, repeats: 
     for name, (wall, cpu, load) in best.items():
         print(f"{name + ' process':34s} best of {repeats}: {wall:.3f} s wall, {cpu:.3f} s CPU"
               f"  ({load})")
-    run_wall, run_cpu, _ = best["testbed run"]
-    for name in ("bare", "bare, MUJOCO_GL=disable"):
-        wall, cpu, _ = best[name]
-        print(f"  run / {name}: wall {run_wall / wall:.2f}, CPU {run_cpu / cpu:.2f} "
-              "(target <= 2)")
+    for run in (name for name in best if name.startswith("testbed run")):
+        run_wall, run_cpu, _ = best[run]
+        for name in ("bare", "bare, MUJOCO_GL=disable"):
+            wall, cpu, _ = best[name]
+            print(f"  {run} / {name}: wall {run_wall / wall:.2f}, CPU {run_cpu / cpu:.2f} "
+                  "(target <= 2)")
     print(f"testbed run, empty cache (cold)   : {cold[0]:.3f} s wall, {cold[1]:.3f} s CPU  "
           f"({cold[2]}); ratio {cold[0] / best['bare'][0]:.2f} to the bare loop")
     print(f"  ({n_steps} steps) every process (wall/CPU s): " + "; ".join(
@@ -132,10 +142,12 @@ def main() -> None:
                         help="only the in-process figures")
     parser.add_argument("--repeats", type=int, default=3,
                         help="processes of each kind, and rounds in process")
+    parser.add_argument("--against", metavar="DIR",
+                        help="also time the testbed run of the checkout in DIR, alternating")
     args = parser.parse_args()
     scenario = load_scenario("paper")
     if not args.no_processes:
-        processes(scenario, args.repeats)
+        processes(scenario, args.repeats, args.against)
     in_process(scenario, args.repeats)
 
 
