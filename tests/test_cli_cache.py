@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from test_cli import short_scenario
 
-import observer.synthesis as synthesis
+import observer.synthesis_build as synthesis_build
 from testbed.cli import main
 
 WALL = ("time_s", "cost_per_sample_us", "wall", "timing")
@@ -29,15 +29,16 @@ def cache_dir(tmp_path, monkeypatch):
 
 @pytest.fixture
 def problems(monkeypatch):
-    """Every LMI problem built (a synthesis or a certificate) is counted."""
+    """Every LMI problem built (a synthesis or a certificate) is counted: both import
+    ``build_problem`` from its module when they build."""
     built = []
-    build = synthesis.build_problem
+    build = synthesis_build.build_problem
 
     def counted(*args, **kwargs):
         built.append(args[0].name)
         return build(*args, **kwargs)
 
-    monkeypatch.setattr(synthesis, "build_problem", counted)
+    monkeypatch.setattr(synthesis_build, "build_problem", counted)
     return built
 
 
