@@ -15,15 +15,16 @@ each figure:
 
     python benchmarks/bench_run.py [--no-processes] [--repeats 3] [--against DIR]
 
-Measured 2026-12-16 on the shared 2-core machine (load 1.6-2.8, other jobs running), best
-of 5: bare-loop process 0.683 s (0.618 s with ``MUJOCO_GL=disable``), ``testbed run``
-1.460 s wall = 2.14x (2.36x the no-GLFW bare loop), 1.84 s CPU (the simulation thread
-overlaps the imports); the same run from an empty cache (LMIs solved, cvxpy and scipy
-imported) 2.99 s.  Alternating with main (d7aec22 + the other helpers' merges) at load
-1.7: main 1.98 s = 2.65x, this 1.36 s = 1.82x.  In one process (load 2.6): bare loop
-0.462 s, default run 0.743 s = 1.61x (simulation 0.466 s, ts 10.8, ekf 21.3, kalman
-4.9 us/sample), a sweep member with baselines 0.778 s = 1.68x (missed: the simulation
-alone is 1.0x and the three estimators 0.25 s).
+Measured 2026-12-16 in the evening on the shared 2-core machine, best of 5,
+``--against`` a checkout of main (3b40ebe): at load 0.9-1.1, bare-loop process 0.652 s
+(0.609 s with ``MUJOCO_GL=disable``), ``testbed run`` 1.101 s wall = 1.69x (1.81x the
+no-GLFW bare loop), 1.37 s CPU, main's 1.131 s = 1.73x (1.86x); the same run from an
+empty cache 2.05 s.  With ``PYTHONDONTWRITEBYTECODE=1`` and no bytecode of the project
+(load 1.1-1.5): bare 0.790 s (0.632 s), ``testbed run`` 1.501 s = 1.90x (2.37x), main
+1.545 s = 1.96x (2.44x).  In one process (load 1.8): bare loop 0.457 s, default run
+0.748 s = 1.64x (simulation 0.464 s, ts 11.2, ekf 22.6, kalman 5.0 us/sample), a sweep
+member with baselines 0.747 s = 1.63x (missed: the simulation alone is 1.0x and the three
+estimators 0.26 s).
 """
 
 from __future__ import annotations
