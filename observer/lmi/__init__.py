@@ -138,7 +138,9 @@ def __getattr__(name: str):
     on first use: the drivers' solvers import :mod:`observer.certificate`, which imports
     this package (a cycle if it were imported here)."""
     if name == "FAMILIES":
-        return {method: family(method) for method in METHODS}
+        families = {method: family(method) for method in METHODS}
+        globals()["FAMILIES"] = families  # one registry dict, as if built at import
+        return families
     if name == "DRIVERS":
         from observer.lmi.drivers import DRIVERS
 
