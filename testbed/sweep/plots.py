@@ -33,10 +33,24 @@ def _axis(values: list) -> tuple[np.ndarray, list[str] | None]:
     return np.array([labels.index(str(v)) for v in values], dtype=float), labels
 
 
+#: A categorical tick label longer than this is cut (a table of sensors' settings, say):
+#: whole, such labels take the figure's room and the axes collapse.
+MAX_TICK_LABEL = 28
+
+
+def _tick_label(index: int, label: str) -> str:
+    """``label`` whole when short, else numbered and cut (``[2] {'motor_angle': {'n…``)."""
+    if len(label) <= MAX_TICK_LABEL:
+        return label
+    head = f"[{index + 1}] "
+    return head + label[:MAX_TICK_LABEL - len(head) - 1] + "\u2026"
+
+
 def _label_axis(ax, which: str, labels: list[str] | None, title: str) -> None:
     getattr(ax, f"set_{which}label")(title)
     if labels is not None:
-        getattr(ax, f"set_{which}ticks")(range(len(labels)), labels, rotation=20)
+        ticks = [_tick_label(i, label) for i, label in enumerate(labels)]
+        getattr(ax, f"set_{which}ticks")(range(len(labels)), ticks, rotation=20)
 
 
 def slowest_settle(row: dict) -> float | None:
