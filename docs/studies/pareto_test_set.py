@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from testbed.report.pareto import pareto_figure
+from testbed.scenario.load import scenario_from_data
 from testbed.sweep.spec import load_sweep
 from testbed.tune.compare import compare, markdown_table, pareto_points, read_settings, summarise
 from testbed.tune.objective import Objective
@@ -40,7 +41,27 @@ DESIGNS = {
                                     "discretisation": "zoh", "separation.cross": [3.0, 1.0]},
     "separation tuned": read_settings(TUNED / "ts_separation.toml"),
     "kalman_gains tuned": read_settings(TUNED / "ts_kalman_gains.toml"),
+    "kalman_gains narrow 0.3": {f"kalman_gains.{k}": v for k, v in
+                                read_settings(TUNED / "ekf.toml").items()} | {
+        "method": "kalman_gains", "beta": 0.9983, "discretisation": "zoh",
+        "kalman_gains.alpha": 0.999},
 }
+
+#: Designs that need the observer's model changed too (``[model]`` fields; the plant is
+#: the member's own): the narrow sector of ``scenarios/paper_kalman_narrow.toml``.
+MODEL_FIELDS = {"kalman_gains narrow 0.3": {"sector_rad": 0.3}}
+
+
+def with_model(test, fields: dict):
+    """``test`` with ``fields`` set in every member's ``[model]``."""
+    if not fields:
+        return test
+    members = []
+    for m in test.members:
+        data = m.scenario.model_dump(mode="json", exclude={"path"})
+        data["model"] = {**(data.get("model") or {}), **fields}
+        members.append(dataclasses.replace(m, scenario=scenario_from_data(data, m.scenario.path)))
+    return dataclasses.replace(test, members=tuple(members))
 
 
 def main() -> None:
@@ -54,7 +75,8 @@ def main() -> None:
                       workers=args.workers)
     for label, settings in DESIGNS.items():
         runs = filters if label.startswith("decay") else compare(
-            test, {"ts": settings}, workers=args.workers)
+            with_model(test, MODEL_FIELDS.get(label, {})), {"ts": settings},
+            workers=args.workers)
         results[label] = [r["ts"] for r in runs]
         tables.append(f"**{label}**: `{settings}`\n\n"
                       + markdown_table(summarise([{"ts": r["ts"]} for r in runs], obj)))
