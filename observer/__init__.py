@@ -16,8 +16,9 @@ see :mod:`observer.exceptions`) whose message starts with the argument's name; n
 returned silently.
 """
 
-import importlib
 from typing import TYPE_CHECKING
+
+from observer.lazy import lazy_attributes
 
 if TYPE_CHECKING:  # the names as the tools see them; at run time: __getattr__
     from observer.assumptions import AssumptionReport, RuleCheck, check_assumptions
@@ -123,14 +124,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    """The public name ``name``, imported from its module on first use."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'observer' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, globals(), _LAZY)
 
 
 def __dir__() -> list[str]:

@@ -42,12 +42,12 @@ normalised (``>= I``) and each block is asked to be ``<= -margin I``.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from observer.decomposition import AugmentedModel
+from observer.lazy import lazy_attributes
 from observer.lmi import family, lmi_blocks
 from observer.lmi.arguments import FamilyArguments, family_arguments
 from observer.synthesis_result import SynthesisResult
@@ -233,11 +233,4 @@ def synthesize(
     return result
 
 
-def __getattr__(name: str):
-    """A build or verify stage's public name, imported from its module on first use."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, globals(), _LAZY)

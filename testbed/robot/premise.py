@@ -142,10 +142,11 @@ def _sinc_lipschitz() -> float:
 
 
 def __getattr__(name: str) -> float:
-    """:data:`SINC_LIPSCHITZ`, computed on first use (a 400 001-point grid: not at import,
-    which every run pays and few runs need)."""
+    """:data:`SINC_LIPSCHITZ`, computed on first use and kept (a 400 001-point grid: not at
+    import, which every run pays and few runs need)."""
     if name == "SINC_LIPSCHITZ":
-        return _sinc_lipschitz()
+        value = globals()["SINC_LIPSCHITZ"] = _sinc_lipschitz()  # once, as if at import
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -8,13 +8,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from testbed.robot.names import STATE_NAMES
 
-__all__ = ["NonNegative", "Positive", "StateName", "Strict"]
+__all__ = ["NonNegative", "NoneInToml", "Positive", "StateName", "Strict"]
 
 Positive = Annotated[float, Field(gt=0)]
+#: TOML has no null: the string ``"none"`` in a field annotated with this reads as None.
+NoneInToml = BeforeValidator(lambda v: None if v == "none" else v)
 NonNegative = Annotated[float, Field(ge=0)]
 StateName = Literal[
     "motor_angle", "link_angle", "motor_velocity", "link_velocity",

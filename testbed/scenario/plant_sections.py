@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 from pydantic import Field, field_validator, model_validator
 
 from testbed.robot.names import SCALED_FIELD
-from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
+from testbed.scenario.fields import NoneInToml, NonNegative, Positive, StateName, Strict
 
 __all__ = [
     "PERTURBABLE_PARAMETERS",
@@ -126,15 +126,10 @@ class SamplingConfig(Strict):
 
     sample_time_s: Positive = 0.012
     outputs: list[StateName] = ["motor_angle", "link_angle", "motor_velocity"]
-    sensor_fault_output: StateName | None = "link_angle"
+    # "none": no sensor-fault channel
+    sensor_fault_output: Annotated[StateName | None, NoneInToml] = "link_angle"
     drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
     sensors: dict[StateName, SensorConfig] = {}
-
-    @field_validator("sensor_fault_output", mode="before")
-    @classmethod
-    def _none_string(cls, v):
-        # TOML has no null: "none" means no sensor-fault channel.
-        return None if v == "none" else v
 
     @field_validator("outputs")
     @classmethod

@@ -21,7 +21,7 @@ from testbed.errors import BadInputError
 from testbed.scenario.control import ControlBounds, ControlConfig, check_control
 from testbed.scenario.detection import DetectionConfig, check_detection
 from testbed.scenario.faults import FaultConfig, check_intermittent_pulses, episodes
-from testbed.scenario.fields import NonNegative, Positive, StateName, Strict
+from testbed.scenario.fields import NoneInToml, NonNegative, Positive, StateName, Strict
 from testbed.scenario.paths import ROBOT_MJCF, SCENARIO_DIR
 from testbed.scenario.plant_sections import (
     PERTURBABLE_PARAMETERS,
@@ -137,7 +137,9 @@ class ObserverConfig(Strict):
 class BoundsConfig(ControlBounds):
     """Pass/fail bounds (``testbed.run.metrics``; the tracking ones: ``testbed.control``)."""
 
-    settle_time_s: Positive | None = 0.3
+    # "none": no settle bound (a fault an estimate cannot settle on: a stuck sensor's
+    # moving offset, a gain fault's -a u)
+    settle_time_s: Annotated[Positive | None, NoneInToml] = 0.3
     band_rel: Positive = 0.05
     # A floor on the band in the fault's unit: one number for every fault, or one per
     # fault channel (fa in V, fs in rad), e.g. { fa = 0.01, fs = 0.001 }.
@@ -164,13 +166,6 @@ class BoundsConfig(ControlBounds):
         if isinstance(self.band_abs, dict):
             return float(self.band_abs.get(fault, 0.0))
         return float(self.band_abs)
-
-    @field_validator("settle_time_s", mode="before")
-    @classmethod
-    def _no_settle_bound(cls, v):
-        # TOML has no null: "none" means no settle bound (e.g. a fault an estimate cannot
-        # settle on: a stuck sensor's moving offset, a gain fault's -a u).
-        return None if v == "none" else v
 
     @field_validator("fault_error")
     @classmethod
