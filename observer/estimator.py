@@ -28,10 +28,14 @@ from observer.exceptions import (
 )
 from observer.validation import real_array
 
-__all__ = ["FuzzyObserver", "ObserverTrajectory", "PremiseFunction"]
+__all__ = ["FuzzyObserver", "ObserverTrajectory", "PremiseFunction", "RecordLoop"]
 
 #: ``premise(x1, u) -> weights``: rule weights (q,) from an augmented state and input.
 PremiseFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+#: ``loop(u, y, x1_initial) -> (X1, X2, Y, weights, x1_next)``: eq. (17) over a record
+#: (:meth:`FuzzyObserver.use_record_loop`).
+RecordLoop = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
 
 _WEIGHT_TOL = 1e-9
 
@@ -131,6 +135,19 @@ class FuzzyObserver:
         self._out = np.concatenate([aug.Tt, aug.U], axis=2)
         self._alg = np.concatenate([aug.Mt, aug.N], axis=2)
         self._n1, self._m = n1, m
+        self._record_loop: RecordLoop | None = None
+
+    def use_record_loop(self, loop: RecordLoop | None) -> None:
+        """Run :meth:`run`'s loop (weights from the premise) with ``loop`` instead of numpy.
+
+        ``loop(u, y, x1_initial) -> (X1, X2, Y, weights, x1_next)`` must compute eq. (17)
+        with this observer's matrices and premise, e.g. a compiled loop of a known premise
+        (:mod:`testbed.estimators.compiled`); the inputs reach it checked as :meth:`run`
+        checks them, and its outputs are checked for overflow and convex weights as the
+        numpy loop's are.  None: the numpy loop again.  Measured-premise runs (given
+        ``weights``) and :meth:`step` always use numpy.
+        """
+        self._record_loop = loop
 
     def _weights(self, x1, u, weights):
         mu = self.premise(x1, u) if weights is None else weights
@@ -243,6 +260,11 @@ class FuzzyObserver:
         """The loop of :meth:`run`: eq. (17) as :meth:`step` computes it, bit for bit, with
         the per-rule stacks flattened once (``mu @ stack`` instead of ``tensordot``) and
         the convexity of the weights checked once over the whole record."""
+        if weights is None and self._record_loop is not None:
+            X1, X2, Y, MU, x = self._record_loop(u, y, x)
+            _raise_if_diverged(X1, Y, X2, x)
+            _raise_unless_convex(MU)
+            return ObserverTrajectory(x1=X1, x2=X2, y=Y, weights=MU, x1_next=x)
         N, q = y.shape[0], self.aug.q
         dyn, out, alg = (s.reshape(q, -1) for s in (self._dyn, self._out, self._alg))
         sd, so, sa = self._dyn.shape[1:], self._out.shape[1:], self._alg.shape[1:]

@@ -105,6 +105,7 @@ class ExtendedKalmanFilter:
         self.n, self.p, self.m = n, p, int(n_inputs)
         self._eye = np.eye(n)
         self._fused = None
+        self._record_loop = None
         if H is None:
             self.output = output
         else:
@@ -113,6 +114,28 @@ class ExtendedKalmanFilter:
                                      f" got {H.shape}")
             self.output = self._linear_output
             self._fused = FusedLinearStep(transition, H, self.Q, self.R)
+
+    def use_record_loop(self, loop) -> None:
+        """Run :meth:`run`'s loop with ``loop`` instead of numpy (a linear output only).
+
+        ``loop(u, y, x_initial, P_initial) -> (X, Y, Pd, x_next)`` (the predictions, their
+        outputs, the diagonals of ``P_{k|k-1}`` and ``x_{N|N-1}``) must compute this filter
+        with its linear output (:mod:`observer.ekf_fused`), e.g. a compiled loop of a known
+        transition (:mod:`testbed.estimators.compiled`); the inputs reach it checked as
+        :meth:`run` checks them, its outputs are checked for overflow as the numpy loop's
+        are, and it raises :class:`~observer.exceptions.DivergenceError` where the numpy
+        loop would (a singular innovation covariance).  None: the numpy loop again;
+        :meth:`step` always uses numpy.
+
+        Raises
+        ------
+        ArgumentTypeError
+            The filter's output is not a constant matrix.
+        """
+        if loop is not None and self._fused is None:
+            raise ArgumentTypeError("loop: a record loop needs a linear output (the filter "
+                                    "was built with an output function)")
+        self._record_loop = loop
 
     def _linear_output(self, x, u) -> tuple[np.ndarray, np.ndarray]:
         """``h(x, u) = H x`` and its Jacobian ``H`` (a constant output matrix)."""
@@ -213,7 +236,9 @@ class ExtendedKalmanFilter:
         P = _covariance("P_initial", P_initial, definite=False).copy()
         _check_square("P_initial", P, self.n)
         with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
-            if self._fused is not None:
+            if self._record_loop is not None:
+                X, Y, Pd, x = self._record_loop(u, y, x, P)
+            elif self._fused is not None:
                 X, Y, Pd, x = self._fused.run(u, y, x, P)
             else:
                 X, Y, Pd, x = self._loop(u, y, x, P)

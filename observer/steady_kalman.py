@@ -83,6 +83,27 @@ class SteadyStateKalmanFilter:
         self.P = _dare(self.A, self.C, self.Q, self.R, dare_solver)
         self.gain = self._subset_gain(np.ones(p, dtype=bool))
         self._gains = {tuple(np.ones(p, dtype=bool)): self.gain}
+        self._record_loop = None
+
+    def use_record_loop(self, loop) -> None:
+        """Run :meth:`run`'s loop with ``loop`` instead of numpy.
+
+        ``loop(u, y, x_initial, X, Y) -> x_next`` writes the predictions ``x_{k|k-1}`` and
+        their outputs into ``X`` and ``Y`` (the recursion of the class Notes, the subset
+        gains of :meth:`subset_gain` on samples with missing channels), e.g. a compiled
+        loop (:mod:`testbed.estimators.compiled`); the inputs reach it checked as
+        :meth:`run` checks them, its outputs are checked for overflow as the numpy loop's
+        are.  None: the numpy loop again; :meth:`step` always uses numpy.
+        """
+        self._record_loop = loop
+
+    def subset_gain(self, sampled: np.ndarray) -> np.ndarray:
+        """The update gain (n, s) of the channels ``sampled`` (p,) bool (class Notes),
+        computed once per subset and kept."""
+        key = tuple(bool(b) for b in sampled)
+        if key not in self._gains:
+            self._gains[key] = self._subset_gain(np.asarray(sampled, dtype=bool))
+        return self._gains[key]
 
     def _subset_gain(self, sampled: np.ndarray) -> np.ndarray:
         Cs = self.C[sampled]
@@ -112,7 +133,8 @@ class SteadyStateKalmanFilter:
         X = np.empty((N, self.n))
         Y = np.empty((N, self.p))
         with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
-            x = self._loop(u, y, x, X, Y)
+            loop = self._loop if self._record_loop is None else self._record_loop
+            x = loop(u, y, x, X, Y)
         _raise_if_diverged("run", X, Y, x[None])
         Pd = np.broadcast_to(np.diag(self.P), (N, self.n)).copy()
         return FilterTrajectory(x_pred=X, y_pred=Y, x_next=x, p_pred_diag=Pd)

@@ -22,11 +22,35 @@ __all__ = [
     "OWN_MODEL",
     "REFERENCE",
     "REPO",
+    "ROUNDING_RTOL",
     "TWO_HINGE_MJCF",
+    "assert_rounding_close",
     "make_record",
     "slim",
     "write_mjcf",
 ]
+
+#: How far a compiled record loop may be from the numpy loop, relative to each column's
+#: largest magnitude: both round every operation (~1e-16), the recursions carry that over a
+#: record, and the largest difference seen on the shipped scenarios is 1.3e-12 (the Kalman
+#: predictor, 2-norm ~24); a wrong term or index would differ by 1e-4 or more.
+ROUNDING_RTOL = 1e-10
+
+
+def assert_rounding_close(actual, desired, rtol: float = ROUNDING_RTOL) -> None:
+    """``actual`` equals ``desired`` up to rounding, norm-wise: every entry within ``rtol``
+    times the largest magnitude of ``desired`` (and NaN where ``desired`` is NaN).
+
+    Norm-wise, not entry by entry: the recursions' matrices mix the rounding of every
+    state into every other, so a small entry (a fault of 0.03 next to angles of 1.5)
+    carries the rounding of the large ones (Higham, *Accuracy and Stability of Numerical
+    Algorithms*, 2nd ed., section 3.5)."""
+    actual, desired = np.asarray(actual, float), np.asarray(desired, float)
+    assert actual.shape == desired.shape
+    np.testing.assert_array_equal(np.isnan(actual), np.isnan(desired))
+    bound = np.broadcast_to(rtol * np.nanmax(np.abs(desired)) + 1e-300, desired.shape)
+    np.testing.assert_array_less(np.nan_to_num(np.abs(actual - desired)), bound)
+
 
 #: The repository (tests/ is one level down).
 REPO = Path(__file__).resolve().parents[1]

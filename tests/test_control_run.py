@@ -73,6 +73,8 @@ def test_the_estimates_of_the_record_are_the_ones_fed_back(result):
     rec = result.record
     u_cmd = rec.control["ts"]["u_cmd"]
     assert np.array_equal(rec.u[:, 0], u_cmd - rec.f_est[:, 0])
+    # bit for bit because the record was re-run with the numpy loops (step()'s arithmetic)
+    assert result.summary.estimators["ts"].loop == "numpy"
 
 
 def test_a_control_bound_fails_the_run_and_is_named():

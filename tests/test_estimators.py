@@ -1,7 +1,7 @@
 """testbed.estimators: the estimator contract (base), the registry, the scenario's estimators.
 
-* every shipped estimator's fast ``run`` equals its ``reset`` + ``step`` loop, bit for bit,
-  with dropped samples;
+* every shipped estimator's numpy ``run`` equals its ``reset`` + ``step`` loop, bit for
+  bit, with dropped samples (the compiled ``run`` to rounding);
 * specs resolve by name, ``module:Class``, ``file.py:Class`` (relative to the scenario) and
   entry point; a bad spec or setting is bad input naming the file and field;
 * the noise settings reach the filters' ``Q`` and ``R``.
@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest_helpers import REFERENCE
+from conftest_helpers import REFERENCE, ROUNDING_RTOL, assert_rounding_close
 
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, exit_code
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
+from testbed.estimators.compiled import numpy_loops
 from testbed.estimators.ekf import EKF
 from testbed.estimators.kalman import Kalman
 from testbed.estimators.registry import SHIPPED, make, resolve, run_estimator, setting_names
@@ -74,15 +75,28 @@ def _loop(est, u, y):
     return out
 
 
+@pytest.mark.parametrize("loop", ["numpy", "compiled"])
 @pytest.mark.parametrize("name", ["ekf", "kalman", "ts"])
-def test_run_equals_the_reset_step_loop(name, ts_gains):
+def test_run_equals_the_reset_step_loop(name, loop, ts_gains):
+    """The numpy loop of run() is step() bit for bit; the compiled one equals it to
+    rounding (tests/test_compiled_loops.py: its bound)."""
     u, y = _record()
     initial = np.array([0.01, -0.02, 0.0, 0.1, 0.05, 0.0])
     settings = {"gains": ts_gains} if name == "ts" else {}
-    est = make(name, _context(initial), settings)
+    if loop == "numpy":
+        with numpy_loops():
+            est = make(name, _context(initial), settings)
+    else:
+        est = make(name, _context(initial), settings)
+    assert est.loop == loop
     fast = est.run(u, y)
     slow = _loop(est, u, y)
-    np.testing.assert_array_equal(fast, slow)
+    if loop == "numpy":
+        np.testing.assert_array_equal(fast, slow)
+    else:  # the EKF: this record starts at P0 / R ~ 1e8, and numpy's own two forms of the
+        # filter (fused, update + predict) differ by 2.8e-10 relative on it (the compiled
+        # loop stays within that spread: tests/test_compiled_loops.py)
+        assert_rounding_close(fast, slow, rtol=1e-9 if name == "ekf" else ROUNDING_RTOL)
     assert fast.shape == (y.shape[0], 6) and np.isfinite(fast).all()
     np.testing.assert_array_equal(fast[0], initial)
     # run() again after the loop: no state leaks from one run to the next

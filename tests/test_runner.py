@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest_helpers import assert_rounding_close
 
 from testbed.plant import DEFAULT_MJCF
 from testbed.robot.parameters import RobotParameters
@@ -110,7 +111,8 @@ def test_the_paper_theorem_is_not_solved_by_every_run(paper_run):
 
 def test_observer_offline_equals_the_interleaved_loop(paper_run):
     """The observer never feeds back into the plant, so running (17) over the record after
-    the physics gives the interleaved loop's numbers: re-run step by step and compare."""
+    the physics gives the interleaved loop's numbers: re-run step by step and compare (to
+    rounding: the run's loop is the compiled one, step() numpy's)."""
     from observer import FuzzyObserver, augmented_model
     from testbed.robot.premise import premise_from_estimate
     from testbed.run.build import build
@@ -120,7 +122,7 @@ def test_observer_offline_equals_the_interleaved_loop(paper_run):
     obs = FuzzyObserver(aug, paper_run.synthesis.gains, premise_from_estimate)
     x = np.zeros(aug.n1)
     for k in range(0, 600):
-        np.testing.assert_array_equal(x, np.concatenate([rec.z_est[k, : aug.r], rec.f_est[k]]))
+        assert_rounding_close(np.concatenate([rec.z_est[k, : aug.r], rec.f_est[k]]), x)
         x, *_ = obs.step(x, rec.u[k], rec.y[k])
 
 

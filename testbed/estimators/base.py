@@ -234,6 +234,9 @@ class EstimatorTrace:
         The settings it ran with, when it says (``effective_settings``).
     settings_source : str, optional
         Where its defaults came from, when it says (``settings_source``).
+    loop : str, optional
+        ``"compiled"`` or ``"numpy"``: the loop its ``run`` used, when it says (``loop``;
+        :mod:`testbed.estimators.compiled`).
     """
 
     name: str
@@ -243,6 +246,7 @@ class EstimatorTrace:
     cost_per_sample_us: float
     settings: dict | None = None
     settings_source: str | None = None
+    loop: str | None = None
 
 
 def time_estimator(run, n_samples: int) -> tuple[object, float]:

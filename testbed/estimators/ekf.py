@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from observer.filters import ExtendedKalmanFilter
+from testbed.estimators.compiled import use_ekf_loop
 from testbed.estimators.ekf_transition import RobotTransition
 from testbed.estimators.noise_rule import (
     _N_MECH,
@@ -157,6 +158,8 @@ class EKF(FilterEstimator):
     def _build(self) -> None:
         """The filter and ``P_{0|-1}`` from the settings."""
         self.filter = robot_ekf(self.context.params, self.setup, self.noise)
+        #: ``"compiled"`` or ``"numpy"``: the loop :meth:`run` uses
+        self.loop = use_ekf_loop(self.filter, self.filter.transition)
         n = self.setup.n_state
         self.P_initial = np.diag(np.asarray(self.noise.initial_std[:n]) ** 2)
         self._P = self.P_initial.copy()

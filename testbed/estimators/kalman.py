@@ -19,6 +19,7 @@ import numpy as np
 
 from observer.filters import SteadyStateKalmanFilter
 from observer.numeric_cache import cached_solve_discrete_are
+from testbed.estimators.compiled import use_kalman_loop
 from testbed.estimators.noise_rule import (
     _N_MECH,
     RULE,
@@ -90,6 +91,8 @@ class Kalman(FilterEstimator):
     def _build(self) -> None:
         """The filter from the settings."""
         self.filter = robot_kalman(self.context.params, self.setup, self.noise)
+        #: ``"compiled"`` or ``"numpy"``: the loop :meth:`run` uses
+        self.loop = use_kalman_loop(self.filter)
 
     def reset(self) -> np.ndarray:
         """``x_{0|-1}``: the context's initial estimate."""

@@ -273,8 +273,10 @@ def run_estimator(est, u: np.ndarray, y: np.ndarray, context: EstimatorContext
                                f"{type(exc).__name__}: {exc}") from None
     settings = getattr(est, "effective_settings", None)
     source = getattr(est, "settings_source", None)
+    loop = getattr(est, "loop", None)
     return EstimatorTrace(name=name, z_est=np.asarray(z_est, dtype=float),
                           f_est=x[:, N_MECH:], y_pred=np.asarray(y_pred, dtype=float),
                           cost_per_sample_us=cost,
                           settings=dict(settings) if isinstance(settings, Mapping) else None,
-                          settings_source=source if isinstance(source, str) else None)
+                          settings_source=source if isinstance(source, str) else None,
+                          loop=loop if isinstance(loop, str) else None)

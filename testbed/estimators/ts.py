@@ -23,6 +23,7 @@ from observer.decomposition import AugmentedModel
 from observer.estimator import ObserverTrajectory
 from testbed.errors import BadInputError
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorFailure, Tunable
+from testbed.estimators.compiled import use_ts_loop
 from testbed.estimators.noise_rule import NOISE_TUNABLES, filter_setup
 from testbed.estimators.ts_options import synthesis_options
 from testbed.robot.certificates import method_data
@@ -220,6 +221,9 @@ class TSObserver(EstimatorBase):
                 raise EstimatorFailure(f"ts: synthesis infeasible: {result.reason}")
             gains = result.gains
         self.observer = FuzzyObserver(self.aug, gains, sector_premise(context.sector_rad))
+        #: ``"compiled"`` or ``"numpy"``: the loop :meth:`run` uses (weights from the estimate)
+        self.loop = (use_ts_loop(self.observer, context.sector_rad) if weights is None
+                     else "numpy")
         self.weights = None if weights is None else np.asarray(weights, dtype=float)
         self.trajectory: ObserverTrajectory | None = None
         self._x = np.asarray(context.initial_estimate, dtype=float).copy()

@@ -15,6 +15,7 @@ import numpy as np
 from observer import SynthesisResult
 from observer.decomposition import AugmentedModel
 from testbed.estimators.base import EstimatorFailure, EstimatorTrace
+from testbed.estimators.compiled import numpy_loops
 from testbed.estimators.registry import make, run_estimator
 from testbed.estimators.setup import estimator_context
 from testbed.plant.trace import PlantTrace
@@ -41,6 +42,7 @@ class Estimates:
     baselines : name -> :class:`testbed.estimators.base.EstimatorTrace`, on the same samples.
     failures : name -> one line: the baselines that broke (raised, wrong shape, no finite
         value); they are not in ``baselines``, and the others ran as if they were absent.
+    ts_loop : ``"compiled"`` or ``"numpy"``: the observer's loop (None without an observer).
     """
 
     x1: np.ndarray
@@ -50,6 +52,7 @@ class Estimates:
     cost_per_sample_us: float | None
     baselines: dict[str, EstimatorTrace]
     failures: dict[str, str] = field(default_factory=dict)
+    ts_loop: str | None = None
 
 
 def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
@@ -61,7 +64,19 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
     (``built.context``), never from the perturbed plant, see exactly the same ``u`` and
     ``y``.  A baseline that breaks is isolated (:attr:`Estimates.failures`); the T-S
     observer breaking (:class:`~testbed.estimators.base.EstimatorFailure`) fails the run.
+    The estimators run their compiled loops (:mod:`testbed.estimators.compiled`), except
+    after a closed loop: its record is re-run with the numpy loops, which give the
+    estimates that were fed back bit for bit.
     """
+    if scenario.control is not None:  # the record holds what the closed loop fed back
+        with numpy_loops():
+            return _estimate(scenario, built, aug, synthesis, trace)
+    return _estimate(scenario, built, aug, synthesis, trace)
+
+
+def _estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
+              synthesis: SynthesisResult, trace: PlantTrace) -> Estimates:
+    """:func:`estimate` with the loops chosen by the caller."""
     context = built.context or estimator_context(scenario, built.params, built.model)
     baselines, failures = _baselines(built, context, trace)
     N = trace.t.size
@@ -77,7 +92,8 @@ def estimate(scenario: Scenario, built: Built, aug: AugmentedModel,
     ts = make("ts", context, {"gains": synthesis.gains, "weights": weights}, field="observer")
     cost = run_estimator(ts, trace.u, trace.y, context).cost_per_sample_us
     traj = ts.trajectory  # X1h, X2h, yh and the weights of that run
-    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines, failures)
+    return Estimates(traj.x1, traj.x2, traj.y, traj.weights, cost, baselines, failures,
+                     ts_loop=ts.loop)
 
 
 def _baselines(built: Built, context, trace: PlantTrace
@@ -101,6 +117,8 @@ def _baselines(built: Built, context, trace: PlantTrace
 def estimator_settings(name: str, est: Estimates, built: Built) -> dict:
     """An estimator's settings for the summary: what it reports, else what it was given
     (the T-S observer's are the summary's ``observer``)."""
+    if name == "ts":
+        return {} if est.ts_loop is None else {"loop": est.ts_loop}
     trace = est.baselines.get(name)
     if trace is None:
         return {}
@@ -109,4 +127,6 @@ def estimator_settings(name: str, est: Estimates, built: Built) -> dict:
     out = {} if settings is None else {"settings": settings}
     if trace.settings_source is not None:
         out["settings_source"] = trace.settings_source
+    if trace.loop is not None:
+        out["loop"] = trace.loop
     return out

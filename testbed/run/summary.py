@@ -262,7 +262,8 @@ class EstimatorSummary(JsonSection):
     clock, not deterministic: see :class:`Timing`); ``settings``: the settings it ran with
     (the filters: every noise setting; a user's estimator: those the scenario gave),
     ``settings_source``: where its defaults came from (``"rule"`` or a tuned settings
-    file, ``+ given`` with scenario settings).
+    file, ``+ given`` with scenario settings); ``loop``: ``"compiled"`` or ``"numpy"``, the
+    record loop it ran (:mod:`testbed.estimators.compiled`; absent when it does not say).
     """
 
     events: list[EstimatorEvent]
@@ -273,6 +274,7 @@ class EstimatorSummary(JsonSection):
     cost_per_sample_us: float | None
     settings: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
     settings_source: str | None = field(default=None, metadata=OPTIONAL)
+    loop: str | None = field(default=None, metadata=OPTIONAL)
     #: The alarms of ``[detection]`` scored (absent without ``[detection]``).
     detection: DetectionSummary | None = field(default=None, metadata=OPTIONAL)
 
