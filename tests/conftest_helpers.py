@@ -30,10 +30,12 @@ __all__ = [
     "write_mjcf",
 ]
 
-#: How far a compiled record loop may be from the numpy loop, relative to each column's
-#: largest magnitude: both round every operation (~1e-16), the recursions carry that over a
-#: record, and the largest difference seen on the shipped scenarios is 1.3e-12 (the Kalman
-#: predictor, 2-norm ~24); a wrong term or index would differ by 1e-4 or more.
+#: How far a compiled record loop may be from the numpy loop, norm-wise relative: both
+#: round every operation (~1e-16) and the recursions carry that over a record.  On the 30
+#: shipped scenarios the largest differences are 2.2e-14 (T-S observer) and 2.6e-12 (the
+#: Kalman predictor, 2-norm ~24); a wrong term or index differs by 1e-4 or more.  The EKF,
+#: which starts at P0 / R ~ 1e6-1e8, rounds more (1.7e-10 on worn_robot): its tests bound it
+#: by the spread between numpy's own two forms of the filter instead.
 ROUNDING_RTOL = 1e-10
 
 

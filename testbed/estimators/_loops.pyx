@@ -123,7 +123,8 @@ cdef int _invert(double* S, double* Sinv, Py_ssize_t q) noexcept nogil:
 
 
 def ekf_robot_loop(const double[::1] rhs, double h, int substeps,
-                   const double[:, ::1] coefficients, const double[:, ::1] H,
+                   const Py_ssize_t[::1] entry_start, const Py_ssize_t[::1] monomial,
+                   const double[::1] coefficient, const double[:, ::1] H,
                    const double[:, ::1] R, const double[:, ::1] Q, const double[:, ::1] u,
                    const double[:, ::1] y, const double[::1] x0, const double[:, ::1] P0,
                    double[:, ::1] X, double[:, ::1] Pd, double[::1] x_next):
@@ -135,11 +136,14 @@ def ekf_robot_loop(const double[::1] rhs, double h, int substeps,
     ``x+ = Z [x; y]``; the prediction ``x- = f(x+, u)`` by ``substeps`` classical RK4
     steps of ``h`` (``RobotTransition._rk4``, ``rhs = (k, B_m, K_tau, J_m, B_l, m g h,
     J_l)``), ``F`` the product of the substeps' Jacobians ``C_0 + sum_m monomial_m C_m``
-    (``coefficients``: rows 1, MONOMIALS); ``P- = (F Z) blockdiag(P, R) (F Z)' + Q``,
+    (the monomials 1, MONOMIALS): entry ``e`` of a substep's Jacobian is the sum over
+    ``j in [entry_start[e], entry_start[e + 1])`` of ``monomial_value[monomial[j]] *
+    coefficient[j]``, the nonzero coefficients only, in the monomials' order (46 of 288 on
+    the robot: the dense sum, less its exact zeros); ``P- = (F Z) blockdiag(P, R) (F Z)' + Q``,
     symmetrised.  ``X`` and ``Pd`` get ``x_{k|k-1}`` and the diagonal of ``P_{k|k-1}``.
     """
     cdef Py_ssize_t N = u.shape[0], n = x0.shape[0], p = H.shape[0], nz = n + p
-    cdef Py_ssize_t k, i, j, l, a, b, q, sub, nm = coefficients.shape[0]
+    cdef Py_ssize_t k, i, j, l, a, b, q, sub
     cdef double P[MAXN * MAXN]
     cdef double Z[MAXN * 2 * MAXN]
     cdef double M[MAXN * 2 * MAXN]
@@ -270,8 +274,8 @@ def ekf_robot_loop(const double[::1] rhs, double h, int substeps,
                 mono[4], mono[5], mono[6], mono[7] = g4, g1 * g3, g1 * g4, g2 * g4
                 for i in range(n * n):
                     acc = 0.0
-                    for a in range(nm):
-                        acc = acc + mono[a] * coefficients[a, i]
+                    for a in range(entry_start[i], entry_start[i + 1]):
+                        acc = acc + mono[monomial[a]] * coefficient[a]
                     J[i] = acc
                 if sub == 0:
                     for i in range(n * n):

@@ -141,15 +141,20 @@ def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
         ekf.use_record_loop(None)
         return "numpy"
     rhs = np.array(transition._rhs, dtype=float)
-    coefficients = _c(transition._coefficients)
+    # the nonzero coefficients entry by entry, in the monomials' order (the loop's sparse sum)
+    by_entry = transition._coefficients.T  # (n * n, monomials)
+    entries, monomials = np.nonzero(by_entry)  # sorted by entry, then by monomial
+    entry = np.searchsorted(entries, np.arange(by_entry.shape[0] + 1)).astype(np.intp)
+    coefficient = _c(by_entry[entries, monomials])
+    monomial = monomials.astype(np.intp)
     H, R, Q = _c(fused.H), _c(ekf.R), _c(ekf.Q)
 
     def loop(u, y, x, P):
         N, n = y.shape[0], ekf.n
         X, Pd, x_next = np.empty((N, n)), np.empty((N, n)), np.empty(n)
-        singular = _loops.ekf_robot_loop(rhs, transition.h, transition.substeps,
-                                         coefficients, H, R, Q, _c(u), _c(y), _c(x), _c(P),
-                                         X, Pd, x_next)
+        singular = _loops.ekf_robot_loop(rhs, transition.h, transition.substeps, entry,
+                                         monomial, coefficient, H, R, Q, _c(u), _c(y),
+                                         _c(x), _c(P), X, Pd, x_next)
         if singular >= 0:
             raise DivergenceError("update: the innovation covariance H P H' + R is singular "
                                   f"(a diverged covariance) at sample {singular}")
@@ -174,14 +179,19 @@ def use_kalman_loop(kf: SteadyStateKalmanFilter) -> str:
     A, B, C, D = (_c(a) for a in (kf.A, kf.B, kf.C, kf.D))
 
     def loop(u, y, x, X, Y):
-        patterns, pattern = np.unique(np.isfinite(y), axis=0, return_inverse=True)
-        gains = np.zeros((len(patterns), kf.n, kf.p))
-        for g, sampled in enumerate(patterns):
+        # each sample's sampled channels as a bit mask, the masks present numbered
+        codes = np.isfinite(y).astype(np.intp) @ (1 << np.arange(kf.p, dtype=np.intp))
+        present = np.flatnonzero(np.bincount(codes, minlength=1 << kf.p))
+        number = np.zeros(1 << kf.p, dtype=np.intp)
+        number[present] = np.arange(present.size)
+        gains = np.zeros((present.size, kf.n, kf.p))
+        for g, code in enumerate(present.tolist()):
+            sampled = (code >> np.arange(kf.p)) & 1 == 1
             if sampled.any():
                 gains[g][:, sampled] = kf.subset_gain(sampled)
         x_next = np.empty(kf.n)
-        _loops.kalman_loop(A, B, C, D, gains, np.ascontiguousarray(pattern.ravel(), np.intp),
-                           _c(u), _c(y), _c(x), X, Y, x_next)
+        _loops.kalman_loop(A, B, C, D, gains, number[codes], _c(u), _c(y), _c(x), X, Y,
+                           x_next)
         return x_next
 
     kf.use_record_loop(loop)
