@@ -158,7 +158,11 @@ def _print_estimators(summary, w) -> None:
         cells = " ".join(f"{_fmt(e.signals[n]['max_abs_error_after_settling'], '.3g'):>15s} "
                          f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
         w(f"  {name:{width}s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
-          f"{_fmt(e.cost_per_sample_us, '.0f'):>10s}\n")
+          f"{_fmt(e.cost_per_sample_us, '.2g'):>10s}\n")
+    numpy = [name for name, e in est.items() if e.loop == "numpy"]
+    if numpy:  # slower: say why it may be (a closed loop re-runs so on purpose)
+        w(f"  numpy loops: {', '.join(numpy)} (not the compiled ones: a closed loop, "
+          "TESTBED_LOOPS=numpy or no compiled extension; docs/estimators.md)\n")
 
 
 def _prefetch(module: str) -> None:
