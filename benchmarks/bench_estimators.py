@@ -10,15 +10,16 @@ and the median wall time per sample (``time.perf_counter``, what the summary's
 
     python benchmarks/bench_estimators.py [--rounds 7]
 
-Measured 2026-12-16, 9 rounds, load 3.1-3.3 (us per sample, best wall): ts 11.5, ekf
-21.8, kalman 5.0; ekf / ts 1.89 (best CPU 1.83).  main at d7aec22 + merges in the next
-minute: ts 12.8, ekf 24.4, kalman 6.3 (1.91).  The EKF's loop is its update and
-prediction written out (no per-sample method calls); the Kalman filter's fully sampled
-step likewise.  Both keep every numpy operation of before in its order: their estimates
-are the same bit for bit.  What is left of the EKF is its twelve small matrix products
-(BLAS, ~0.5 us each with numpy's call overhead) and the RK4 in Python floats (~5 us);
-a product written out in Python floats would not give OpenBLAS's sums (its kernels use
-FMA), so they stay.
+``TESTBED_LOOPS=numpy`` measures the numpy loops instead of the compiled ones
+(docs/estimators.md, "Compiled loops").
+
+Measured 2026-12-16 at 21:24 (load 1.3; the machine ran ~1.6x slower than in the morning),
+us per sample, best wall: compiled loops (9 rounds) ts 0.2, ekf 1.2, kalman 0.1, ekf / ts
+6.9 (median 6.7): the goal is **not met**, because the EKF does ~10x the T-S observer's
+arithmetic a sample (RK4 with four substeps and 16 sines and cosines, the Jacobian, the
+Joseph-form covariance: ~2 300 multiply-adds against ~190), and compiled code costs what
+its arithmetic costs.  numpy loops in the same minute (5 rounds): ts 18.9, ekf 34.5,
+kalman 8.5, ekf / ts 1.83 (this morning at load 3: 11.5, 21.8, 5.0, 1.89).
 """
 
 from __future__ import annotations

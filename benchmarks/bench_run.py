@@ -15,16 +15,16 @@ each figure:
 
     python benchmarks/bench_run.py [--no-processes] [--repeats 3] [--against DIR]
 
-Measured 2026-12-16 in the evening on the shared 2-core machine, best of 5,
-``--against`` a checkout of main (3b40ebe): at load 0.9-1.1, bare-loop process 0.652 s
-(0.609 s with ``MUJOCO_GL=disable``), ``testbed run`` 1.101 s wall = 1.69x (1.81x the
-no-GLFW bare loop), 1.37 s CPU, main's 1.131 s = 1.73x (1.86x); the same run from an
-empty cache 2.05 s.  With ``PYTHONDONTWRITEBYTECODE=1`` and no bytecode of the project
-(load 1.1-1.5): bare 0.790 s (0.632 s), ``testbed run`` 1.501 s = 1.90x (2.37x), main
-1.545 s = 1.96x (2.44x).  In one process (load 1.8): bare loop 0.457 s, default run
-0.748 s = 1.64x (simulation 0.464 s, ts 11.2, ekf 22.6, kalman 5.0 us/sample), a sweep
-member with baselines 0.747 s = 1.63x (missed: the simulation alone is 1.0x and the three
-estimators 0.26 s).
+Measured 2026-12-16 at 21:20 with the compiled loops, best of 5 (load 1.1-1.4; the
+machine's speed drifted, the bare-loop process taking 0.77-1.30 s within the run):
+bare-loop process 0.891 s (0.766 s with ``MUJOCO_GL=disable``), ``testbed run`` 1.300 s
+wall = 1.46x (1.70x the no-GLFW bare loop), 1.74 s CPU; from an empty cache 2.99 s.  An
+earlier run (best of 3, load 0.7-1.3): 1.33x (1.52x).  In one process, best of 7 rounds
+(load 1.1-1.3): bare loop 0.508 s, default run 0.679 s = 1.34x (its simulation 0.624 s:
+the drift), a sweep member with baselines 0.535 s = 1.05x (best of 5 in the run before:
+0.695 s = 1.44x); ts 0.2, ekf 1.4, kalman 0.1-0.2 us a sample.  Before the compiled loops
+(evening, load 0.9-1.1): ``testbed run`` 1.69-2.00x, a sweep member with baselines
+1.47-1.86x, the three estimators 0.26 s of it.
 """
 
 from __future__ import annotations

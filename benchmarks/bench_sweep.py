@@ -9,12 +9,13 @@ The paper scenario's baselines (EKF, Kalman) are off unless ``--with-baselines``
 
     python benchmarks/bench_sweep.py [--members 100] [--workers 2] [--executor local]
 
-Measured 2026-12-16, ``--with-baselines``, 100 members on 2 local workers of the shared
-2-core machine: 47.7 s (load 2.5-3.2; member median 0.96 s = 2.0x the bare loop under
-that contention), against 85.7 s for main at d7aec22 + merges (load 3.3-4.1) and 82.1 s
-measured before (load 3.6).  What went: per member a dozen package-metadata look-ups of
-the cache keys (~3 ms each, now once per process), scipy's expm and DARE (read from the
-numeric cache), part of the EKF's and the Kalman filter's per-sample overhead.
+Measured 2026-12-16 at 21:21-21:24 with the compiled loops, 100 members on 2 local workers
+(load 1.3-1.6), three runs ``--with-baselines``: 31.1, 32.0 and 33.8 s; member median 0.82x,
+1.31x and 1.45x the bare loop (which took 0.46-0.69 s: the machine's speed drifts, so the
+third run also times it after the sweep and takes the faster); T-S only: 32.5 s, 1.31x.
+Two members share the two cores with the sweep's own process, so a member here costs more
+than alone (``bench_run.py``: 1.05x).  Before the compiled loops: 44.8 s and a median
+member of 1.78x (load 1.4); at d7aec22, 85.7 s.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario("paper")
     n_steps = scenario.n_samples * scenario.steps_per_sample
-    bare = bare_loop(scenario)  # the same measurement as bench_run.py
+    bare_before = bare_loop(scenario)  # the same measurement as bench_run.py
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.toml"
         baselines = '["ekf", "kalman"]' if args.with_baselines else "[]"
@@ -66,10 +67,15 @@ def main() -> None:
         outcome = run_sweep(sweep, Path(tmp) / "out", executor=args.executor,
                             workers=args.workers, progress=True, report=False)
         wall = time.perf_counter() - t0
+    # again after the sweep: this shared machine's speed drifts by tens of per cent within a
+    # minute; the faster of the two is the stricter ratio
+    bare_after = bare_loop(scenario)
+    bare = min(bare_before, bare_after)
     member_s = [r["wall_s"] for r in outcome.rows]
     median = statistics.median(member_s)
     print(f"load average (1, 5, 15 min)       : {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"bare MuJoCo loop, {n_steps} RK4 steps: {bare:.3f} s")
+    print(f"bare MuJoCo loop, {n_steps} RK4 steps: {bare:.3f} s (best of 3 before the sweep "
+          f"{bare_before:.3f} s, after {bare_after:.3f} s)")
     print(f"sweep: {len(outcome.rows)} members, {args.workers} {args.executor} workers: "
           f"{wall:.1f} s wall, {len(outcome.rows) / wall:.2f} members/s (goal: 100 in <= 60 s)")
     print(f"one member (median wall_s)        : {median:.3f} s = {median / bare:.2f}x the bare "
