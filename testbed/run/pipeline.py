@@ -161,15 +161,15 @@ def verdict(scenario: Scenario, synthesis: SynthesisResult, metrics: dict, recor
 
 def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
             synthesis: SynthesisResult | None, certificate: Certificate | None,
-            simulation: Simulation | None, wall0: float
+            simulation: Simulation | None, entry: float
             ) -> tuple[SynthesisResult, Certificate | None, float]:
     """The gains and their certificate (unless given), while ``simulation`` runs: also
-    the seconds from ``wall0`` to the gains.  On an error the plant is the caller's again
+    the seconds from ``entry`` (:func:`run_scenario`'s call) to the gains.  On an error the plant is the caller's again
     (the simulation finished) before the error is raised."""
     try:
         if synthesis is None:
             synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)
-        synthesis_s = time.perf_counter() - wall0
+        synthesis_s = time.perf_counter() - entry
         if certificate is None:
             certificate = certify_design(scenario, aug, synthesis)
     except Exception:
@@ -228,7 +228,8 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         ``summary`` is deterministic for a given scenario and seed except the wall-clock
         fields (``timing`` and the synthesis ``*_time_s``).
     """
-    wall0 = time.perf_counter()
+    entry = time.perf_counter()  # the synthesis' clock; the run's from the physics' start
+    wall0 = entry if simulation is None else min(entry, simulation.started_at)
     if built is None:
         built = build(scenario)
     # open loop: the plant steps beside the design; a controller needs the gains first
@@ -236,7 +237,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         simulation = Simulation(scenario, built.plant, progress=progress)
     aug = augmented_model(built.model)
     synthesis, certificate, synthesis_s = _design(scenario, built, aug, synthesis, certificate,
-                                                  simulation, wall0)
+                                                  simulation, entry)
     control = None if scenario.control is None else control_runs(scenario, built, synthesis)
     if control is not None:  # the closed loop on the estimates simulates the plant itself
         trace = control.trace

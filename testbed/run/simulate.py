@@ -247,6 +247,9 @@ class Simulation:
     def __init__(self, scenario: Scenario, plant: FlexibleJointPlant, *,
                  progress: bool = False) -> None:
         self._result: dict[str, object] = {}
+        #: ``time.perf_counter()`` when the thread was started (the run's wall clock counts
+        #: from here when the caller started the physics before anything else)
+        self.started_at = time.perf_counter()
         self._thread = threading.Thread(target=self._run, args=(scenario, plant, progress),
                                         name="testbed-simulate", daemon=True)
         self._thread.start()

@@ -308,6 +308,11 @@ class CertificateSummary(JsonSection):
 class Timing(JsonSection):
     """Wall-clock seconds of the run's stages: the whole run, the physics, the syntheses.
 
+    ``wall_s`` counts from the start of the run, or from the physics' start when the caller
+    started it first (``testbed run`` starts the physics before its heavy imports), to the
+    summary; ``simulate_s`` is the physics and sensors alone, ``synthesis_s`` the seconds from
+    the call of :func:`~testbed.run.pipeline.run_scenario` to the gains.
+
     Measured, so not deterministic. They are not the only measured fields of the summary:
     every synthesis section's ``build_time_s``, ``compile_time_s`` and ``solve_time_s``
     (``synthesis`` and ``paper_theorem``) and each estimator's ``cost_per_sample_us`` are
