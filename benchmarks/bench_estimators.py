@@ -19,7 +19,9 @@ us per sample, best wall: compiled loops (9 rounds) ts 0.2, ekf 1.2, kalman 0.1,
 arithmetic a sample (RK4 with four substeps and 16 sines and cosines, the Jacobian, the
 Joseph-form covariance: ~2 300 multiply-adds against ~190), and compiled code costs what
 its arithmetic costs.  numpy loops in the same minute (5 rounds): ts 18.9, ekf 34.5,
-kalman 8.5, ekf / ts 1.83 (this morning at load 3: 11.5, 21.8, 5.0, 1.89).
+kalman 8.5, ekf / ts 1.83 (this morning at load 3: 11.5, 21.8, 5.0, 1.89).  At 21:29, the
+machine steady again (load 1.0-1.3): compiled 0.2, 1.2, 0.1 (6.9x), numpy 11.0, 21.4, 4.9
+(1.95x).
 """
 
 from __future__ import annotations

@@ -15,7 +15,11 @@ each figure:
 
     python benchmarks/bench_run.py [--no-processes] [--repeats 3] [--against DIR]
 
-Measured 2026-12-16 at 21:20 with the compiled loops, best of 5 (load 1.1-1.4; the
+Measured 2026-12-16 at 21:28 with the compiled loops, best of 5, on a steady machine
+(load 0.4-1.1): bare-loop process 0.664 s (0.617 s with ``MUJOCO_GL=disable``),
+``testbed run`` 0.923 s wall = 1.39x (1.50x), 1.22 s CPU; from an empty cache 1.86 s; in
+one process, bare loop 0.462 s, default run 0.511 s = 1.11x, a sweep member with baselines
+0.507 s = 1.10x.  At 21:20, best of 5 (load 1.1-1.4; the
 machine's speed drifted, the bare-loop process taking 0.77-1.30 s within the run):
 bare-loop process 0.891 s (0.766 s with ``MUJOCO_GL=disable``), ``testbed run`` 1.300 s
 wall = 1.46x (1.70x the no-GLFW bare loop), 1.74 s CPU; from an empty cache 2.99 s.  An

@@ -9,8 +9,10 @@ The paper scenario's baselines (EKF, Kalman) are off unless ``--with-baselines``
 
     python benchmarks/bench_sweep.py [--members 100] [--workers 2] [--executor local]
 
-Measured 2026-12-16 at 21:21-21:24 with the compiled loops, 100 members on 2 local workers
-(load 1.3-1.6), three runs ``--with-baselines``: 31.1, 32.0 and 33.8 s; member median 0.82x,
+Measured 2026-12-16 at 21:28 with the compiled loops on a steady machine (load 0.7-1.4),
+``--with-baselines``: 29.2 s, member median 0.519 s = 1.14x the bare loop (0.457 s before
+and after).  At 21:21-21:24, 100 members on 2 local workers (load 1.3-1.6), three runs
+``--with-baselines``: 31.1, 32.0 and 33.8 s; member median 0.82x,
 1.31x and 1.45x the bare loop (which took 0.46-0.69 s: the machine's speed drifts, so the
 third run also times it after the sweep and takes the faster); T-S only: 32.5 s, 1.31x.
 Two members share the two cores with the sweep's own process, so a member here costs more
