@@ -47,3 +47,44 @@ def test_a_failing_l2_run_prints_no_solver_line(tmp_path, capfd):
     assert out == ""
     assert err.splitlines() == ["testbed run: solver failure: l2: every solver raised an "
                                 "error (CLARABEL, SCS)"]
+
+
+def test_overlapping_solves_in_threads_restore_standard_output(capfd):
+    """Two threads whose solves overlap (A enters, B enters, A leaves, B leaves): the last
+    to leave restores, so neither sys.stdout nor descriptor 1 stays on the null device."""
+    import threading
+
+    real_stdout = sys.stdout
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+
+    def a():
+        with solver_output_silenced():
+            a_in.set()
+            b_in.wait()
+        a_out.set()
+
+    def b():
+        a_in.wait()
+        with solver_output_silenced():
+            b_in.set()
+            a_out.wait()
+            os.write(1, b"still silenced after A left\n")
+
+    threads = [threading.Thread(target=a), threading.Thread(target=b)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sys.stdout is real_stdout
+    os.write(1, b"restored\n")
+    print("python restored")
+    assert capfd.readouterr().out == "restored\npython restored\n"
+
+
+def test_nested_blocks_restore_once():
+    real_stdout = sys.stdout
+    with solver_output_silenced():
+        with solver_output_silenced():
+            pass
+        assert sys.stdout is not real_stdout  # the outer block still silences
+    assert sys.stdout is real_stdout
