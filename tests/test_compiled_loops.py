@@ -5,7 +5,8 @@
   dropped samples and channels: the compiled loop equals numpy's to rounding; for the EKF
   "rounding" is measured, as the spread between numpy's own two forms of the filter;
 * an estimate that overflows raises the same ``DivergenceError`` in both loops;
-* ``TESTBED_LOOPS=numpy``, sizes the loops do not take and a nonlinear EKF output run numpy;
+* ``TESTBED_LOOPS=numpy``, sizes the loops do not take, a nonlinear EKF output, another
+  premise or transition (also one set after the hand-over) run numpy;
 * the summary says which loop each estimator ran (a closed loop: numpy, bit for bit with
   what was fed back).
 """
@@ -31,6 +32,12 @@ from testbed.robot.premise import sector_premise
 from testbed.robot.ts_model import robot_ts_model
 from testbed.run.pipeline import run_scenario
 from testbed.scenario import load_scenario
+
+#: Every test here but the first compares the compiled loops with numpy's: skipped where
+#: they are not built (an install without a C compiler) or switched off; .ci/run fails
+#: when they are not built.
+pytestmark = pytest.mark.skipif(not compiled.compiled_enabled(),
+                                reason="the compiled loops are not built or switched off")
 
 PARAMS = RobotParameters(**REFERENCE)
 T = 0.012
@@ -81,7 +88,7 @@ def _both(name: str, context: EstimatorContext, settings: dict):
     return fast, slow
 
 
-def test_the_extension_is_built():
+def test_the_extension_is_built():  # skipped with the others where it is not: .ci/run checks
     assert compiled.COMPILED, ("testbed/estimators/_loops.pyx is not built: reinstall "
                                "(pip install -e .) with a C compiler")
     assert compiled.compiled_enabled()
@@ -138,9 +145,9 @@ def test_an_overflow_raises_the_same_error_in_both_loops(record):
         observer = FuzzyObserver(aug, gains, sector_premise(math.pi))
         if loop == "numpy":
             with numpy_loops():
-                assert use_ts_loop(observer, math.pi) == "numpy"
+                assert use_ts_loop(observer) == "numpy"
         else:
-            assert use_ts_loop(observer, math.pi) == "compiled"
+            assert use_ts_loop(observer) == "compiled"
         with pytest.raises(DivergenceError) as err:
             observer.run(u, np.nan_to_num(y))
         messages.append(str(err.value))
@@ -180,3 +187,45 @@ def test_the_summary_names_each_estimators_loop():
     assert {n: e.loop for n, e in summary.estimators.items()} == dict.fromkeys(
         ("ts", "ekf", "kalman"), "compiled")
     assert summary.to_dict()["estimators"]["ekf"]["loop"] == "compiled"
+
+
+def test_another_premise_or_transition_keeps_numpy(record):
+    """The loops compute the sector premise and the robot's RK4 themselves: another premise,
+    a RobotTransition subclass, one of another size, or either set after the hand-over,
+    runs numpy (the numbers of the numpy loop, bit for bit)."""
+    from testbed.estimators.ekf_transition import RobotTransition
+
+    u, y = record
+    context = _context()
+    aug = augmented_model(context.model)
+    gains = design_gains(aug, method="decay", beta=0.95).gains
+
+    def halves(x1, u_k):
+        return np.array([0.5, 0.5])
+
+    assert use_ts_loop(FuzzyObserver(aug, gains, halves)) == "numpy"
+    observer = FuzzyObserver(aug, gains, sector_premise(math.pi))
+    assert use_ts_loop(observer) == "compiled"
+    observer.premise = halves  # after the hand-over
+    got = observer.run(u, y)
+    want = FuzzyObserver(aug, gains, halves).run(u, y)
+    np.testing.assert_array_equal(got.weights, want.weights)
+    np.testing.assert_array_equal(got.x1, want.x1)
+
+    class Shifted(RobotTransition):
+        def __call__(self, x, u_k):
+            x_next, F = super().__call__(x, u_k)
+            return x_next + 1e-3, F
+
+    ekf = make("ekf", context, {})
+    f = ekf.filter
+    n, substeps = f.n, f.transition.substeps
+    other = ExtendedKalmanFilter(Shifted(PARAMS, T, n, substeps), f._fused.H, f.Q, f.R)
+    assert compiled.use_ekf_loop(other, other.transition) == "numpy"
+    small = RobotTransition(PARAMS, T, n - 1, substeps)
+    assert compiled.use_ekf_loop(f, small) == "numpy"  # not the filter's own, nor its size
+    assert compiled.use_ekf_loop(f, f.transition) == "compiled"
+    with numpy_loops():
+        reference = make("ekf", context, {})
+    f.transition = f._fused.transition = reference.filter.transition  # after the hand-over
+    np.testing.assert_array_equal(ekf.run(u, y), reference.run(u, y))

@@ -16,7 +16,7 @@ from conftest_helpers import REFERENCE, ROUNDING_RTOL, assert_rounding_close
 
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, exit_code
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
-from testbed.estimators.compiled import numpy_loops
+from testbed.estimators.compiled import compiled_enabled, numpy_loops
 from testbed.estimators.ekf import EKF
 from testbed.estimators.kalman import Kalman
 from testbed.estimators.registry import SHIPPED, make, resolve, run_estimator, setting_names
@@ -75,7 +75,8 @@ def _loop(est, u, y):
     return out
 
 
-@pytest.mark.parametrize("loop", ["numpy", "compiled"])
+@pytest.mark.parametrize("loop", ["numpy", pytest.param("compiled", marks=pytest.mark.skipif(
+    not compiled_enabled(), reason="the compiled loops are not built or switched off"))])
 @pytest.mark.parametrize("name", ["ekf", "kalman", "ts"])
 def test_run_equals_the_reset_step_loop(name, loop, ts_gains):
     """The numpy loop of run() is step() bit for bit; the compiled one equals it to

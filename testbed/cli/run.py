@@ -145,7 +145,9 @@ def _print_estimators(summary, w) -> None:
     from testbed.report.estimators import cross_peak
 
     est = summary.estimators or {}
+    numpy = [name for name, e in est.items() if e.loop == "numpy"]
     if len(est) < 2:
+        _print_numpy_loops(numpy, w)
         return
     faults = [n for n in summary.signals if n in ("fa", "fs")]
     # "peak x": the largest error in this fault's estimate after a change of ANOTHER fault
@@ -159,9 +161,14 @@ def _print_estimators(summary, w) -> None:
                          f"{_fmt(cross_peak(e, n), '.3g'):>9s}" for n in faults)
         w(f"  {name:{width}s} {_fmt(e.slowest_settle_s, '.3f') + ' s':>14s} {cells} "
           f"{_fmt(e.cost_per_sample_us, '.2g'):>10s}\n")
-    numpy = [name for name, e in est.items() if e.loop == "numpy"]
-    if numpy:  # slower: say why it may be (a closed loop re-runs so on purpose)
-        w(f"  numpy loops: {', '.join(numpy)} (not the compiled ones: a closed loop, "
+    _print_numpy_loops(numpy, w)
+
+
+def _print_numpy_loops(names: list[str], w) -> None:
+    """The estimators that ran their numpy loops, and why they may have (slower: a closed
+    loop re-runs so on purpose)."""
+    if names:
+        w(f"  numpy loops: {', '.join(names)} (not the compiled ones: a closed loop, "
           "TESTBED_LOOPS=numpy or no compiled extension; docs/estimators.md)\n")
 
 

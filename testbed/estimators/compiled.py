@@ -26,6 +26,7 @@ optional in pyproject.toml). Each estimator's summary says which loop it ran
 from __future__ import annotations
 
 import contextvars
+import functools
 import math
 import os
 from collections.abc import Iterator
@@ -37,7 +38,7 @@ from observer import FuzzyObserver
 from observer.exceptions import DivergenceError
 from observer.filters import ExtendedKalmanFilter, SteadyStateKalmanFilter
 from testbed.estimators.ekf_transition import RobotTransition
-from testbed.robot.premise import sector_rho
+from testbed.robot.premise import premise_from_estimate, sector_rho
 
 try:
     import testbed.estimators._loops as _loops
@@ -94,20 +95,34 @@ def _c(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def use_ts_loop(observer: FuzzyObserver, sector_rad: float, link_index: int = 1) -> str:
-    """Give ``observer`` the compiled loop of eq. (17) with the sector premise.
+def _premise_sector(premise) -> float | None:
+    """The sector ``R`` of ``premise`` when it is
+    :func:`~testbed.robot.premise.sector_premise`'s (``premise_from_estimate`` itself, or
+    bound to ``sector_rad`` alone), else None."""
+    if premise is premise_from_estimate:
+        return math.pi
+    if (isinstance(premise, functools.partial) and premise.func is premise_from_estimate
+            and not premise.args and set(premise.keywords) == {"sector_rad"}):
+        return float(premise.keywords["sector_rad"])
+    return None
 
-    The premise must be :func:`testbed.robot.premise.sector_premise` of ``sector_rad`` on
-    the estimate's entry ``link_index`` (the link angle): the loop computes those weights
-    itself.
+
+def use_ts_loop(observer: FuzzyObserver) -> str:
+    """Give ``observer`` the compiled loop of eq. (17) when its premise is the sector
+    premise (:func:`testbed.robot.premise.sector_premise`, the link angle ``x1[1]``).
+
+    The loop computes those weights itself, so any other premise keeps numpy; a premise
+    set after the hand-over makes the loop hand the record back to numpy.
 
     Returns
     -------
     str
-        ``"compiled"``, or ``"numpy"`` (not built, switched off, or sizes it does not take).
+        ``"compiled"``, or ``"numpy"`` (not built, switched off, another premise, or sizes
+        it does not take).
     """
-    aug = observer.aug
-    if not (compiled_enabled() and aug.q == 2
+    aug, premise = observer.aug, observer.premise
+    sector_rad = _premise_sector(premise)
+    if not (compiled_enabled() and sector_rad is not None and aug.q == 2 and aug.n1 > 1
             and _fits(aug.n1, aug.m, aug.p, observer._alg.shape[1])):
         observer.use_record_loop(None)
         return "numpy"
@@ -115,11 +130,15 @@ def use_ts_loop(observer: FuzzyObserver, sector_rad: float, link_index: int = 1)
     dyn, out, alg = (_c(s) for s in (observer._dyn, observer._out, observer._alg))
 
     def loop(u, y, x):
+        if observer.premise is not premise:  # changed after the hand-over: numpy's loop
+            observer.use_record_loop(None)
+            traj = observer._run(u, y, x, None)
+            return traj.x1, traj.x2, traj.y, traj.weights, traj.x1_next
         N = y.shape[0]
         X1, X2 = np.empty((N, aug.n1)), np.empty((N, alg.shape[1]))
         Y, MU, x_next = np.empty((N, aug.p)), np.empty((N, 2)), np.empty(aug.n1)
-        _loops.ts_sector_loop(dyn, out, alg, _c(u), _c(y), _c(x), link_index, lo,
-                              X1, X2, Y, MU, x_next)
+        _loops.ts_sector_loop(dyn, out, alg, _c(u), _c(y), _c(x), 1, lo, X1, X2, Y, MU,
+                              x_next)
         return X1, X2, Y, MU, x_next
 
     observer.use_record_loop(loop)
@@ -127,7 +146,10 @@ def use_ts_loop(observer: FuzzyObserver, sector_rad: float, link_index: int = 1)
 
 
 def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
-    """Give ``ekf`` (linear output, ``transition`` its prediction) the compiled loop.
+    """Give ``ekf`` (linear output, ``transition`` its prediction: a
+    :class:`~testbed.estimators.ekf_transition.RobotTransition` itself, not a subclass, of
+    the filter's state size) the compiled loop; a transition set after the hand-over makes
+    the loop hand the record back to numpy.
 
     Returns
     -------
@@ -135,8 +157,9 @@ def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
         ``"compiled"`` or ``"numpy"`` (see :func:`use_ts_loop`; also a nonlinear output).
     """
     fused = ekf._fused
-    if not (compiled_enabled() and fused is not None and isinstance(transition, RobotTransition)
-            and ekf.transition is transition and ekf.m == 1 and _fits(ekf.n, ekf.p)
+    if not (compiled_enabled() and fused is not None and type(transition) is RobotTransition
+            and ekf.transition is transition and fused.transition is transition
+            and transition.n == ekf.n and ekf.m == 1 and _fits(ekf.n, ekf.p)
             and ekf.n >= 5):
         ekf.use_record_loop(None)
         return "numpy"
@@ -150,6 +173,9 @@ def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
     H, R, Q = _c(fused.H), _c(ekf.R), _c(ekf.Q)
 
     def loop(u, y, x, P):
+        if ekf.transition is not transition:  # changed after the hand-over: numpy's loop
+            ekf.use_record_loop(None)
+            return fused.run(u, y, x, P)
         N, n = y.shape[0], ekf.n
         X, Pd, x_next = np.empty((N, n)), np.empty((N, n)), np.empty(n)
         singular = _loops.ekf_robot_loop(rhs, transition.h, transition.substeps, entry,
@@ -157,7 +183,7 @@ def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
                                          _c(x), _c(P), X, Pd, x_next)
         if singular >= 0:
             raise DivergenceError("update: the innovation covariance H P H' + R is singular "
-                                  f"(a diverged covariance) at sample {singular}")
+                                  "(a diverged covariance)")  # numpy's words
         return X, X.dot(fused._Ht), Pd, x_next
 
     ekf.use_record_loop(loop)

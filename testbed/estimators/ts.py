@@ -222,8 +222,7 @@ class TSObserver(EstimatorBase):
             gains = result.gains
         self.observer = FuzzyObserver(self.aug, gains, sector_premise(context.sector_rad))
         #: ``"compiled"`` or ``"numpy"``: the loop :meth:`run` uses (weights from the estimate)
-        self.loop = (use_ts_loop(self.observer, context.sector_rad) if weights is None
-                     else "numpy")
+        self.loop = use_ts_loop(self.observer) if weights is None else "numpy"
         self.weights = None if weights is None else np.asarray(weights, dtype=float)
         self.trajectory: ObserverTrajectory | None = None
         self._x = np.asarray(context.initial_estimate, dtype=float).copy()

@@ -163,9 +163,8 @@ def _design(scenario: Scenario, built: Built, aug: AugmentedModel,
             synthesis: SynthesisResult | None, certificate: Certificate | None,
             simulation: Simulation | None, entry: float
             ) -> tuple[SynthesisResult, Certificate | None, float]:
-    """The gains and their certificate (unless given), while ``simulation`` runs: also
-    the seconds from ``entry`` (:func:`run_scenario`'s call) to the gains.  On an error the plant is the caller's again
-    (the simulation finished) before the error is raised."""
+    """The gains and their certificate (unless given), while ``simulation`` runs, and the
+    seconds from ``entry`` to the gains; on an error the simulation is finished first."""
     try:
         if synthesis is None:
             synthesis = design_observer(scenario, built.model, aug=aug, params=built.params)

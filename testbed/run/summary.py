@@ -18,8 +18,7 @@ Adding a section
 Write a dataclass for it, add it to the parent with a default of ``None`` and the
 metadata :data:`~testbed.typed_json.OPTIONAL` (``field(default=None, metadata=OPTIONAL)``):
 it is then absent from the JSON when ``None``, so older summaries still load and today's
-keys are unchanged.
-Python keywords and other awkward keys are mapped with ``metadata={"key": "pass"}``.
+keys are unchanged. Awkward keys are mapped with ``metadata={"key": "pass"}``.
 """
 
 from __future__ import annotations
@@ -256,15 +255,15 @@ class EstimatorEvent(FaultChange):
 class EstimatorSummary(JsonSection):
     """The metrics of one estimator (the T-S observer or a baseline), the same for all.
 
+    ``detection``: the alarms of ``[detection]`` scored (absent without it);
     ``convergence``: time to converge from the initial estimate, per fault channel
     (``per_fault``) and overall (``all``); ``signals``: per state and fault, ``rmse``
     and ``max_abs_error_after_settling``; ``cost_per_sample_us``: measured in the run (wall
     clock, not deterministic: see :class:`Timing`); ``settings``: the settings it ran with
     (the filters: every noise setting; a user's estimator: those the scenario gave),
     ``settings_source``: where its defaults came from (``"rule"`` or a tuned settings
-    file, ``+ given`` with scenario settings); ``loop``: ``"compiled"`` or ``"numpy"``, the
-    record loop it ran (:mod:`testbed.estimators.compiled`; absent when it does not say).
-    """
+    file, ``+ given`` with scenario settings); ``loop``: ``"compiled"`` or ``"numpy"``
+    (:mod:`testbed.estimators.compiled`; absent when it does not say)."""
 
     events: list[EstimatorEvent]
     peak_transient_error: dict[str, float | None]
@@ -275,7 +274,6 @@ class EstimatorSummary(JsonSection):
     settings: dict[str, Any] | None = field(default=None, metadata=OPTIONAL)
     settings_source: str | None = field(default=None, metadata=OPTIONAL)
     loop: str | None = field(default=None, metadata=OPTIONAL)
-    #: The alarms of ``[detection]`` scored (absent without ``[detection]``).
     detection: DetectionSummary | None = field(default=None, metadata=OPTIONAL)
 
 
@@ -306,12 +304,9 @@ class CertificateSummary(JsonSection):
 
 @dataclass
 class Timing(JsonSection):
-    """Wall-clock seconds of the run's stages: the whole run, the physics, the syntheses.
-
-    ``wall_s`` counts from the start of the run, or from the physics' start when the caller
-    started it first (``testbed run`` starts the physics before its heavy imports), to the
-    summary; ``simulate_s`` is the physics and sensors alone, ``synthesis_s`` the seconds from
-    the call of :func:`~testbed.run.pipeline.run_scenario` to the gains.
+    """Wall-clock seconds: ``wall_s`` from the run's start (the physics' start when the
+    caller started it first, as ``testbed run`` does) to the summary, ``simulate_s`` the
+    physics and sensors, ``synthesis_s`` from ``run_scenario``'s call to the gains.
 
     Measured, so not deterministic. They are not the only measured fields of the summary:
     every synthesis section's ``build_time_s``, ``compile_time_s`` and ``solve_time_s``
