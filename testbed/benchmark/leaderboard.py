@@ -128,7 +128,7 @@ _OVERALL = {
     "steady fs": lambda r: _fmt(r["steady_fs"], ".2g", unit=" rad"),
     "cross fa": lambda r: _fmt(r["cross_fa"], ".2g", unit=" V"),
     "cross fs": lambda r: _fmt(r["cross_fs"], ".2g", unit=" rad"),
-    "µs/sample": lambda r: _fmt(r["cost_us"], ".0f"),
+    "µs/sample": lambda r: _fmt(r["cost_us"], ".2g"),
 }
 _PER_CLASS = _OVERALL
 

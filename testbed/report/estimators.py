@@ -212,6 +212,6 @@ def comparison_findings(rows: Sequence[EstimatorRow], faults: Sequence[str],
                      {r.name: r.cross_peak.get(f) for r in rows}, u),
         ]
     lines.append(_finding("cost per sample", {r.name: r.cost_per_sample_us for r in rows},
-                          "µs", spec=".0f"))
+                          "µs", spec=".2g"))
     return [line for line in lines if line is not None]
 
