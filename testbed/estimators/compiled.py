@@ -37,7 +37,7 @@ import numpy as np
 from observer import FuzzyObserver
 from observer.exceptions import DivergenceError
 from observer.filters import ExtendedKalmanFilter, SteadyStateKalmanFilter
-from testbed.estimators.ekf_transition import RobotTransition
+from testbed.estimators.ekf_transition import MONOMIALS, RobotTransition
 from testbed.robot.premise import premise_from_estimate, sector_rho
 
 try:
@@ -93,6 +93,11 @@ def _fits(*sizes: int) -> bool:
 
 def _c(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
+
+
+#: The monomials ``ekf_robot_loop`` evaluates, in its order after the constant: g1, g2, g3,
+#: g4, g1 g3, g1 g4, g2 g4 (bit ``i``: the cosine of stage ``i + 1``).
+_LOOP_MONOMIALS = (0b0001, 0b0010, 0b0100, 0b1000, 0b0101, 0b1001, 0b1010)
 
 
 def _premise_sector(premise) -> float | None:
@@ -158,6 +163,8 @@ def use_ekf_loop(ekf: ExtendedKalmanFilter, transition: RobotTransition) -> str:
     """
     fused = ekf._fused
     if not (compiled_enabled() and fused is not None and type(transition) is RobotTransition
+            and MONOMIALS == _LOOP_MONOMIALS
+            and transition._coefficients.shape == (1 + len(MONOMIALS), ekf.n * ekf.n)
             and ekf.transition is transition and fused.transition is transition
             and transition.n == ekf.n and ekf.m == 1 and _fits(ekf.n, ekf.p)
             and ekf.n >= 5):
