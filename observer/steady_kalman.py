@@ -82,7 +82,7 @@ class SteadyStateKalmanFilter:
         self.n, self.m, self.p = n, m, p
         self.P = _dare(self.A, self.C, self.Q, self.R, dare_solver)
         self.gain = self._subset_gain(np.ones(p, dtype=bool))
-        self._gains = {tuple(np.ones(p, dtype=bool)): self.gain}
+        self._gains = {(True,) * p: self.gain}
         self._record_loop = None
 
     def use_record_loop(self, loop) -> None:
@@ -100,9 +100,10 @@ class SteadyStateKalmanFilter:
     def subset_gain(self, sampled: np.ndarray) -> np.ndarray:
         """The update gain (n, s) of the channels ``sampled`` (p,) bool (class Notes),
         computed once per subset and kept."""
-        key = tuple(bool(b) for b in sampled)
+        sampled = np.asarray(sampled, dtype=bool)
+        key = tuple(sampled.tolist())
         if key not in self._gains:
-            self._gains[key] = self._subset_gain(np.asarray(sampled, dtype=bool))
+            self._gains[key] = self._subset_gain(sampled)
         return self._gains[key]
 
     def _subset_gain(self, sampled: np.ndarray) -> np.ndarray:
@@ -164,10 +165,7 @@ class SteadyStateKalmanFilter:
         if sampled.all():
             x = x + self.gain @ (y_k - y_pred)
         elif sampled.any():
-            key = tuple(sampled)
-            if key not in self._gains:
-                self._gains[key] = self._subset_gain(sampled)
-            x = x + self._gains[key] @ (y_k[sampled] - y_pred[sampled])
+            x = x + self.subset_gain(sampled) @ (y_k[sampled] - y_pred[sampled])
         return self.A @ x + self.B @ u_k, y_pred
 
     def _loop(self, u, y, x, X, Y) -> np.ndarray:

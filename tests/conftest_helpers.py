@@ -25,6 +25,7 @@ __all__ = [
     "ROUNDING_RTOL",
     "TWO_HINGE_MJCF",
     "assert_rounding_close",
+    "ekf_rounding_rtol",
     "make_record",
     "slim",
     "write_mjcf",
@@ -52,6 +53,23 @@ def assert_rounding_close(actual, desired, rtol: float = ROUNDING_RTOL) -> None:
     np.testing.assert_array_equal(np.isnan(actual), np.isnan(desired))
     bound = np.broadcast_to(rtol * np.nanmax(np.abs(desired)) + 1e-300, desired.shape)
     np.testing.assert_array_less(np.nan_to_num(np.abs(actual - desired)), bound)
+
+
+def ekf_rounding_rtol(ekf, u, y) -> float:
+    """The rounding a compiled loop of the estimator ``ekf`` (the EKF with a linear output)
+    is allowed on ``(u, y)``: twice the norm-wise spread between numpy's own two forms of
+    the filter, its fused loop and its separate update + predict, never below
+    :data:`ROUNDING_RTOL` (an EKF that starts at ``P0 / R ~ 1e6-1e8`` rounds more)."""
+    f, x, P = ekf.filter, ekf.x_initial.copy(), ekf.P_initial.copy()
+    fused = f._fused.run(np.asarray(u, float), np.asarray(y, float), x.copy(), P.copy())[0]
+    other = np.empty_like(fused)
+    for k in range(y.shape[0]):
+        other[k] = x
+        x_post, P_post, _ = f._update(x, P, u[k], y[k])
+        x, P = f._predict(x_post, P_post, u[k])
+    spread = np.abs(other - fused).max() / np.abs(fused).max()
+    assert spread > 0.0  # the two numpy forms do round differently
+    return max(2.0 * spread, ROUNDING_RTOL)
 
 
 #: The repository (tests/ is one level down).

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest_helpers import REFERENCE, ROUNDING_RTOL, assert_rounding_close
+from conftest_helpers import REFERENCE, assert_rounding_close, ekf_rounding_rtol
 
 from observer import FuzzyObserver, augmented_model
 from observer.exceptions import ArgumentTypeError, DivergenceError
@@ -123,16 +123,7 @@ def test_the_ekf_loop_is_within_numpys_own_spread(record):
     ``ROUNDING_RTOL``): the filter starts at ``P0 / R ~ 1e6`` and rounds accordingly."""
     u, y = record
     fast, slow = _both("ekf", _context(), {})
-    got, want = fast.run(u, y), slow.run(u, y)
-    f, x, P = slow.filter, slow.x_initial.copy(), slow.P_initial.copy()
-    other = np.empty_like(want)
-    for k in range(y.shape[0]):
-        other[k] = x
-        x_post, P_post, _ = f._update(x, P, u[k], y[k])
-        x, P = f._predict(x_post, P_post, u[k])
-    spread = np.abs(other - want).max() / np.abs(want).max()  # norm-wise, as the bound
-    assert spread > 0.0  # the two numpy forms do round differently
-    assert_rounding_close(got, want, rtol=max(2.0 * spread, ROUNDING_RTOL))
+    assert_rounding_close(fast.run(u, y), slow.run(u, y), rtol=ekf_rounding_rtol(slow, u, y))
 
 
 def test_an_overflow_raises_the_same_error_in_both_loops(record):

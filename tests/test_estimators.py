@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest_helpers import REFERENCE, ROUNDING_RTOL, assert_rounding_close
+from conftest_helpers import REFERENCE, ROUNDING_RTOL, assert_rounding_close, ekf_rounding_rtol
 
 from testbed.errors import EXIT_BAD_INPUT, EXIT_FAIL, exit_code
 from testbed.estimators.base import EstimatorBase, EstimatorContext, EstimatorError, Tunable
@@ -94,10 +94,9 @@ def test_run_equals_the_reset_step_loop(name, loop, ts_gains):
     slow = _loop(est, u, y)
     if loop == "numpy":
         np.testing.assert_array_equal(fast, slow)
-    else:  # the EKF: this record starts at P0 / R ~ 1e8, and numpy's own two forms of the
-        # filter (fused, update + predict) differ by 2.8e-10 relative on it (the compiled
-        # loop stays within that spread: tests/test_compiled_loops.py)
-        assert_rounding_close(fast, slow, rtol=1e-9 if name == "ekf" else ROUNDING_RTOL)
+    else:  # the EKF rounds as much as numpy's own two forms of it differ (P0 / R ~ 1e8)
+        rtol = ekf_rounding_rtol(est, u, y) if name == "ekf" else ROUNDING_RTOL
+        assert_rounding_close(fast, slow, rtol=rtol)
     assert fast.shape == (y.shape[0], 6) and np.isfinite(fast).all()
     np.testing.assert_array_equal(fast[0], initial)
     # run() again after the loop: no state leaks from one run to the next

@@ -88,7 +88,8 @@ def numpy_loops() -> Iterator[None]:
 
 
 def _fits(*sizes: int) -> bool:
-    return COMPILED and all(0 < s <= _loops.MAX_SIZE for s in sizes)
+    """Every size is one the loops' scratch arrays take (call after :func:`compiled_enabled`)."""
+    return all(0 < s <= _loops.MAX_SIZE for s in sizes)
 
 
 def _c(a: np.ndarray) -> np.ndarray:

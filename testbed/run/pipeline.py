@@ -228,7 +228,7 @@ def run_scenario(scenario: Scenario, *, progress: bool = False, built: Built | N
         fields (``timing`` and the synthesis ``*_time_s``).
     """
     entry = time.perf_counter()  # the synthesis' clock; the run's from the physics' start
-    wall0 = entry if simulation is None else min(entry, simulation.started_at)
+    wall0 = entry if simulation is None else simulation.started_at
     if built is None:
         built = build(scenario)
     # open loop: the plant steps beside the design; a controller needs the gains first
